@@ -46,20 +46,56 @@ def _cross(a0, a1, a2, b0, b1, b2):  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False)
-def hydro_terms(J, Rw, A0, zeta, vc, ac, MA, has_MA, h_body, X, DL, dq, up, cb,
+def _add_congruence(Ji, MAi, cols, nc, M):  # pragma: no cover - compiled
+    """M += J_i^T M_A,i J_i over the columns ``cols[:nc]`` where J_i is non-zero.
+
+    M_A,i is symmetric, so the upper triangle is computed and mirrored. Each entry is a 6-term
+    dot product written as a balanced sum of independent products: the latency of one long
+    chain of additions per entry, not the arithmetic, is what bounds this loop.
+    """
+    T = np.empty((nc, 6))  # T[kk] = M_A,i J_i[:, cols[kk]]
+    for kk in range(nc):
+        k = cols[kk]
+        j0, j1, j2, j3, j4, j5 = Ji[0, k], Ji[1, k], Ji[2, k], Ji[3, k], Ji[4, k], Ji[5, k]
+        for a in range(6):
+            T[kk, a] = ((MAi[a, 0] * j0 + MAi[a, 1] * j1) + (MAi[a, 2] * j2 + MAi[a, 3] * j3)
+                        + (MAi[a, 4] * j4 + MAi[a, 5] * j5))
+    for kk in range(nc):
+        k = cols[kk]
+        j0, j1, j2, j3, j4, j5 = Ji[0, k], Ji[1, k], Ji[2, k], Ji[3, k], Ji[4, k], Ji[5, k]
+        for mm in range(kk, nc):
+            t = T[mm]
+            s = (j0 * t[0] + j1 * t[1]) + (j2 * t[2] + j3 * t[3]) + (j4 * t[4] + j5 * t[5])
+            m = cols[mm]
+            M[k, m] += s
+            if m != k:
+                M[m, k] += s
+
+
+@njit(cache=True, fastmath=False)
+def hydro_terms(J, support, Rw, A0, zeta, vc, ac, MA, has_MA, h_body, X, DL, dq, up, cb,
                 s_link, s_x, s_cy, s_cz, M, h):  # pragma: no cover - compiled
     """Add sum_i J_i^T M_A,i J_i to ``M`` and the generalized hydro forces to ``h``.
 
     ``h`` receives sum_i J_i^T (f_cor,i + f_dmp,i - f_buo,i) (see uvms.robot for each term).
+    Body i's Jacobian is zero outside its supporting joints (``support[i]``), so products skip
+    those columns.
     """
     nb, _, nv = J.shape
     V = np.zeros((nb, 6))
     Vr = np.zeros((nb, 6))
     F = np.zeros((nb, 6))
+    cols = np.empty(nv, dtype=np.int64)
     for i in range(nb):
+        nc = 0
+        for k in range(nv):
+            if support[i, k]:
+                cols[nc] = k
+                nc += 1
         for a in range(6):
             s = 0.0
-            for k in range(nv):
+            for kk in range(nc):
+                k = cols[kk]
                 s += J[i, a, k] * zeta[k]
             V[i, a] = s
             Vr[i, a] = s
@@ -101,20 +137,7 @@ def hydro_terms(J, Rw, A0, zeta, vc, ac, MA, has_MA, h_body, X, DL, dq, up, cb,
             F[i, 3] += b0 + c0
             F[i, 4] += b1 + c1
             F[i, 5] += b2 + c2
-            # M += J_i^T M_A,i J_i
-            tmp = np.zeros((6, nv))
-            for a in range(6):
-                for k in range(nv):
-                    s = 0.0
-                    for b in range(6):
-                        s += MA[i, a, b] * J[i, b, k]
-                    tmp[a, k] = s
-            for k in range(nv):
-                for m in range(nv):
-                    s = 0.0
-                    for a in range(6):
-                        s += J[i, a, k] * tmp[a, m]
-                    M[k, m] += s
+            _add_congruence(J[i], MA[i], cols, nc, M)
     nl = h_body.shape[0]
     Vh = np.zeros((nl, 6))
     fh = np.zeros((nl, 6))
@@ -160,10 +183,11 @@ def hydro_terms(J, Rw, A0, zeta, vc, ac, MA, has_MA, h_body, X, DL, dq, up, cb,
         F[j, 5] -= mz
     for i in range(nb):
         for k in range(nv):
-            s = 0.0
-            for a in range(6):
-                s += J[i, a, k] * F[i, a]
-            h[k] += s
+            if support[i, k]:
+                s = 0.0
+                for a in range(6):
+                    s += J[i, a, k] * F[i, a]
+                h[k] += s
 
 
 @njit(cache=True, fastmath=False)
@@ -180,66 +204,234 @@ def thrust_columns(J, th_body, th_wrench, B, col0):  # pragma: no cover - compil
 
 
 @njit(cache=True, fastmath=False)
+def _cholesky(A, L):  # pragma: no cover - compiled
+    """Lower Cholesky factor of the SPD matrix A into L; False if A is not positive definite."""
+    n = A.shape[0]
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not s > 0.0:  # also catches NaN
+            return False
+        d = np.sqrt(s)
+        L[j, j] = d
+        for i in range(j + 1, n):
+            t = A[i, j]
+            for k in range(j):
+                t -= L[i, k] * L[j, k]
+            L[i, j] = t / d
+        for i in range(j):
+            L[i, j] = 0.0
+    return True
+
+
+@njit(cache=True, fastmath=False)
+def _cholesky_solve(L, b, x):  # pragma: no cover - compiled
+    """x with L L^T x = b (x may be b)."""
+    n = L.shape[0]
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= L[i, k] * x[k]
+        x[i] = s / L[i, i]
+    for i in range(n - 1, -1, -1):
+        s = x[i]
+        for k in range(i + 1, n):
+            s -= L[k, i] * x[k]
+        x[i] = s / L[i, i]
+
+
+@njit(cache=True, fastmath=False)
+def _lambda_min_lower_bound(L):  # pragma: no cover - compiled
+    """A lower bound of the smallest eigenvalue of A = L L^T: 1 / trace(A^-1) = 1 / |L^-1|_F^2.
+
+    trace(A^-1) = sum 1/lambda_i lies between 1/lambda_min and m/lambda_min, so the bound is
+    within a factor m of lambda_min.
+    """
+    n = L.shape[0]
+    X = np.zeros((n, n))  # L^-1, lower triangular, column by column
+    tr = 0.0
+    for j in range(n):
+        X[j, j] = 1.0 / L[j, j]
+        for i in range(j + 1, n):
+            s = 0.0
+            for k in range(j, i):
+                s -= L[i, k] * X[k, j]
+            X[i, j] = s / L[i, i]
+        for i in range(j, n):
+            tr += X[i, j] * X[i, j]
+    return 1.0 / tr
+
+
+@njit(cache=True, fastmath=False)
+def _gram_factor(Js, L):  # pragma: no cover - compiled
+    """Cholesky factor of Js Js^T into L and a lower bound of s_min(Js)^2 (-1 if not PD)."""
+    m, n = Js.shape
+    A = np.empty((m, m))
+    for i in range(m):
+        for j in range(i + 1):
+            s = 0.0
+            for k in range(n):
+                s += Js[i, k] * Js[j, k]
+            A[i, j] = s
+            A[j, i] = s
+    if not _cholesky(A, L):
+        return -1.0
+    return _lambda_min_lower_bound(L)
+
+
+@njit(cache=True, fastmath=False)
+def _damped_svd_inverse(s, eps, lam_max):  # pragma: no cover - compiled
+    """s / (s^2 + lambda^2) with the damping rule of uvms.solver (lambda = 0 for s_min >= eps)."""
+    inv = np.empty_like(s)
+    s_min = s[-1]
+    if s_min < eps:
+        lam2 = (1.0 - (s_min / eps) ** 2) * lam_max * lam_max
+        for k in range(s.shape[0]):
+            inv[k] = s[k] / (s[k] * s[k] + lam2)
+    else:
+        for k in range(s.shape[0]):
+            inv[k] = 1.0 / s[k]
+    return inv
+
+
+@njit(cache=True, fastmath=False)
+def _orthonormal_rows(Js, L, Q):  # pragma: no cover - compiled
+    """Q = L^-1 Js: rows spanning the row space of Js, orthonormal since Js Js^T = L L^T."""
+    m, n = Js.shape
+    for k in range(n):
+        for i in range(m):
+            s = Js[i, k]
+            for j in range(i):
+                s -= L[i, j] * Q[j, k]
+            Q[i, k] = s / L[i, i]
+
+
+@njit(cache=True, fastmath=False)
+def _project(Q, r, sih, sq, x):  # pragma: no cover - compiled
+    """x <- N_W x = x - W^-1/2 Q^T Q W^1/2 x over the first r rows of Q (orthonormal)."""
+    n = x.shape[0]
+    for i in range(r):
+        s = 0.0
+        for k in range(n):
+            s += Q[i, k] * sq[k] * x[k]
+        for k in range(n):
+            x[k] -= sih[k] * Q[i, k] * s
+
+
+@njit(cache=True, fastmath=False)
 def task_priority(J, c, bounds, w, eps, lam_max, rank_tol):  # pragma: no cover - compiled
     """zeta_d of eq. (25) for stacked level Jacobians ``J`` and commands ``c``.
 
     Level i occupies rows bounds[i]:bounds[i+1]. Same algebra as
-    :meth:`uvms.solver.TaskPrioritySolver.solve` (see there for the damping rule).
+    :meth:`uvms.solver.TaskPrioritySolver.solve_reference` (see there for the damping rule),
+    arranged for speed. With J_s = J W^-1/2: when a lower bound of s_min(J_s)^2 (from the
+    Cholesky factor L of J_s J_s^T) is at least eps^2, no damping applies and J_s has full row
+    rank, so with the orthonormal rows Q = L^-1 J_s, J_s^+ c = Q^T L^-1 c and the null-space
+    projector is I - Q^T Q exactly. Otherwise (near a singularity, or an augmented Jacobian of
+    lower rank) the SVD gives both, Q being the right singular vectors with s > rank_tol.
+    The projector is applied to each level's step, never formed.
     """
     nv = J.shape[1]
     sih = 1.0 / np.sqrt(w)
     sq = np.sqrt(w)
     zeta = np.zeros(nv)
-    N = np.eye(nv)
+    step = np.empty(nv)
     nlev = bounds.shape[0] - 1
+    Qp = np.empty((0, nv))  # orthonormal row basis of the levels above, weighted coordinates
+    rp = 0
     for i in range(nlev):
         a, b = bounds[i], bounds[i + 1]
+        m = b - a
         Js = J[a:b] * sih
-        U, s, Vt = np.linalg.svd(Js, full_matrices=False)
-        s_min = s[-1]
-        inv = np.empty_like(s)
-        if s_min < eps:
-            lam2 = (1.0 - (s_min / eps) ** 2) * lam_max * lam_max
-            for k in range(s.shape[0]):
-                inv[k] = s[k] / (s[k] * s[k] + lam2)
+        L = np.empty((m, m))
+        fast = _gram_factor(Js, L) >= eps * eps
+        Q = np.empty((m, nv))
+        if fast:
+            _orthonormal_rows(Js, L, Q)
+            y = np.empty(m)
+            for r in range(m):  # y = L^-1 c
+                s = c[a + r]
+                for j in range(r):
+                    s -= L[r, j] * y[j]
+                y[r] = s / L[r, r]
+            for k in range(nv):
+                s = 0.0
+                for r in range(m):
+                    s += Q[r, k] * y[r]
+                step[k] = s * sih[k]
+            rq = m
         else:
-            for k in range(s.shape[0]):
-                inv[k] = 1.0 / s[k]
-        # step = W^-1/2 V diag(inv) U^T c
-        y = U.T @ c[a:b]
-        for k in range(s.shape[0]):
-            y[k] *= inv[k]
-        step = (Vt.T @ y) * sih
-        zeta += N @ step
+            U, s_, Vt = np.linalg.svd(Js, full_matrices=False)
+            inv = _damped_svd_inverse(s_, eps, lam_max)
+            y = U.T @ c[a:b]
+            for k in range(s_.shape[0]):
+                y[k] *= inv[k]
+            step[:] = (Vt.T @ y) * sih
+            rq = 0
+            for k in range(s_.shape[0]):
+                if s_[k] > rank_tol:
+                    rq += 1
+            Q = Vt.copy()
+        if i > 0:
+            _project(Qp, rp, sih, sq, step)
+        for k in range(nv):
+            zeta[k] += step[k]
         if i < nlev - 1:
-            if i > 0:
-                U, s, Vt = np.linalg.svd(J[0:b] * sih, full_matrices=False)
-            r = 0
-            for k in range(s.shape[0]):
-                if s[k] > rank_tol:
-                    r += 1
-            Vr = Vt[:r]
-            N = np.eye(nv) - (Vr.T * sih.reshape(-1, 1)) @ (Vr * sq)
+            if i == 0:
+                Qp, rp = Q, rq
+            else:  # the augmented Jacobian of levels 0..i
+                Ja = J[0:b] * sih
+                La = np.empty((b, b))
+                if _gram_factor(Ja, La) >= eps * eps:
+                    Qp = np.empty((b, nv))
+                    _orthonormal_rows(Ja, La, Qp)
+                    rp = b
+                else:
+                    _, s_, Vt = np.linalg.svd(Ja, full_matrices=False)
+                    rp = 0
+                    for k in range(s_.shape[0]):
+                        if s_[k] > rank_tol:
+                            rp += 1
+                    Qp = Vt.copy()
     return zeta
 
 
 @njit(cache=True, fastmath=False)
 def allocate(B, tau_c, limits, eps, lam_max):  # pragma: no cover - compiled
-    """(u_cmd, u, tau) of :func:`uvms.allocation.allocate`, compiled."""
+    """(u_cmd, u, tau) of :func:`uvms.allocation.allocate`, compiled.
+
+    As in :func:`task_priority`: when the Gram bound shows s_min(B_s) >= eps, the undamped
+    minimum-norm solution B_s^T (B_s B_s^T)^-1 tau_c is taken by a Cholesky solve; otherwise the
+    damped SVD solution.
+    """
+    nv, na = B.shape
     Bs = B * limits
-    U, s, Vt = np.linalg.svd(Bs, full_matrices=False)
-    s_min = s[-1]
-    y = U.T @ tau_c
-    if s_min < eps:
-        lam2 = (1.0 - (s_min / eps) ** 2) * lam_max * lam_max
-        for k in range(s.shape[0]):
-            y[k] *= s[k] / (s[k] * s[k] + lam2)
+    L = np.empty((nv, nv))
+    if _gram_factor(Bs, L) >= eps * eps:
+        y = tau_c.copy()
+        _cholesky_solve(L, y, y)
+        u_cmd = np.empty(na)
+        for j in range(na):
+            s = 0.0
+            for i in range(nv):
+                s += Bs[i, j] * y[i]
+            u_cmd[j] = limits[j] * s
     else:
+        U, s, Vt = np.linalg.svd(Bs, full_matrices=False)
+        inv = _damped_svd_inverse(s, eps, lam_max)
+        y = U.T @ tau_c
         for k in range(s.shape[0]):
-            y[k] /= s[k]
-    u_cmd = limits * (Vt.T @ y)
+            y[k] *= inv[k]
+        u_cmd = limits * (Vt.T @ y)
     u = np.minimum(np.maximum(u_cmd, -limits), limits)
-    return u_cmd, u, B @ u
+    tau = np.empty(nv)
+    for i in range(nv):
+        s = 0.0
+        for j in range(na):
+            s += B[i, j] * u[j]
+        tau[i] = s
+    return u_cmd, u, tau
 
 
 @njit(cache=True, fastmath=False)
@@ -262,9 +454,15 @@ def agsta_step(sigma, k1, z, beta, lam, eps, k1_rate, alpha_m, dt):  # pragma: n
 
 
 @njit(cache=True, fastmath=False)
-def solve(A, b):  # pragma: no cover - compiled
-    """x with A x = b (LAPACK through numba: no numpy call overhead)."""
-    return np.linalg.solve(A, b)
+def solve_spd(A, b):  # pragma: no cover - compiled
+    """x with A x = b for a symmetric positive definite A (Cholesky; LU if A is not SPD)."""
+    n = A.shape[0]
+    L = np.empty((n, n))
+    if not _cholesky(A, L):
+        return np.linalg.solve(A, b)
+    x = np.empty(n)
+    _cholesky_solve(L, b, x)
+    return x
 
 
 @njit(cache=True, fastmath=False)
@@ -472,3 +670,79 @@ def body_kinematics(q, v, parent, kind, S, R0, p0, iq, iv, Rw, pw, A0):  # pragm
         A0[i, 3] += n0
         A0[i, 4] += n1
         A0[i, 5] += n2
+
+
+@njit(cache=True, fastmath=False)
+def rotation_to_quat(R, out):  # pragma: no cover - compiled
+    """Scalar-first unit quaternion of R into ``out`` with eta >= 0 (Eigen's/Shepperd's method)."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    if tr > 0.0:
+        t = np.sqrt(tr + 1.0)
+        w = 0.5 * t
+        t = 0.5 / t
+        x, y, z = (R[2, 1] - R[1, 2]) * t, (R[0, 2] - R[2, 0]) * t, (R[1, 0] - R[0, 1]) * t
+    else:
+        i = 0
+        if R[1, 1] > R[0, 0]:
+            i = 1
+        if R[2, 2] > R[i, i]:
+            i = 2
+        j, k = (i + 1) % 3, (i + 2) % 3
+        t = np.sqrt(R[i, i] - R[j, j] - R[k, k] + 1.0)
+        v = np.empty(3)
+        v[i] = 0.5 * t
+        t = 0.5 / t
+        w = (R[k, j] - R[j, k]) * t
+        v[j] = (R[j, i] + R[i, j]) * t
+        v[k] = (R[k, i] + R[i, k]) * t
+        x, y, z = v[0], v[1], v[2]
+    sgn = 1.0 if w >= 0.0 else -1.0
+    out[0], out[1], out[2], out[3] = sgn * w, sgn * x, sgn * y, sgn * z
+
+
+@njit(cache=True, fastmath=False)
+def rotation_to_rpy(R, out):  # pragma: no cover - compiled
+    """Roll, pitch, yaw [rad] of R_nb = Rz(psi) Ry(theta) Rx(phi) into ``out`` (pitch in [-pi/2, pi/2])."""
+    out[1] = np.arctan2(-R[2, 0], np.sqrt(R[0, 0] * R[0, 0] + R[1, 0] * R[1, 0]))
+    out[0] = np.arctan2(R[2, 1], R[2, 2])
+    out[2] = np.arctan2(R[1, 0], R[0, 0])
+
+
+@njit(cache=True, fastmath=False)
+def integrate_configuration(q, dq, out):  # pragma: no cover - compiled
+    """``pin.integrate`` of a free-flyer chain with one-DOF joints: out = q (+) dq.
+
+    The base moves by the SE(3) exponential of the body twist dq[:6] = [v; omega] dt,
+    p <- p + R V(omega) v, quat <- quat (x) exp(omega/2) (renormalised; sign kept), and every joint
+    by theta <- theta + dtheta. ``out`` may be ``q``.
+    """
+    vx, vy, vz, wx, wy, wz = dq[0], dq[1], dq[2], dq[3], dq[4], dq[5]
+    th2 = wx * wx + wy * wy + wz * wz
+    th = np.sqrt(th2)
+    if th < 1e-2:  # Taylor series of (1 - cos th)/th^2 and (th - sin th)/th^3 (error < 1e-17)
+        a = 0.5 - th2 / 24.0 + th2 * th2 / 720.0
+        b = 1.0 / 6.0 - th2 / 120.0 + th2 * th2 / 5040.0
+        sh = 0.5 - th2 / 48.0 + th2 * th2 / 3840.0  # sin(th/2)/th
+    else:
+        sh = np.sin(0.5 * th) / th
+        a = 2.0 * sh * sh
+        b = (th - np.sin(th)) / (th2 * th)
+    # V v = v + a omega x v + b omega x (omega x v)
+    c0, c1, c2 = _cross(wx, wy, wz, vx, vy, vz)
+    d0, d1, d2 = _cross(wx, wy, wz, c0, c1, c2)
+    p0, p1, p2 = vx + a * c0 + b * d0, vy + a * c1 + b * d1, vz + a * c2 + b * d2
+    x, y, z, w = q[3], q[4], q[5], q[6]
+    r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
+    r10, r11, r12 = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
+    r20, r21, r22 = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+    out[0] = q[0] + r00 * p0 + r01 * p1 + r02 * p2
+    out[1] = q[1] + r10 * p0 + r11 * p1 + r12 * p2
+    out[2] = q[2] + r20 * p0 + r21 * p1 + r22 * p2
+    e0, e1, e2, e3 = np.cos(0.5 * th), sh * wx, sh * wy, sh * wz
+    n0, n1, n2, n3 = _qmul(w, x, y, z, e0, e1, e2, e3)
+    nn = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2 + n3 * n3)
+    if n0 * w + n1 * x + n2 * y + n3 * z < 0.0:
+        nn = -nn
+    out[3], out[4], out[5], out[6] = n1 / nn, n2 / nn, n3 / nn, n0 / nn
+    for i in range(7, q.shape[0]):
+        out[i] = q[i] + dq[i - 1]

@@ -352,7 +352,7 @@ class Robot:
         """
         M = self.data.M.copy()
         h = self.data.nle.copy()
-        kernels.hydro_terms(self._J, self._Rw, self._A0, self._zeta, np.asarray(vc, float),
+        kernels.hydro_terms(self._J, self._support, self._Rw, self._A0, self._zeta, np.asarray(vc, float),
                             np.asarray(ac, float), self._MA, self._has_MA_body, self._h_body,
                             self._h_X, self._h_DL, self._h_dq, self._up, self._h_cb,
                             self._strips.link, self._strips.x, self._strips.c_y, self._strips.c_z, M, h)
@@ -429,13 +429,13 @@ class Robot:
         """zeta_dot from eq. (2) for generalized forces tau (nv) [N, Nm]."""
         vc, ac = _current(current)(t)
         M, h = self._evaluate(q, v, vc, ac)
-        return kernels.solve(M, tau - h)
+        return kernels.solve_spd(M, tau - h)
 
     def acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, vc: np.ndarray,
                      ac: np.ndarray) -> np.ndarray:
         """forward_dynamics for a current already evaluated (the simulation's inner call)."""
         M, h = self._evaluate(q, v, vc, ac)
-        return kernels.solve(M, tau - h)
+        return kernels.solve_spd(M, tau - h)
 
     # -- actuation ----------------------------------------------------------------------------
     def thrust_matrix(self, q: np.ndarray) -> np.ndarray:
