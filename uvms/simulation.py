@@ -1,14 +1,18 @@
 """The closed loop at the control rate: cooperative layer -> task priority -> AGSTA ->
 allocation -> dynamics -> integration, for every robot of a mission.
 
-Per step and robot, Pinocchio's kinematics run once (:class:`~uvms.kinematics.Kinematics`); the
-tasks, the sliding surface, B(theta) and the dynamics all read that one pass (with ``rk4`` the
-three later stages evaluate the dynamics again, as they must).
+Per step and robot, Pinocchio's kinematics run once; the tasks, the sliding surface, B(theta) and
+the dynamics all read that one pass (with ``rk4`` the three later stages evaluate the dynamics
+again, as they must). A robot whose tasks all have a compiled form (the built-in ones) runs as
+:class:`CompiledRobot`: per step one Pinocchio pass (``crba`` with the WORLD convention, which
+also fills the joint Jacobians, and ``nonLinearEffects``), and one compiled call for all such
+robots together (:func:`uvms.step.mission_step`).
+Any other robot runs the per-stage loop in Python, :class:`ReferenceRobot`, which gives the same
+results (a test runs the paper mission both ways) at about a tenth of the speed.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -16,37 +20,55 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from . import kernels
+from . import kernels, step
 from .agsta import Agsta
-from .allocation import allocate
-from .cooperation import operation_point
+from .allocation import AllocationRule, allocate
 from .exceptions import SimulationDiverged
 from .integrate import step as integrate_step
 from .kinematics import Kinematics
 from .mission import Mission, RobotSetup
 from .reference import PositionReferenceModel, QuaternionReferenceModel
-from .tasks import TaskReference
-
-# Speeds beyond these are not physics any more but a diverging simulation.
-MAX_LINEAR_SPEED = 50.0  # [m/s]
-MAX_ANGULAR_SPEED = 100.0  # [rad/s] base and joints
+from .step import MAX_ANGULAR_SPEED, MAX_LINEAR_SPEED
+from .tasks import JointLimitWeight, TaskReference
 
 
-def _lookup(schedule, t: float):
-    """The last schedule entry whose time is <= t (entries are sorted)."""
-    item = schedule[0]
-    for e in schedule:
-        if (e.t if hasattr(e, "t") else e[0]) <= t + 1e-12:
-            item = e
-        else:
-            break
-    return item
+class Schedule:
+    """Piecewise-constant set-points: ``update(t)`` copies the entry valid at t into ``out``."""
+
+    def __init__(self, times: list[float], values: list[np.ndarray], out: np.ndarray) -> None:
+        self.times, self.values, self.out = times, values, out
+        self.i = -1
+        self.next_t = times[0]
+
+    def update(self, t: float) -> None:
+        # the last entry with time <= t (entries are sorted)
+        if t + 1e-12 < self.next_t:
+            return
+        while self.i + 1 < len(self.times) and self.times[self.i + 1] <= t + 1e-12:
+            self.i += 1
+        self.out[:] = self.values[self.i]
+        self.next_t = self.times[self.i + 1] if self.i + 1 < len(self.times) else np.inf
 
 
-class RobotLoop:
-    """State and controllers of one robot inside the loop."""
+def _divergence(status: int, value: float) -> str:
+    if status == step.NON_FINITE:
+        return "non-finite configuration or velocity (NaN/Inf)"
+    if status == step.LINEAR_SPEED:
+        return f"base linear speed {value:.3g} m/s > {MAX_LINEAR_SPEED} m/s"
+    return f"angular or joint speed {value:.3g} rad/s > {MAX_ANGULAR_SPEED} rad/s"
 
-    def __init__(self, setup: RobotSetup, dt: float) -> None:
+
+class ReferenceRobot:
+    """One robot's loop stage by stage in Python, for any task type.
+
+    Args:
+        coop: (position, velocity) arrays the cooperative layer writes this robot's
+            end-effector references into, or None.
+    """
+
+    compiled = False
+
+    def __init__(self, setup: RobotSetup, coop: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         self.setup = setup
         self.name = setup.name
         self.robot = setup.robot
@@ -57,10 +79,15 @@ class RobotLoop:
         self.agsta = Agsta(setup.gains)
         self.kin.update(self.q, self.v)
         self.refs = {t.name: t.default_reference(self.kin) for t in setup.solver.tasks}
-        q_init = self.kin.ee_quat.copy()
-        self.o_sched = [(s.t, s.quaternion if s.quaternion is not None else q_init)
-                        for s in setup.orientation_schedule]
-        self.o_model = QuaternionReferenceModel(setup.orientation_model, self.o_sched[0][1])
+        self.ee_pos = self.kin.ee_pos.copy()
+        self.o_sched = orientation_schedule(setup, self.kin.ee_quat)
+        self.o_model = QuaternionReferenceModel(setup.orientation_model, self.o_sched.values[0])
+        self.o_set = np.zeros(4)
+        self.o_sched.out = self.o_set
+        if coop is not None:
+            ref = self.refs[setup.ee_task]
+            ref.position, ref.velocity = coop
+            ref.position_feedback_included = True
         if setup.solver.weight is not None:
             setup.solver.weight.reset()
         self.zeta_d = np.zeros(self.robot.nv)
@@ -69,8 +96,207 @@ class RobotLoop:
         self.u = np.zeros(self.robot.n_actuators)
         self.tau = np.zeros(self.robot.nv)
 
-    def orientation_setpoint(self, t: float) -> np.ndarray:
-        return _lookup(self.o_sched, t)[1]
+    def begin(self) -> None:
+        """Kinematics at (q, v), before the cooperative layer reads the end effector."""
+        self.kin.update(self.q, self.v)
+        self.ee_pos[:] = self.kin.ee_pos
+
+    def control(self, dt: float) -> None:
+        """Task priority, AGSTA and allocation at this instant."""
+        s = self.setup
+        if s.ee_task is not None:
+            ref: TaskReference = self.refs[s.ee_task]
+            ref.quaternion = self.o_model.q
+            ref.omega = self.o_model.omega
+        self.zeta_d = s.solver.solve(self.kin, self.refs)
+        self.sigma = self.agsta.sliding_surface(self.q, self.v, self.q_d, self.zeta_d)
+        tau_c = self.agsta.control(self.sigma, dt)
+        B = self.robot.thrust_matrix_from_data()
+        self.u_cmd, self.u, self.tau = allocate(B, tau_c, self.robot.actuator_limits)
+
+    def record(self, lg: dict[str, np.ndarray], i: int) -> None:
+        name, k = self.name, self.kin
+        lg[f"{name}.q"][i] = self.q
+        lg[f"{name}.v"][i] = self.v
+        lg[f"{name}.ee_pos"][i] = k.ee_pos
+        if self.setup.ee_task is not None:
+            lg[f"{name}.ee_pos_d"][i] = self.refs[self.setup.ee_task].position
+        q_e = k.ee_quat if k.ee_quat[0] >= 0 else -k.ee_quat
+        q_ed = self.o_model.q if self.o_model.q @ q_e >= 0 else -self.o_model.q
+        lg[f"{name}.ee_quat"][i] = q_e
+        lg[f"{name}.ee_quat_d"][i] = q_ed
+        lg[f"{name}.rpy"][i] = k.rpy
+        lg[f"{name}.tau"][i] = self.tau
+        lg[f"{name}.u"][i] = self.u
+        lg[f"{name}.u_cmd"][i] = self.u_cmd
+        lg[f"{name}.sigma"][i] = self.sigma
+        lg[f"{name}.k1"][i] = self.agsta.k1
+        lg[f"{name}.zeta_d"][i] = self.zeta_d
+
+    def advance(self, t: float, dt: float, vc: np.ndarray, ac: np.ndarray, method: str) -> None:
+        """Integrate the plant, xi_d and the attitude reference model over [t, t + dt]."""
+        rb, tau = self.robot, self.tau
+        M, h = rb.dynamics_from_data(self.q, vc, ac)
+        a0 = kernels.solve_spd(M, tau - h)
+        self.q, self.v = integrate_step(rb.model, self.q, self.v,
+                                        lambda q, v: rb.acceleration(q, v, tau, vc, ac), dt, method, a0=a0)
+        self.q_d = pin.integrate(rb.model, self.q_d, self.zeta_d * dt)
+        self.o_model.step(self.o_set, dt)
+        st = np.zeros(1)
+        status = _check_state(self.q, self.v, st)
+        if status:
+            raise SimulationDiverged(t + dt, self.name, _divergence(status, float(st[0])))
+
+
+def _check_state(q: np.ndarray, v: np.ndarray, out: np.ndarray) -> int:
+    """step.check for the reference loop: 0, or a status code with the value in out[0]."""
+    if not np.isfinite(q.sum() + v.sum()):
+        return step.NON_FINITE
+    lin = float(np.linalg.norm(v[:3]))
+    if lin > MAX_LINEAR_SPEED:
+        out[0] = lin
+        return step.LINEAR_SPEED
+    ang = float(np.abs(v[3:]).max())
+    if ang > MAX_ANGULAR_SPEED:
+        out[0] = ang
+        return step.ANGULAR_SPEED
+    return 0
+
+
+def orientation_schedule(setup: RobotSetup, q_init: np.ndarray) -> Schedule:
+    """End-effector attitude set-points; ``None`` entries hold the initial attitude."""
+    times = [s.t for s in setup.orientation_schedule]
+    values = [np.array(s.quaternion if s.quaternion is not None else q_init, dtype=float)
+              for s in setup.orientation_schedule]
+    return Schedule(times, values, np.zeros(4))
+
+
+def _weight_kind(w: JointLimitWeight | None) -> int:
+    if w is None:
+        return step.WEIGHT_NONE
+    return step.WEIGHT_SARKAR if w.rule == "sarkar" else step.WEIGHT_SMOOTH
+
+
+def compiled_tasks(setup: RobotSetup, refs: dict[str, TaskReference]):
+    """The compiled forms of every task in stack order, or None if one has none."""
+    forms = [t.compiled_form(refs[t.name]) for t in setup.solver.tasks]
+    weight = setup.solver.weight
+    if any(f is None for f in forms) or (weight is not None and type(weight) is not JointLimitWeight):
+        return None
+    return forms
+
+
+class CompiledRobot:
+    """One robot in :mod:`uvms.step`'s compiled state; ``q``, ``v`` and the log are shared arrays."""
+
+    compiled = True
+
+    def __init__(self, setup: RobotSetup, log: dict[str, np.ndarray], current: np.ndarray,
+                 coop: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+        self.setup = setup
+        self.name = name = setup.name
+        rb = self.robot = setup.robot
+        kin = Kinematics(rb)
+        kin.update(setup.q0, setup.v0)
+        refs = {t.name: t.default_reference(kin) for t in setup.solver.tasks}
+        forms = compiled_tasks(setup, refs)
+        if forms is None:
+            raise TypeError(f"{name}: a task or the weight has no compiled form")
+        model, data = rb.model, rb.data
+        nv, nb, na = rb.nv, model.njoints - 1, rb.n_actuators
+        tasks = setup.solver.tasks
+        dims = [t.dim for t in tasks]
+        rows = np.cumsum([0] + dims)
+        i64 = np.int64
+        self.o_sched = orientation_schedule(setup, kin.ee_quat)
+        g = setup.gains
+        w = setup.solver.weight
+        ee_index = next((i for i, t in enumerate(tasks) if t.name == setup.ee_task), -1)
+        t_pos, t_vel = np.zeros((len(tasks), 3)), np.zeros((len(tasks), 3))
+        t_quat, t_omega = np.zeros((len(tasks), 4)), np.zeros((len(tasks), 3))
+        for i, t in enumerate(tasks):
+            ref = refs[t.name]
+            if ref.position is not None:
+                t_pos[i], t_vel[i] = ref.position, ref.velocity
+                t_quat[i], t_omega[i] = ref.quaternion, ref.omega
+        frame = model.frames[rb.ee_frame]
+        rule, arule = setup.solver.rule, AllocationRule()
+        a = {
+            "fk_parent": rb._fk_parent, "fk_kind": rb._fk_kind, "fk_S": rb._fk_S, "fk_R0": rb._fk_R0,
+            "fk_p0": rb._fk_p0, "fk_iq": rb._fk_iq, "fk_iv": rb._fk_iv, "support": rb._support,
+            "M_rb": data.M, "nle": data.nle, "Jw": data.J,
+            "Rw": np.zeros((nb, 3, 3)), "pw": np.zeros((nb, 3)), "A0": np.zeros((nb, 6)),
+            "Jl": np.zeros((nb, 6, nv)),
+            "ee_body": np.array([frame.parentJoint - 1], dtype=i64),
+            "ee_R0": frame.placement.rotation.copy(), "ee_p0": frame.placement.translation.copy(),
+            "ee_pos": np.zeros(3), "ee_R": np.zeros((3, 3)), "ee_quat": kin.ee_quat.copy(),
+            "ee_J": np.zeros((6, nv)), "rpy": np.zeros(3), "quat_init": np.ones(1, dtype=i64),
+            "MA": rb._MA, "has_MA": rb._has_MA_body, "h_body": rb._h_body.astype(i64), "h_X": rb._h_X,
+            "h_DL": rb._h_DL, "h_dq": rb._h_dq, "up": rb._up, "h_cb": rb._h_cb,
+            "s_link": rb._strips.link.astype(i64), "s_x": rb._strips.x.astype(float),
+            "s_cy": rb._strips.c_y.astype(float), "s_cz": rb._strips.c_z.astype(float),
+            "vc": np.array(current, dtype=float), "ac": np.zeros(3),
+            "th_body": rb._th_body_idx, "th_wrench": rb._th_wrench, "B": rb._B.copy(),
+            "col0": np.array([6 if rb._base_act else 0], dtype=i64), "limits": rb.actuator_limits,
+            "alloc_rule": np.array([arule.epsilon, arule.lambda_max]),
+            "t_kind": np.array([f.kind for f in forms], dtype=i64),
+            "t_row0": rows[:-1].astype(i64), "t_dim": np.array(dims, dtype=i64),
+            "r_gain": np.concatenate([f.gain for f in forms]).astype(float),
+            "r_index": np.concatenate([f.index for f in forms]).astype(i64),
+            "r_value": np.concatenate([f.value for f in forms]).astype(float),
+            "r_rate": np.concatenate([f.rate for f in forms]).astype(float),
+            "t_pos": t_pos, "t_vel": t_vel, "t_fb": np.zeros(len(tasks), dtype=i64),
+            "t_quat": t_quat, "t_omega": t_omega, "ee_task": np.array([ee_index], dtype=i64),
+            "coop": np.array([coop is not None], dtype=i64),
+            "coop_pos": coop[0] if coop is not None else np.zeros(3),
+            "coop_vel": coop[1] if coop is not None else np.zeros(3),
+            "J": np.zeros((rows[-1], nv)), "c": np.zeros(rows[-1]),
+            "bounds": np.cumsum([0] + [sum(t.dim for t in lv) for lv in setup.solver.levels]).astype(i64),
+            "w": np.ones(nv), "tp_rule": np.array([rule.epsilon, rule.lambda_max, rule.rank_tol]),
+            "w_kind": np.array([_weight_kind(w)], dtype=i64),
+            "w_lower": rb.joint_lower if w is None else w.lower.astype(float),
+            "w_upper": rb.joint_upper if w is None else w.upper.astype(float),
+            "w_margin": np.array([1e-3 if w is None else w.margin]),
+            "w_base": np.ones(6) if w is None else w.base_weight.astype(float),
+            "w_prev": np.full(rb.n_joints, -1.0),
+            "beta": g.beta.astype(float), "lam": g.lam.astype(float), "eps": g.epsilon.astype(float),
+            "k1_rate": (g.omega1 * np.sqrt(g.gamma1 / 2.0)).astype(float),
+            "alpha_m": g.alpha_m.astype(float), "z": np.zeros(nv), "k1": g.k1_initial.astype(float).copy(),
+            "Lambda": np.concatenate((g.K_p, g.K_o, g.K_theta)).astype(float),
+            "o_q": QuaternionReferenceModel(setup.orientation_model, self.o_sched.values[0]).q,
+            "o_omega": np.zeros(3), "o_alpha": np.zeros(3), "o_set": self.o_sched.out,
+            "o_params": np.array([setup.orientation_model.natural_frequency,
+                                  setup.orientation_model.damping]),
+            "q": setup.q0.copy(), "v": setup.v0.copy(), "q_d": setup.q0.copy(),
+            "zeta_d": np.zeros(nv), "sigma": np.zeros(nv), "tau_c": np.zeros(nv), "u_cmd": np.zeros(na),
+            "u": np.zeros(na), "tau": np.zeros(nv), "acc": np.zeros(nv), "xi_err": np.zeros(nv),
+            "M": np.zeros((nv, nv)), "h": np.zeros(nv), "diag": np.zeros(1),
+        }
+        for key in ("q", "v", "ee_pos", "ee_pos_d", "ee_quat", "ee_quat_d", "rpy", "tau", "u", "u_cmd",
+                    "sigma", "k1", "zeta_d"):
+            a[f"lg_{key}"] = log[f"{name}.{key}"]
+        for key, arr in a.items():
+            if isinstance(arr, np.ndarray) and arr.ndim > 1 and key not in ("M_rb", "Jw"):
+                a[key] = np.ascontiguousarray(arr)
+        self.arrays = a
+        self.q, self.v, self.tau, self.acc = a["q"], a["v"], a["tau"], a["acc"]
+        self.ee_pos = a["ee_pos"]
+        self.st = step.make_robot_state(a)
+        step.placements(self.st)
+
+    def diverged(self, status: int, t: float) -> SimulationDiverged:
+        return SimulationDiverged(t, self.name, _divergence(status, float(self.arrays["diag"][0])))
+
+    def advance_rk4(self, t: float, dt: float, vc: np.ndarray, ac: np.ndarray) -> None:
+        """The rk4 step after robot_step(..., CONTROL_AND_ACCELERATION) left zeta_dot in ``acc``."""
+        rb, tau = self.robot, self.tau
+        q, v = integrate_step(rb.model, self.q, self.v, lambda q, v: rb.acceleration(q, v, tau, vc, ac),
+                              dt, "rk4", a0=self.acc.copy())
+        self.q[:] = q
+        self.v[:] = v
+        status = step.finish_step(self.st, dt)
+        if status:
+            raise self.diverged(status, t + dt)
 
 
 @dataclass
@@ -97,22 +323,61 @@ class SimulationResult:
 
 
 class Simulation:
-    """Runs a :class:`~uvms.mission.Mission`."""
+    """Runs a :class:`~uvms.mission.Mission`.
 
-    def __init__(self, mission: Mission) -> None:
+    Args:
+        compiled: run robots whose tasks allow it as :class:`CompiledRobot` (default); False
+            runs every robot through the per-stage :class:`ReferenceRobot`.
+    """
+
+    def __init__(self, mission: Mission, compiled: bool = True) -> None:
         self.mission = mission
         self.dt = mission.dt
-        self.loops = {name: RobotLoop(s, mission.dt) for name, s in mission.robots.items()}
         self.coop = mission.cooperation
-        self.rho_model = None
-        if self.coop is not None:
-            _, P0, L0 = self.coop.schedule[0]
-            self.rho_model = PositionReferenceModel(self.coop.model,
-                                                    np.concatenate((P0, L0 * self.coop.direction)))
         self.n_steps = int(round(mission.duration / mission.dt))
         self.n_log = self.n_steps // mission.log_every + 1
         self.log = Log()
         self._allocate_log()
+        lg = self.log.data
+        coop_out = None
+        pair = {}
+        if self.coop is not None:
+            _, P0, L0 = self.coop.schedule[0]
+            self.rho_model = PositionReferenceModel(self.coop.model,
+                                                    np.concatenate((P0, L0 * self.coop.direction)))
+            coop_out = (np.zeros((2, 3)), np.zeros((2, 3)))
+            lay = self.coop.layer
+            pair = {lay.robot_a: 0, lay.robot_b: 1}
+        self.loops: dict[str, ReferenceRobot | CompiledRobot] = {}
+        for name, s in mission.robots.items():
+            c = (coop_out[0][pair[name]], coop_out[1][pair[name]]) if name in pair else None
+            use_compiled = compiled and compiled_tasks(s, _probe_refs(s)) is not None
+            self.loops[name] = (CompiledRobot(s, lg, mission.current, c) if use_compiled
+                                else ReferenceRobot(s, c))
+        if self.coop is not None:
+            lay, rm = self.coop.layer, self.rho_model
+            sched = self.coop.schedule
+            self.coop_sched = Schedule([e[0] for e in sched],
+                                       [np.concatenate((e[1], e[2] * self.coop.direction)) for e in sched],
+                                       np.zeros(6))
+            # views: the schedule writes the set-points the compiled layer reads
+            self.P_set, self.L_set = self.coop_sched.out[:3], self.coop_sched.out[3:]
+            self.cs = step.make_coop_state({
+                "active": np.ones(1, dtype=np.int64),
+                "p_a": self.loops[lay.robot_a].ee_pos, "p_b": self.loops[lay.robot_b].ee_pos,
+                "x": rm.x, "xd": rm.xd, "xdd": rm.xdd,
+                "K": np.concatenate((lay.gain_P, lay.gain_L)).astype(float),
+                "params": np.array([self.coop.model.natural_frequency, self.coop.model.damping]),
+                "P_set": self.P_set, "L_set": self.L_set, "out_pos": coop_out[0], "out_vel": coop_out[1],
+                "lg_P": lg["P"], "lg_L": lg["L"], "lg_P_d": lg["P_d"], "lg_L_d": lg["L_d"],
+                "lg_P_set": lg["P_set"], "lg_L_set": lg["L_set"]})
+        else:
+            z3, z6, zl = np.zeros(3), np.zeros(6), np.zeros((1, 3))
+            self.cs = step.make_coop_state({
+                "active": np.zeros(1, dtype=np.int64), "p_a": z3, "p_b": z3, "x": z6, "xd": z6, "xdd": z6,
+                "K": z6, "params": np.zeros(2), "P_set": z3, "L_set": z3, "out_pos": np.zeros((2, 3)),
+                "out_vel": np.zeros((2, 3)), "lg_P": zl, "lg_L": zl, "lg_P_d": zl, "lg_L_d": zl,
+                "lg_P_set": zl, "lg_L_set": zl})
 
     def _allocate_log(self) -> None:
         n, lg = self.n_log, self.log
@@ -120,119 +385,78 @@ class Simulation:
         if self.coop is not None:
             for k in ("P", "L", "P_d", "L_d", "P_set", "L_set"):
                 lg.allocate(k, (3,), n)
-        for name, r in self.loops.items():
-            rb = r.robot
+        for name, s in self.mission.robots.items():
+            rb = s.robot
             for key, shape in (("q", (rb.nq,)), ("v", (rb.nv,)), ("ee_pos", (3,)), ("ee_pos_d", (3,)),
                                ("ee_quat", (4,)), ("ee_quat_d", (4,)), ("rpy", (3,)), ("tau", (rb.nv,)),
                                ("u", (rb.n_actuators,)), ("u_cmd", (rb.n_actuators,)),
                                ("sigma", (rb.nv,)), ("k1", (rb.nv,)), ("zeta_d", (rb.nv,))):
                 lg.allocate(f"{name}.{key}", shape, n)
 
-    def setpoints(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        _, P, Ln = _lookup(self.coop.schedule, t)
-        return P, Ln * self.coop.direction
-
-    def _control(self, t: float) -> None:
-        """References, task priority, AGSTA and allocation for every robot at time t."""
-        coop_refs = {}
-        if self.coop is not None:
-            lay = self.coop.layer
-            coop_refs = lay.references(self.loops[lay.robot_a].kin.ee_pos, self.loops[lay.robot_b].kin.ee_pos,
-                                       self.rho_model.x, self.rho_model.xd)
-        for name, r in self.loops.items():
-            s = r.setup
-            if s.ee_task is not None:
-                ref: TaskReference = r.refs[s.ee_task]
-                if name in coop_refs:
-                    ref.position, ref.velocity = coop_refs[name]
-                    ref.position_feedback_included = True
-                ref.quaternion = r.o_model.q
-                ref.omega = r.o_model.omega
-            r.zeta_d = s.solver.solve(r.kin, r.refs)
-            r.sigma = r.agsta.sliding_surface(r.q, r.v, r.q_d, r.zeta_d)
-            tau_c = r.agsta.control(r.sigma, self.dt)
-            B = r.robot.thrust_matrix_from_data()
-            r.u_cmd, r.u, r.tau = allocate(B, tau_c, r.robot.actuator_limits)
-
     def _record(self, t: float) -> None:
+        """Complete log row ``log.n`` (the compiled parts wrote theirs) and advance it."""
         lg, i = self.log.data, self.log.n
         lg["t"][i] = t
-        if self.coop is not None:
-            lay = self.coop.layer
-            P, L = operation_point(self.loops[lay.robot_a].kin.ee_pos, self.loops[lay.robot_b].kin.ee_pos)
-            lg["P"][i], lg["L"][i] = P, L
-            lg["P_d"][i], lg["L_d"][i] = self.rho_model.x[:3], self.rho_model.x[3:]
-            lg["P_set"][i], lg["L_set"][i] = self.setpoints(t)
-        for name, r in self.loops.items():
-            k = r.kin
-            lg[f"{name}.q"][i] = r.q
-            lg[f"{name}.v"][i] = r.v
-            lg[f"{name}.ee_pos"][i] = k.ee_pos
-            if r.setup.ee_task is not None:
-                lg[f"{name}.ee_pos_d"][i] = r.refs[r.setup.ee_task].position
-            q_e = k.ee_quat if k.ee_quat[0] >= 0 else -k.ee_quat
-            q_ed = r.o_model.q if r.o_model.q @ q_e >= 0 else -r.o_model.q
-            lg[f"{name}.ee_quat"][i] = q_e
-            lg[f"{name}.ee_quat_d"][i] = q_ed
-            lg[f"{name}.rpy"][i] = k.rpy
-            lg[f"{name}.tau"][i] = r.tau
-            lg[f"{name}.u"][i] = r.u
-            lg[f"{name}.u_cmd"][i] = r.u_cmd
-            lg[f"{name}.sigma"][i] = r.sigma
-            lg[f"{name}.k1"][i] = r.agsta.k1
-            lg[f"{name}.zeta_d"][i] = r.zeta_d
+        for r in self._reference:
+            r.record(lg, i)
         self.log.n += 1
-
-    def _check(self, t: float, r: RobotLoop) -> None:
-        # one reduction each: a NaN anywhere makes the sum NaN, an Inf makes it non-finite
-        if not math.isfinite(float(r.q.sum()) + float(r.v.sum())):
-            raise SimulationDiverged(t, r.name, "non-finite configuration or velocity (NaN/Inf)")
-        v = r.v
-        lin = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-        if lin > MAX_LINEAR_SPEED:
-            raise SimulationDiverged(t, r.name, f"base linear speed {lin:.3g} m/s > {MAX_LINEAR_SPEED} m/s")
-        ang = float(np.abs(v[3:]).max())
-        if ang > MAX_ANGULAR_SPEED:
-            raise SimulationDiverged(t, r.name, f"angular or joint speed {ang:.3g} rad/s > "
-                                     f"{MAX_ANGULAR_SPEED} rad/s")
 
     def run(self, progress: Callable[[float, float], None] | None = None,
             on_sample: Callable[[float, Simulation], None] | None = None) -> SimulationResult:
         """Run to the end, or until divergence or Ctrl-C; the log up to then is kept."""
         m = self.mission
-        dt, log_every = self.dt, m.log_every
-        vc = m.current
-        ac = np.zeros(3)
+        dt, log_every, n_steps = self.dt, m.log_every, self.n_steps
+        vc, ac = np.asarray(m.current, dtype=float), np.zeros(3)
+        euler = m.integrator == "euler"
+        loops = list(self.loops.values())
+        compiled = [r for r in loops if r.compiled]
+        self._reference = [r for r in loops if not r.compiled]
+        pin_pass = [(r.robot.model, r.robot.data, r.q, r.v) for r in compiled]
+        ms = step.make_mission_state(self.cs, [r.st for r in compiled]) if compiled else None
+        coop_sched = [self.coop_sched] if self.coop is not None else []
+        schedules = [r.o_sched for r in loops] + coop_sched
+        crba, nle, world, mission_step, cs = pin.crba, pin.nonLinearEffects, pin.Convention.WORLD, \
+            step.mission_step, self.cs
+        mode = step.EULER_STEP if euler else step.CONTROL_AND_ACCELERATION
         status, message = "completed", ""
         start = time.perf_counter()
         t = 0.0
         try:
-            for k in range(self.n_steps + 1):
+            for k in range(n_steps + 1):
                 t = k * dt
-                for r in self.loops.values():
-                    r.kin.update(r.q, r.v)
-                self._control(t)
-                if k % log_every == 0:
+                last = k == n_steps
+                row = self.log.n if k % log_every == 0 else -1
+                for sc in schedules:
+                    if t + 1e-12 >= sc.next_t:
+                        sc.update(t)
+                for r in self._reference:
+                    r.begin()
+                for model, data, q, v in pin_pass:
+                    # M_RB, and the WORLD joint Jacobians data.J on the way; nle = C_RB zeta + g
+                    crba(model, data, q, world)
+                    nle(model, data, q, v)
+                if compiled:
+                    code = mission_step(ms, dt, row, step.CONTROL_ONLY if last else mode)
+                    failed = None if code < 0 else compiled[code // 16].diverged(code % 16, t + dt)
+                else:
+                    failed = None
+                    if self.coop is not None:
+                        step.cooperation_step(cs, dt, row)
+                for r in self._reference:
+                    r.control(dt)
+                if row >= 0:
                     self._record(t)
                     if on_sample is not None:
                         on_sample(t, self)
-                if k == self.n_steps:
+                if failed is not None:
+                    raise failed
+                if last:
                     break
-                for r in self.loops.values():
-                    rb = r.robot
-                    M, h = rb.dynamics_from_data(r.q, vc, ac)
-                    a0 = kernels.solve(M, r.tau - h)
-                    tau = r.tau
-                    r.q, r.v = integrate_step(rb.model, r.q, r.v,
-                                              lambda q, v, rb=rb, tau=tau: rb.acceleration(q, v, tau, vc, ac),
-                                              dt, m.integrator, a0=a0)
-                    r.q_d = pin.integrate(rb.model, r.q_d, r.zeta_d * dt)
-                    self._check(t + dt, r)
-                if self.coop is not None:
-                    P_set, L_set = self.setpoints(t)
-                    self.rho_model.step(np.concatenate((P_set, L_set)), dt)
-                for r in self.loops.values():
-                    r.o_model.step(r.orientation_setpoint(t), dt)
+                if not euler:
+                    for r in compiled:
+                        r.advance_rk4(t, dt, vc, ac)
+                for r in self._reference:
+                    r.advance(t, dt, vc, ac, m.integrator)
                 if progress is not None and k % 1000 == 0:
                     progress(t, time.perf_counter() - start)
         except SimulationDiverged as exc:
@@ -243,6 +467,13 @@ class Simulation:
         if progress is not None:
             progress(t, wall)
         return SimulationResult(self.log.trimmed(), status, message, wall, t)
+
+
+def _probe_refs(setup: RobotSetup) -> dict[str, TaskReference]:
+    """Default references at the initial state (only to ask each task for its compiled form)."""
+    kin = Kinematics(setup.robot)
+    kin.update(setup.q0, setup.v0)
+    return {t.name: t.default_reference(kin) for t in setup.solver.tasks}
 
 
 def ee_attitude_error_deg(quat: np.ndarray, quat_d: np.ndarray) -> np.ndarray:

@@ -50,6 +50,21 @@ class TaskReference:
     extra: dict = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
+class CompiledTask:
+    """A task as rows of the compiled step's tables (:mod:`uvms.step`).
+
+    kind: one of uvms.step.TASK_*; per row: gain, index (base axis or joint, else 0), value and
+    rate of the reference (unused by the end-effector task, whose references are vectors).
+    """
+
+    kind: int
+    gain: np.ndarray
+    index: np.ndarray
+    value: np.ndarray
+    rate: np.ndarray
+
+
 class Task:
     """Base class. Subclasses set ``dim`` and implement :meth:`jacobian` and :meth:`command`."""
 
@@ -86,6 +101,11 @@ class Task:
         """
         J[:] = self.jacobian(k, ref)
         c[:] = self.command(k, ref)
+
+    def compiled_form(self, ref: TaskReference) -> CompiledTask | None:
+        """This task in the compiled step's tables, or None (then the robot runs the per-stage
+        reference loop, which only needs :meth:`fill`: new task types work without this)."""
+        return None
 
     def default_reference(self, k: Kinematics) -> TaskReference:
         """Reference used when no other layer provides one (hold the current value)."""

@@ -10,7 +10,8 @@ from ..config import Section
 from ..conventions import T_nb
 from ..kinematics import Kinematics
 from ..robot import Robot
-from .base import Task, TaskReference, read_gain, register_task
+from ..step import TASK_BASE_ATTITUDE
+from .base import CompiledTask, Task, TaskReference, read_gain, register_task
 
 AXES = ("roll", "pitch", "yaw")
 
@@ -58,6 +59,10 @@ class BaseAttitude(Task):
 
     def command(self, k: Kinematics, ref: TaskReference) -> np.ndarray:
         return ref.rates + self.gain * self.error(k, ref)
+
+    def compiled_form(self, ref: TaskReference) -> CompiledTask:
+        return CompiledTask(TASK_BASE_ATTITUDE, self.gain, np.array(self.axes, dtype=np.int64),
+                            np.asarray(ref.values, float), np.asarray(ref.rates, float))
 
     def default_reference(self, k: Kinematics) -> TaskReference:
         return TaskReference(values=self.target.copy(), rates=np.zeros(self.dim))

@@ -9,7 +9,8 @@ from ..config import Section
 from ..conventions import T_eps, quat_error_world
 from ..kinematics import Kinematics
 from ..robot import Robot
-from .base import Task, TaskReference, read_gain, register_task
+from ..step import TASK_END_EFFECTOR
+from .base import CompiledTask, Task, TaskReference, read_gain, register_task
 
 _ZERO3 = np.zeros(3)
 
@@ -62,6 +63,10 @@ class EndEffectorConfiguration(Task):
         w = ref.omega if ref.omega is not None else _ZERO3
         kernels.ee_task(k.ee_pos, self._quat(k, ref), k.J_ee_world, k.ee_R, ref.position, v,
                         ref.position_feedback_included, ref.quaternion, w, self.gain, J, c)
+
+    def compiled_form(self, ref: TaskReference) -> CompiledTask:
+        z = np.zeros(6)
+        return CompiledTask(TASK_END_EFFECTOR, self.gain, np.zeros(6, dtype=np.int64), z, z)
 
     def default_reference(self, k: Kinematics) -> TaskReference:
         return TaskReference(position=k.ee_pos.copy(), velocity=np.zeros(3),

@@ -7,7 +7,8 @@ import numpy as np
 from ..config import Section
 from ..kinematics import Kinematics
 from ..robot import Robot
-from .base import Task, TaskReference, read_gain, register_task
+from ..step import TASK_JOINT_POSTURE
+from .base import CompiledTask, Task, TaskReference, read_gain, register_task
 
 
 @register_task("joint_posture")
@@ -32,6 +33,10 @@ class JointPosture(Task):
 
     def command(self, k: Kinematics, ref: TaskReference) -> np.ndarray:
         return ref.rates + self.gain * self.error(k, ref)
+
+    def compiled_form(self, ref: TaskReference) -> CompiledTask:
+        return CompiledTask(TASK_JOINT_POSTURE, self.gain, np.arange(self.dim, dtype=np.int64),
+                            np.asarray(ref.values, float), np.asarray(ref.rates, float))
 
     def default_reference(self, k: Kinematics) -> TaskReference:
         return TaskReference(values=self.target.copy(), rates=np.zeros(self.dim))

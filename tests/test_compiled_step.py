@@ -1,0 +1,245 @@
+"""The compiled closed-loop step (uvms.step) against the per-stage reference loop and Pinocchio.
+
+The compiled path does the reference loop's algebra in another order (Cholesky solves where the
+reference uses SVDs, its own free-flyer exponential instead of pin.integrate), so the two agree to
+round-off amplified by the closed loop. Measured on the 2-s paper mission: Eelume 3e-14 m,
+Phoenix 1.5e-8 m (its base loop gain k1 beta = 4e4 N s/m amplifies round-off; the same figure was
+measured between the numpy and the first compiled kernels, see tests/test_regression.py).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import random_configuration, random_velocity
+
+from uvms import kernels
+from uvms.conventions import matrix_to_quat, matrix_to_rpy
+from uvms.mission import load_mission
+from uvms.simulation import CompiledRobot, ReferenceRobot, Simulation
+from uvms.solver import DampingRule
+from uvms.tasks import register_task
+from uvms.tasks.base import TASK_TYPES
+from uvms.tasks.joint_posture import JointPosture
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = ROOT / "config/missions/paper.yaml"
+# per robot: (configuration [m, rad], velocity, actuator [N, Nm]) tolerances, from the measured
+# amplification above with a margin of about 30
+TOL = {"phoenix": (5e-7, 5e-5, 1.0), "eelume": (1e-11, 1e-10, 1e-7)}
+
+
+def _mission(duration: float, **changes):
+    m = load_mission(PAPER)
+    m.duration = duration
+    for k, v in changes.items():
+        setattr(m, k, v)
+    return m
+
+
+def _compare(a: dict, b: dict, robots=("phoenix", "eelume")) -> None:
+    for name in robots:
+        tq, tv, tu = TOL[name]
+        np.testing.assert_allclose(a[f"{name}.q"], b[f"{name}.q"], rtol=0, atol=tq, err_msg=name)
+        np.testing.assert_allclose(a[f"{name}.v"], b[f"{name}.v"], rtol=0, atol=tv, err_msg=name)
+        np.testing.assert_allclose(a[f"{name}.u"], b[f"{name}.u"], rtol=0, atol=tu, err_msg=name)
+        np.testing.assert_allclose(a[f"{name}.k1"], b[f"{name}.k1"], rtol=1e-9, err_msg=name)
+        for key in ("ee_pos_d", "ee_quat_d"):
+            np.testing.assert_allclose(a[f"{name}.{key}"], b[f"{name}.{key}"], rtol=0, atol=1e-9)
+
+
+@pytest.fixture(scope="module")
+def both_loops():
+    fast = Simulation(_mission(2.0))
+    ref = Simulation(_mission(2.0), compiled=False)
+    assert all(isinstance(r, CompiledRobot) for r in fast.loops.values())
+    assert all(isinstance(r, ReferenceRobot) for r in ref.loops.values())
+    return fast.run(), ref.run()
+
+
+def test_compiled_loop_equals_the_reference_loop(both_loops):
+    fast, ref = both_loops
+    assert fast.status == ref.status == "completed"
+    assert set(fast.log) == set(ref.log)
+    for key in fast.log:
+        assert fast.log[key].shape == ref.log[key].shape, key
+        assert np.isnan(fast.log[key]).sum() == np.isnan(ref.log[key]).sum(), key
+    _compare(fast.log, ref.log)
+    for key in ("P", "L"):
+        np.testing.assert_allclose(fast.log[key], ref.log[key], rtol=0, atol=5e-7)
+    for key in ("t", "P_d", "L_d", "P_set", "L_set"):
+        np.testing.assert_allclose(fast.log[key], ref.log[key], rtol=0, atol=1e-12)
+
+
+def test_the_loop_really_moves_the_robots(both_loops):
+    """Guard against a comparison of two idle runs: the mission moves both end effectors."""
+    fast, _ = both_loops
+    for name in ("phoenix", "eelume"):
+        travel = np.linalg.norm(fast.log[f"{name}.ee_pos"][-1] - fast.log[f"{name}.ee_pos"][0])
+        assert travel > 0.05, name
+
+
+def test_rk4_compiled_equals_reference():
+    fast = Simulation(_mission(0.3, integrator="rk4")).run()
+    ref = Simulation(_mission(0.3, integrator="rk4"), compiled=False).run()
+    assert fast.status == ref.status == "completed"
+    _compare(fast.log, ref.log)
+    euler = Simulation(_mission(0.3)).run()
+    # and rk4 is not Euler in disguise: the integrators differ at the size of the Euler error
+    assert np.abs(euler.log["eelume.v"] - fast.log["eelume.v"]).max() > 1e-9
+
+
+def test_a_task_without_compiled_form_runs_on_the_reference_loop(tmp_path):
+    """New task types need no compiled code: that robot runs the per-stage loop, the others stay
+    compiled, and the mixed mission gives the same results."""
+
+    class PlainJointPosture(JointPosture):
+        def compiled_form(self, ref):
+            return None
+
+    register_task("plain_joint_posture_test")(PlainJointPosture)
+    try:
+        text = PAPER.read_text().replace("- - {type: base_attitude, axes: [pitch], gain: 0.3}",
+                                         "- - {type: base_attitude, axes: [pitch], gain: 0.3}\n"
+                                         "      - - {type: JP, gain: 0.05}")
+        assert text != PAPER.read_text()
+        (tmp_path / "a.yaml").write_text(text.replace("JP", "joint_posture").replace("../../", f"{ROOT}/"))
+        (tmp_path / "b.yaml").write_text(text.replace("JP", "plain_joint_posture_test")
+                                         .replace("../../", f"{ROOT}/"))
+        ma, mb = load_mission(tmp_path / "a.yaml"), load_mission(tmp_path / "b.yaml")
+        ma.duration = mb.duration = 1.0
+        sa, sb = Simulation(ma), Simulation(mb)
+        assert isinstance(sa.loops["eelume"], CompiledRobot)
+        assert isinstance(sb.loops["eelume"], ReferenceRobot)
+        assert isinstance(sb.loops["phoenix"], CompiledRobot)
+        ra, rb = sa.run(), sb.run()
+        assert ra.status == rb.status == "completed"
+        _compare(ra.log, rb.log)
+    finally:
+        TASK_TYPES.pop("plain_joint_posture_test")
+
+
+def test_single_robot_mission_without_cooperation():
+    def single(compiled):
+        m = _mission(1.0)
+        m.robots.pop("phoenix")
+        m.cooperation = None
+        return Simulation(m, compiled=compiled).run()
+
+    fast, ref = single(True), single(False)
+    assert "P" not in fast.log and fast.status == "completed"
+    _compare(fast.log, ref.log, robots=("eelume",))
+
+
+def test_pinocchio_pass_gives_what_computeAllTerms_gives(robot, rng):
+    """The compiled loop's crba (WORLD) + nonLinearEffects: same M, nle and joint Jacobians."""
+    m = robot.model
+    d1, d2 = m.createData(), m.createData()
+    for _ in range(5):
+        q, v = random_configuration(robot, rng), random_velocity(robot, rng)
+        pin.computeAllTerms(m, d1, q, v)
+        pin.crba(m, d2, q, pin.Convention.WORLD)
+        pin.nonLinearEffects(m, d2, q, v)
+        scale = np.abs(d1.M).max()
+        np.testing.assert_allclose(d2.M, d1.M, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(d2.M, d2.M.T, rtol=0, atol=0)
+        np.testing.assert_allclose(d2.nle, d1.nle, rtol=0, atol=1e-12 * max(1.0, np.abs(d1.nle).max()))
+        np.testing.assert_allclose(d2.J, d1.J, rtol=0, atol=1e-14)
+
+
+def test_free_flyer_integration_matches_pinocchio(robot, rng):
+    m = robot.model
+    out = np.empty(m.nq)
+    for scale in (1e-9, 1e-4, 1e-2, 0.3, 2.0):
+        for _ in range(20):
+            q = random_configuration(robot, rng)
+            dq = rng.normal(scale=scale, size=m.nv)
+            kernels.integrate_configuration(q, dq, out)
+            np.testing.assert_allclose(out, pin.integrate(m, q, dq), rtol=0, atol=1e-14 * max(1.0, 10 * scale))
+            assert abs(np.linalg.norm(out[3:7]) - 1.0) < 1e-15
+
+
+def test_rotation_conversions_match_conventions(rng):
+    out = np.empty(4)
+    rpy = np.empty(3)
+    rotations = [pin.exp3(rng.normal(size=3) * 2.0) for _ in range(500)]
+    rotations += [pin.exp3(np.pi * u / np.linalg.norm(u)) for u in rng.normal(size=(20, 3))]  # trace -1
+    for R in rotations:
+        kernels.rotation_to_quat(R, out)
+        np.testing.assert_allclose(out, matrix_to_quat(R), rtol=0, atol=1e-15 * 4)
+        kernels.rotation_to_rpy(R, rpy)
+        np.testing.assert_allclose(pin.rpy.rpyToMatrix(rpy), R, rtol=0, atol=1e-14)
+        if abs(rpy[1]) < 1.5:  # away from the pitch singularity the angles themselves agree
+            np.testing.assert_allclose(rpy, matrix_to_rpy(R), rtol=0, atol=1e-13)
+
+
+def _numpy_task_priority(J, c, bounds, w, rule):
+    from uvms.solver import weighted_pinv
+
+    zeta, N, last = np.zeros(J.shape[1]), None, len(bounds) - 2
+    for i in range(len(bounds) - 1):
+        a, b = bounds[i], bounds[i + 1]
+        J_pinv, N_own = weighted_pinv(J[a:b], w, rule, projector=(i == 0 and i < last))
+        s = J_pinv @ c[a:b]
+        zeta += s if N is None else N @ s
+        if i < last:
+            N = N_own if i == 0 else weighted_pinv(J[:b], w, rule)[1]
+    return zeta
+
+
+@pytest.mark.parametrize("case", ["regular", "near_singular", "rank_deficient_augmented", "four_levels"])
+def test_task_priority_fast_path_and_fallback_match_the_svd_reference(rng, case):
+    """The Cholesky path (well-conditioned levels) and the SVD fallback (damping active, or an
+    augmented Jacobian of lower rank, as Phoenix's 8 x 9 stack of rank 7) both equal the numpy
+    SVD algebra of uvms.solver."""
+    rule = DampingRule()
+    nv = 9
+    for _ in range(20):
+        w = 1.0 + rng.random(nv)
+        J = rng.normal(size=(10, nv))
+        bounds = np.array([0, 6, 8, 10])
+        if case == "near_singular":
+            J[5] = J[4] + 1e-4 * rng.normal(size=nv)  # s_min < epsilon: damping on level 1
+        elif case == "rank_deficient_augmented":
+            J[6] = J[0] + J[3]  # level 2 lies in level 1's row space: augmented rank 7 of 8
+        elif case == "four_levels":
+            bounds = np.array([0, 3, 5, 6, 9])
+        c = rng.normal(size=J.shape[0])
+        got = kernels.task_priority(J, c, bounds, w, rule.epsilon, rule.lambda_max, rule.rank_tol)
+        want = _numpy_task_priority(J, c, bounds, w, rule)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-10 * max(1.0, np.abs(want).max()))
+
+
+@pytest.mark.parametrize("damped", [False, True])
+def test_allocation_fast_path_and_fallback_match_the_svd_reference(rng, damped):
+    from uvms.allocation import allocate_reference
+
+    for _ in range(20):
+        B = rng.normal(size=(10, 12))
+        if damped:
+            B[9] = B[8] * (1 + 1e-6)  # two rows almost equal: s_min < epsilon
+        lim = 1.0 + 10.0 * rng.random(12)
+        tau = rng.normal(scale=5.0, size=10)
+        for got, want in zip(kernels.allocate(B, tau, lim, 0.1, 0.1), allocate_reference(B, tau, lim),
+                             strict=True):
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * max(1.0, np.abs(want).max()))
+
+
+def test_spd_solve(robot, rng):
+    M = robot.mass_matrix(random_configuration(robot, rng))
+    b = rng.normal(size=robot.nv)
+    np.testing.assert_allclose(M @ kernels.solve_spd(M, b), b, rtol=0, atol=1e-9 * np.abs(b).max())
+    A = rng.normal(size=(5, 5))  # not symmetric positive definite: LU instead
+    np.testing.assert_allclose(A @ kernels.solve_spd(A, b[:5]), b[:5], atol=1e-10)
+
+
+def test_divergence_in_the_compiled_loop_names_time_robot_and_quantity():
+    m = _mission(2.0)
+    m.robots["eelume"].v0[3] = 150.0  # a roll rate beyond MAX_ANGULAR_SPEED after the first step
+    res = Simulation(m).run()
+    assert res.status == "diverged"
+    assert "eelume" in res.message and "rad/s" in res.message and "t = 0.001" in res.message
+    assert res.log["t"].size == 1  # the instant before the divergence was logged
