@@ -7,12 +7,12 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 import pinocchio as pin
 import yaml
 from bench import ROOT, timeit_us
+from numba import njit
 
-from uvms.allocation import allocate
+from uvms import kernels, step
 from uvms.mission import load_mission
 from uvms.simulation import Simulation
 
@@ -28,9 +28,20 @@ def _warm_simulation(mission_path: Path = PAPER, seconds: float = 2.0) -> Simula
     return sim
 
 
+def _pinocchio_pass(model, data, q, v):
+    """The Pinocchio calls of one compiled robot-step (uvms.simulation)."""
+    pin.crba(model, data, q, pin.Convention.WORLD)
+    pin.nonLinearEffects(model, data, q, v)
+
+
 def bench_floor() -> dict:
-    """Pinocchio calls a step cannot avoid, per robot: computeAllTerms (M, nle, joint Jacobians,
-    body velocities and Jdot zeta) plus the end-effector frame Jacobian and pin.integrate."""
+    """Pinocchio calls a step cannot avoid, per robot.
+
+    floor: crba in the WORLD convention (M_RB, with the joint Jacobians data.J on the way) and
+    nonLinearEffects (C_RB zeta + g): what the compiled step calls, everything else being ours.
+    For comparison: computeAllTerms alone, and the floor as first defined (computeAllTerms plus
+    the end-effector frame Jacobian and pin.integrate).
+    """
     sim = _warm_simulation()
     rows = {}
     for name, r in sim.loops.items():
@@ -38,83 +49,127 @@ def bench_floor() -> dict:
         q, v = r.q.copy(), r.v.copy()
         fid = r.robot.ee_frame
 
-        def floor():
+        def first_floor():
             pin.computeAllTerms(m, d, q, v)
             pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED)
             pin.integrate(m, q, v * 1e-3)
 
-        rows[name] = {"computeAllTerms_us": timeit_us(lambda: pin.computeAllTerms(m, d, q, v)),
-                      "floor_us": timeit_us(floor)}
-    print(f"{'robot':<10}{'computeAllTerms [us]':>22}{'floor [us]':>12}")
+        rows[name] = {"floor_us": timeit_us(lambda: _pinocchio_pass(m, d, q, v)),
+                      "computeAllTerms_us": timeit_us(lambda: pin.computeAllTerms(m, d, q, v)),
+                      "first_floor_us": timeit_us(first_floor)}
+    print(f"{'robot':<10}{'floor: crba+nle [us]':>22}{'computeAllTerms':>17}{'cAT+frameJ+integrate':>22}")
     for name, row in rows.items():
-        print(f"{name:<10}{row['computeAllTerms_us']:>22.2f}{row['floor_us']:>12.2f}")
+        print(f"{name:<10}{row['floor_us']:>22.2f}{row['computeAllTerms_us']:>17.2f}{row['first_floor_us']:>22.2f}")
     return rows
+
+
+@njit
+def _repeat(st, n, which, dt):  # the stages of uvms.step.robot_step, n times, without call overhead
+    for _ in range(n):
+        if which == 0:
+            step.jacobians(st)
+        elif which == 1:
+            step.tasks(st)
+        elif which == 2:
+            step.dynamic_control(st, dt)
+        elif which == 3:
+            step.allocation(st)
+        elif which == 4:
+            step.acceleration(st)
+        elif which == 5:
+            kernels.integrate_configuration(st.q, st.v * 0.0, st.q)  # q unchanged: repeatable
+            step.finish_step(st, dt)
+        elif which == 6:
+            step.log_row(st, 0)
+
+
+@njit
+def _noop(st):
+    return 0
+
+
+STAGES = ("kinematics (Jacobians)", "tasks and task priority", "sliding surface and AGSTA", "B and allocation",
+          "hydrodynamics and dynamics", "integration and placements", "logging")
 
 
 def bench_step() -> dict:
-    """One closed-loop step per robot, stage by stage (the same calls the loop makes)."""
+    """One closed-loop step per robot, stage by stage.
+
+    The Pinocchio pass and the call overhead are timed from Python; every compiled stage of
+    uvms.step.robot_step is timed inside a compiled loop (no call overhead), on copies of a warm
+    state. ``measured_us`` times the real thing: the Pinocchio pass plus one robot_step call.
+    """
     sim = _warm_simulation()
     floor = bench_floor()
-    coop = sim.coop
+    n_rob = len(sim.loops)
+    ms = step.make_mission_state(sim.cs, [r.st for r in sim.loops.values()])
+    t_coop = timeit_us(lambda: step.cooperation_step(sim.cs, 0.0, -1), n=20000) - timeit_us(
+        lambda: _noop(sim.cs), n=20000)
+    t_call = timeit_us(lambda: _noop(ms), n=20000) / n_rob
     rows = {}
-    t_coop = timeit_us(lambda: coop.layer.references(sim.loops[coop.layer.robot_a].kin.ee_pos,
-                                                     sim.loops[coop.layer.robot_b].kin.ee_pos,
-                                                     sim.rho_model.x, sim.rho_model.xd), n=5000)
-    t_refmodel = timeit_us(lambda: copy.copy(sim.rho_model).step(np.zeros(6), 1e-3), n=5000)
     for name, r in sim.loops.items():
-        rb, s = r.robot, r.setup
-        q, v = r.q.copy(), r.v.copy()
-        vc = ac = np.zeros(3)
-        stages = {
-            "kinematics": lambda r=r, q=q, v=v: r.kin.update(q, v),
-            "cooperative_layer": None,
-            "reference_models": None,
-            "task_priority": lambda r=r, s=s: s.solver.solve(r.kin, r.refs),
-            "agsta": lambda r=r: r.agsta.control(r.agsta.sliding_surface(r.q, r.v, r.q_d, r.zeta_d), 0.0),
-            "allocation": lambda r=r, rb=rb: allocate(rb.thrust_matrix_from_data(), r.tau, rb.actuator_limits),
-            "hydrodynamics_and_dynamics": lambda rb=rb, q=q: rb.dynamics_from_data(q, vc, ac),
-            "integration": lambda rb=rb, q=q, v=v: (pin.integrate(rb.model, q, v * 1e-3),
-                                                     pin.integrate(rb.model, q, v * 1e-3)),
-            "logging": lambda: sim._record(0.0) if sim.log.n < sim.n_log else None,
-        }
-        r.kin.update(q, v)
-        out = {}
-        for k, fn in stages.items():
-            if k == "cooperative_layer":
-                out[k] = t_coop / len(sim.loops)
-            elif k == "reference_models":
-                out[k] = t_refmodel / len(sim.loops) + timeit_us(
-                    lambda r=r: copy.copy(r.o_model).step(r.o_sched[0][1], 1e-3), n=2000)
-            elif k == "logging":
-                sim.log.n = 0
-                out[k] = timeit_us(fn, n=min(200, sim.n_log - 1), repeat=5) / len(sim.loops) / 10
-            else:
-                out[k] = timeit_us(fn, n=1000)
+        work = Simulation(_paper_short(0.0))  # a fresh state object to spoil, copied from the warm one
+        w = work.loops[name]
+        for key, arr in r.arrays.items():
+            if key not in ("M_rb", "nle", "Jw") and not key.startswith("lg_"):
+                w.arrays[key][...] = arr
+        m, d = w.robot.model, w.robot.data
+        q, v = w.q, w.v
+        _pinocchio_pass(m, d, q, v)
+        out = {"pinocchio_pass": timeit_us(lambda: _pinocchio_pass(m, d, q, v), n=5000),
+               "cooperative_layer": t_coop / n_rob, "call_overhead": t_call}
+        for i, stage in enumerate(STAGES):
+            _repeat(w.st, 10, i, 1e-3)
+            n = 20000
+            t0 = time.perf_counter()
+            _repeat(w.st, n, i, 1e-3)
+            out[stage] = (time.perf_counter() - t0) / n * 1e6 / (10.0 if stage == "logging" else 1.0)
         out["total_us"] = sum(out.values())
+        q0, v0 = q.copy(), v.copy()
+
+        def real(w=w, m=m, d=d):
+            q[:], v[:] = q0, v0
+            _pinocchio_pass(m, d, q, v)
+            step.robot_step(w.st, 1e-3, -1, step.EULER_STEP)
+
+        out["measured_us"] = timeit_us(real, n=5000)
         out["floor_us"] = floor[name]["floor_us"]
         out["ratio_step_to_floor"] = out["total_us"] / out["floor_us"]
+        out["ratio_to_first_floor"] = out["total_us"] / floor[name]["first_floor_us"]
         rows[name] = out
     keys = list(next(iter(rows.values())))
-    print(f"{'stage [us]':<28}" + "".join(f"{n:>12}" for n in rows))
+    print(f"{'stage [us]':<30}" + "".join(f"{n:>12}" for n in rows))
     for k in keys:
-        print(f"{k:<28}" + "".join(f"{rows[n][k]:>12.2f}" for n in rows))
-    print("(logging: every 10th step, so its cost is divided by 10)")
+        print(f"{k:<30}" + "".join(f"{rows[n][k]:>12.2f}" for n in rows))
+    print("(logging: every 10th step, so its cost is divided by 10; measured_us: Pinocchio pass plus one "
+          "robot_step call, timed from Python)")
     return rows
 
 
-def bench_mission(duration: float | None = None) -> dict:
+def _paper_short(seconds: float):
     m = load_mission(PAPER)
-    if duration is not None:
-        m.duration = duration
-    sim = Simulation(m)
-    t0 = time.perf_counter()
-    res = sim.run()
-    wall = time.perf_counter() - t0
-    row = {"simulated_s": res.simulated_time, "wall_s": wall, "real_time_factor": res.simulated_time / wall,
-           "status": res.status}
-    print(f"paper mission: {row['simulated_s']:.1f} s simulated in {wall:.1f} s wall, "
-          f"real-time factor {row['real_time_factor']:.2f}x ({res.status})")
-    return row
+    m.duration = max(seconds, m.dt)
+    return m
+
+
+def bench_mission(duration: float | None = None) -> dict:
+    """The paper mission (logging on) with the compiled loop, and for comparison with every
+    robot on the per-stage reference loop (``Simulation(mission, compiled=False)``)."""
+    rows = {}
+    for label, compiled in (("compiled", True), ("reference", False)):
+        m = load_mission(PAPER)
+        if duration is not None:
+            m.duration = duration
+        Simulation(_paper_short(0.01), compiled=compiled).run()  # loads the compiled kernels
+        sim = Simulation(m, compiled=compiled)
+        t0 = time.perf_counter()
+        res = sim.run()
+        wall = time.perf_counter() - t0
+        rows[label] = {"simulated_s": res.simulated_time, "wall_s": wall,
+                       "real_time_factor": res.simulated_time / wall, "status": res.status}
+        print(f"paper mission, {label} loop: {res.simulated_time:.1f} s simulated in {wall:.2f} s wall, "
+              f"real-time factor {res.simulated_time / wall:.2f}x ({res.status})")
+    return rows
 
 
 def _eelume_variant(n_joints: int, folder: Path) -> Path:
