@@ -209,7 +209,8 @@ def test_fused_task_fill_matches_jacobian_and_command(rng):
 
 
 def test_compiled_body_kinematics_match_pinocchio(robot, rng):
-    """Body placements and Jdot zeta of the compiled recursion == Pinocchio's data.oMi, data.a."""
+    """Body placements, velocities and Jdot zeta of the compiled recursion == Pinocchio's data.oMi,
+    data.v, data.a."""
     from uvms.kinematics import Kinematics
 
     kin = Kinematics(robot)
@@ -222,6 +223,7 @@ def test_compiled_body_kinematics_match_pinocchio(robot, rng):
             np.testing.assert_allclose(robot._Rw[i], d.oMi[i + 1].rotation, atol=1e-13)
             np.testing.assert_allclose(robot._pw[i], d.oMi[i + 1].translation, atol=1e-13)
             np.testing.assert_allclose(robot._A0[i], d.a[i + 1].vector, atol=1e-12)
+            np.testing.assert_allclose(robot._Vb[i], d.v[i + 1].vector, atol=1e-13)
         p, R = robot.end_effector_pose(q)
         np.testing.assert_allclose(kin.ee_pos, p, atol=1e-13)
         np.testing.assert_allclose(kin.ee_R, R, atol=1e-13)

@@ -46,34 +46,34 @@ def _cross(a0, a1, a2, b0, b1, b2):  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False)
-def _add_congruence(Ji, MAi, cols, nc, M):  # pragma: no cover - compiled
-    """M += J_i^T M_A,i J_i over the columns ``cols[:nc]`` where J_i is non-zero.
+def _add_congruence(Ji, MAi, cols, nc, JT, T, A):  # pragma: no cover - compiled
+    """Upper triangle of A += J_i^T M_A,i J_i over the columns ``cols[:nc]`` (ascending) where
+    J_i is non-zero; M_A,i is symmetric, so the caller mirrors A once at the end.
 
-    M_A,i is symmetric, so the upper triangle is computed and mirrored. Each entry is a 6-term
-    dot product written as a balanced sum of independent products: the latency of one long
-    chain of additions per entry, not the arithmetic, is what bounds this loop.
+    Each entry is a 6-term dot product written as a balanced sum of independent products, on
+    contiguous copies (JT = J_i^T) and into a private accumulator: the latency of long addition
+    chains and of loads the compiler must repeat after every store to M, not the arithmetic, is
+    what bounds this loop.
     """
-    T = np.empty((nc, 6))  # T[kk] = M_A,i J_i[:, cols[kk]]
     for kk in range(nc):
         k = cols[kk]
-        j0, j1, j2, j3, j4, j5 = Ji[0, k], Ji[1, k], Ji[2, k], Ji[3, k], Ji[4, k], Ji[5, k]
+        for a in range(6):
+            JT[kk, a] = Ji[a, k]
+    for kk in range(nc):
+        j0, j1, j2, j3, j4, j5 = JT[kk, 0], JT[kk, 1], JT[kk, 2], JT[kk, 3], JT[kk, 4], JT[kk, 5]
         for a in range(6):
             T[kk, a] = ((MAi[a, 0] * j0 + MAi[a, 1] * j1) + (MAi[a, 2] * j2 + MAi[a, 3] * j3)
                         + (MAi[a, 4] * j4 + MAi[a, 5] * j5))
     for kk in range(nc):
         k = cols[kk]
-        j0, j1, j2, j3, j4, j5 = Ji[0, k], Ji[1, k], Ji[2, k], Ji[3, k], Ji[4, k], Ji[5, k]
+        j0, j1, j2, j3, j4, j5 = JT[kk, 0], JT[kk, 1], JT[kk, 2], JT[kk, 3], JT[kk, 4], JT[kk, 5]
         for mm in range(kk, nc):
-            t = T[mm]
-            s = (j0 * t[0] + j1 * t[1]) + (j2 * t[2] + j3 * t[3]) + (j4 * t[4] + j5 * t[5])
-            m = cols[mm]
-            M[k, m] += s
-            if m != k:
-                M[m, k] += s
+            A[k, cols[mm]] += ((j0 * T[mm, 0] + j1 * T[mm, 1]) + (j2 * T[mm, 2] + j3 * T[mm, 3])
+                               + (j4 * T[mm, 4] + j5 * T[mm, 5]))
 
 
 @njit(cache=True, fastmath=False)
-def hydro_terms(J, support, Rw, A0, zeta, vc, ac, MA, has_MA, h_body, X, DL, dq, up, cb,
+def hydro_terms(J, support, Rw, A0, V, vc, ac, MA, has_MA, h_body, X, DL, dq, up, cb,
                 s_link, s_x, s_cy, s_cz, M, h):  # pragma: no cover - compiled
     """Add sum_i J_i^T M_A,i J_i to ``M`` and the generalized hydro forces to ``h``.
 
@@ -82,10 +82,12 @@ def hydro_terms(J, support, Rw, A0, zeta, vc, ac, MA, has_MA, h_body, X, DL, dq,
     those columns.
     """
     nb, _, nv = J.shape
-    V = np.zeros((nb, 6))
-    Vr = np.zeros((nb, 6))
+    Vr = np.empty((nb, 6))
     F = np.zeros((nb, 6))
     cols = np.empty(nv, dtype=np.int64)
+    JT = np.empty((nv, 6))
+    T = np.empty((nv, 6))
+    A = np.zeros((nv, nv))  # upper triangle of sum_i J_i^T M_A,i J_i
     for i in range(nb):
         nc = 0
         for k in range(nv):
@@ -93,12 +95,7 @@ def hydro_terms(J, support, Rw, A0, zeta, vc, ac, MA, has_MA, h_body, X, DL, dq,
                 cols[nc] = k
                 nc += 1
         for a in range(6):
-            s = 0.0
-            for kk in range(nc):
-                k = cols[kk]
-                s += J[i, a, k] * zeta[k]
-            V[i, a] = s
-            Vr[i, a] = s
+            Vr[i, a] = V[i, a]
         R = Rw[i]
         # current in the body frame and its rate: [R^T vdot_c - omega x R^T v_c; 0]
         cx = R[0, 0] * vc[0] + R[1, 0] * vc[1] + R[2, 0] * vc[2]
@@ -137,7 +134,12 @@ def hydro_terms(J, support, Rw, A0, zeta, vc, ac, MA, has_MA, h_body, X, DL, dq,
             F[i, 3] += b0 + c0
             F[i, 4] += b1 + c1
             F[i, 5] += b2 + c2
-            _add_congruence(J[i], MA[i], cols, nc, M)
+            _add_congruence(J[i], MA[i], cols, nc, JT, T, A)
+    for k in range(nv):
+        M[k, k] += A[k, k]
+        for m in range(k + 1, nv):
+            M[k, m] += A[k, m]
+            M[m, k] += A[k, m]
     nl = h_body.shape[0]
     Vh = np.zeros((nl, 6))
     fh = np.zeros((nl, 6))
@@ -599,8 +601,9 @@ def ee_task(ee_pos, q_e, J_world, R_e, p_d, v_d, feedback_included, q_d, w_d, ga
 
 
 @njit(cache=True, fastmath=False)
-def body_kinematics(q, v, parent, kind, S, R0, p0, iq, iv, Rw, pw, A0):  # pragma: no cover - compiled
-    """Placements (Rw, pw) and Jdot zeta (A0, body frames) of every body, Pinocchio's recursion.
+def body_kinematics(q, v, parent, kind, S, R0, p0, iq, iv, Rw, pw, A0, V):  # pragma: no cover - compiled
+    """Placements (Rw, pw), velocities (V = J_i zeta) and Jdot zeta (A0) of every body, in the body
+    frames, by Pinocchio's recursion.
 
     Body 0 is the free-flyer base; body i > 0 hangs from ``parent[i]`` through the constant
     placement (R0[i], p0[i]) and a one-DOF joint of ``kind`` 1 (revolute) or 2 (prismatic) with
@@ -608,7 +611,6 @@ def body_kinematics(q, v, parent, kind, S, R0, p0, iq, iv, Rw, pw, A0):  # pragm
     a_i = X_i a_parent + v_i x (S_i theta_dot_i) (Featherstone; Pinocchio's data.a), a_0 = 0.
     """
     nb = parent.shape[0]
-    V = np.zeros((nb, 6))
     x, y, z, w = q[3], q[4], q[5], q[6]
     Rw[0, 0, 0], Rw[0, 0, 1], Rw[0, 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
     Rw[0, 1, 0], Rw[0, 1, 1], Rw[0, 1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)

@@ -230,9 +230,9 @@ class Robot:
         self._Rw = np.zeros((nb, 3, 3))
         self._pw = np.zeros((nb, 3))
         self._A0 = np.zeros((nb, 6))
+        self._Vb = np.zeros((nb, 6))
         self._J = np.zeros((nb, 6, self.nv))
         self._th_body_idx = (self._th_body - 1).astype(np.int64)
-        self._zeta = np.zeros(self.nv)
         self._B = np.zeros((self.nv, self.n_actuators))
         if self._base_act:
             self._B[:6, :6] = np.eye(6)
@@ -249,9 +249,8 @@ class Robot:
         pin.computeAllTerms(self.model, d, q, v)
         # the same placements and Jdot zeta as data.oMi / data.a, without one Python access per body
         kernels.body_kinematics(q, v, self._fk_parent, self._fk_kind, self._fk_S, self._fk_R0,
-                                self._fk_p0, self._fk_iq, self._fk_iv, self._Rw, self._pw, self._A0)
+                                self._fk_p0, self._fk_iq, self._fk_iv, self._Rw, self._pw, self._A0, self._Vb)
         kernels.local_jacobians(self._Rw, self._pw, d.J, self._support, self._J)
-        self._zeta[:] = v
 
     def _check_actuation(self) -> None:
         B = self.thrust_matrix(self.neutral())
@@ -352,7 +351,7 @@ class Robot:
         """
         M = self.data.M.copy()
         h = self.data.nle.copy()
-        kernels.hydro_terms(self._J, self._support, self._Rw, self._A0, self._zeta, np.asarray(vc, float),
+        kernels.hydro_terms(self._J, self._support, self._Rw, self._A0, self._Vb, np.asarray(vc, float),
                             np.asarray(ac, float), self._MA, self._has_MA_body, self._h_body,
                             self._h_X, self._h_DL, self._h_dq, self._up, self._h_cb,
                             self._strips.link, self._strips.x, self._strips.c_y, self._strips.c_z, M, h)

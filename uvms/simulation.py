@@ -226,6 +226,7 @@ class CompiledRobot:
             "fk_p0": rb._fk_p0, "fk_iq": rb._fk_iq, "fk_iv": rb._fk_iv, "support": rb._support,
             "M_rb": data.M, "nle": data.nle, "Jw": data.J,
             "Rw": np.zeros((nb, 3, 3)), "pw": np.zeros((nb, 3)), "A0": np.zeros((nb, 6)),
+            "Vb": np.zeros((nb, 6)),
             "Jl": np.zeros((nb, 6, nv)),
             "ee_body": np.array([frame.parentJoint - 1], dtype=i64),
             "ee_R0": frame.placement.rotation.copy(), "ee_p0": frame.placement.translation.copy(),

@@ -46,8 +46,8 @@ ROBOT_FIELDS = (
     "fk_parent", "fk_kind", "fk_S", "fk_R0", "fk_p0", "fk_iq", "fk_iv", "support",
     # Pinocchio's data.M, data.nle, data.J (views, refreshed by the Pinocchio pass of each step)
     "M_rb", "nle", "Jw",
-    # per-body placements, Jdot zeta and body Jacobians
-    "Rw", "pw", "A0", "Jl",
+    # per-body placements, Jdot zeta, velocities and body Jacobians
+    "Rw", "pw", "A0", "Vb", "Jl",
     # end effector: body, placement in it; pose, attitude (sign continuous), Jacobian; base rpy
     "ee_body", "ee_R0", "ee_p0", "ee_pos", "ee_R", "ee_quat", "ee_J", "rpy", "quat_init",
     # hydrodynamics (kernels.hydro_terms) and the current (NED velocity, acceleration)
@@ -156,7 +156,7 @@ def make_mission_state(coop: CoopState, robots: list[RobotState]) -> MissionStat
 def placements(st):  # pragma: no cover - compiled
     """Body placements and Jdot zeta at (q, v); end-effector pose and attitude; base rpy."""
     kernels.body_kinematics(st.q, st.v, st.fk_parent, st.fk_kind, st.fk_S, st.fk_R0, st.fk_p0,
-                            st.fk_iq, st.fk_iv, st.Rw, st.pw, st.A0)
+                            st.fk_iq, st.fk_iv, st.Rw, st.pw, st.A0, st.Vb)
     b = st.ee_body[0]
     R, p = st.Rw[b], st.pw[b]
     for i in range(3):
@@ -314,7 +314,7 @@ def acceleration(st):  # pragma: no cover - compiled
         st.h[i] = st.nle[i]
         for k in range(nv):
             st.M[i, k] = st.M_rb[i, k]
-    kernels.hydro_terms(st.Jl, st.support, st.Rw, st.A0, st.v, st.vc, st.ac, st.MA, st.has_MA, st.h_body,
+    kernels.hydro_terms(st.Jl, st.support, st.Rw, st.A0, st.Vb, st.vc, st.ac, st.MA, st.has_MA, st.h_body,
                         st.h_X, st.h_DL, st.h_dq, st.up, st.h_cb, st.s_link, st.s_x, st.s_cy, st.s_cz,
                         st.M, st.h)
     st.acc[:] = kernels.solve_spd(st.M, st.tau - st.h)
