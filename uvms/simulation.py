@@ -240,6 +240,9 @@ class CompiledRobot:
             "th_body": rb._th_body_idx, "th_wrench": rb._th_wrench, "B": rb._B.copy(),
             "col0": np.array([6 if rb._base_act else 0], dtype=i64), "limits": rb.actuator_limits,
             "alloc_rule": np.array([arule.epsilon, arule.lambda_max]),
+            # B = I and s_min(B L) = min(limits) >= epsilon: u_cmd = tau_c exactly
+            "B_identity": np.array([rb.n_thrusters == 0 and rb._base_act
+                                    and bool(np.all(rb.actuator_limits >= arule.epsilon))], dtype=i64),
             "t_kind": np.array([f.kind for f in forms], dtype=i64),
             "t_row0": rows[:-1].astype(i64), "t_dim": np.array(dims, dtype=i64),
             "r_gain": np.concatenate([f.gain for f in forms]).astype(float),

@@ -53,8 +53,8 @@ ROBOT_FIELDS = (
     # hydrodynamics (kernels.hydro_terms) and the current (NED velocity, acceleration)
     "MA", "has_MA", "h_body", "h_X", "h_DL", "h_dq", "up", "h_cb", "s_link", "s_x", "s_cy", "s_cz",
     "vc", "ac",
-    # actuators: thrusters, B(theta), limits; allocation damping (eps, lambda_max)
-    "th_body", "th_wrench", "B", "col0", "limits", "alloc_rule",
+    # actuators: thrusters, B(theta), limits; allocation damping (eps, lambda_max); B = I flag
+    "th_body", "th_wrench", "B", "col0", "limits", "alloc_rule", "B_identity",
     # task stack: per task kind, first row, dimension; per row gain, index, value, rate;
     # end-effector references per task (position, velocity, feedback flag, attitude, rate)
     "t_kind", "t_row0", "t_dim", "r_gain", "r_index", "r_value", "r_rate",
@@ -273,7 +273,18 @@ def dynamic_control(st, dt):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def allocation(st):  # pragma: no cover - compiled
-    """B(theta) from the body Jacobians, then u_cmd, u (saturated) and tau = B u."""
+    """B(theta) from the body Jacobians, then u_cmd, u (saturated) and tau = B u.
+
+    Without thrusters (``base_actuation`` and joint torques) B = I, and with every limit at or
+    above the damping threshold the allocation is exactly u_cmd = tau_c: no factorisation.
+    """
+    if st.B_identity[0] != 0:
+        for i in range(st.tau_c.shape[0]):
+            lim = st.limits[i]
+            st.u_cmd[i] = st.tau_c[i]
+            st.u[i] = min(max(st.tau_c[i], -lim), lim)
+            st.tau[i] = st.u[i]
+        return
     kernels.thrust_columns(st.Jl, st.th_body, st.th_wrench, st.B, st.col0[0])
     u_cmd, u, tau = kernels.allocate(st.B, st.tau_c, st.limits, st.alloc_rule[0], st.alloc_rule[1])
     st.u_cmd[:] = u_cmd
