@@ -244,3 +244,39 @@ def test_divergence_in_the_compiled_loop_names_time_robot_and_quantity():
     assert res.status == "diverged"
     assert "eelume" in res.message and "rad/s" in res.message and "t = 0.001" in res.message
     assert res.log["t"].size == 1  # the instant before the divergence was logged
+
+
+def test_three_robot_mission_with_a_thruster_rov_and_a_wide_allocation(tmp_path):
+    """A third robot of another kind (8 thrusters and a 6-joint arm: B is 12 x 14, so the
+    allocation is a minimum-norm solution) joins the paper mission; all three states share one
+    compiled type, and the loop equals the reference loop for every robot."""
+    import yaml
+
+    data = yaml.safe_load(PAPER.read_text().replace("../../", f"{ROOT}/"))
+    data["robots"]["rov"] = {
+        "path": str(ROOT / "robots/examples/box_rov_so100"),
+        "initial": {"base_position": [10.0, 0.0, 2.0], "joints_deg": [0.0, 90.0, -90.0, 0.0, 0.0, 0.0]},
+        "tasks": [[{"type": "end_effector_configuration", "gain": 0.5}],
+                  [{"type": "base_attitude", "axes": ["roll", "pitch"], "gain": 1.0}]],
+        "weight": {"type": "joint_limits", "rule": "smooth"},
+        # the SO-100's links weigh 20-160 g: joint gains within k1 beta dt / M_ii < 2 (docs/control.md)
+        "controller": {"type": "agsta", "beta": 20.0, "lambda": [1.0] * 6 + [1e-3] * 6, "gamma1": 1.0,
+                       "omega1": 2.0, "gamma2": 1e-8, "omega2": 2.0, "alpha_m": 1.0,
+                       "k1_initial": [10.0] * 6 + [0.002] * 6, "K_p": 1.0, "K_o": 1.0, "K_theta": 1.0},
+    }
+    path = tmp_path / "three.yaml"
+    path.write_text(yaml.safe_dump(data))
+
+    def run(compiled):
+        m = load_mission(path)
+        m.duration = 0.5
+        sim = Simulation(m, compiled=compiled)
+        assert all(isinstance(r, CompiledRobot) == compiled for r in sim.loops.values())
+        return sim.run()
+
+    fast, ref = run(True), run(False)
+    assert fast.status == ref.status == "completed"
+    _compare(fast.log, ref.log)
+    for key in ("q", "v", "u", "zeta_d"):
+        np.testing.assert_allclose(fast.log[f"rov.{key}"], ref.log[f"rov.{key}"], rtol=0, atol=1e-9)
+    assert np.abs(fast.log["rov.u"][-1, :8]).max() > 0.1  # the thrusters are working
