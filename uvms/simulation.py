@@ -422,6 +422,9 @@ class Simulation:
         crba, nle, world, mission_step, cs = pin.crba, pin.nonLinearEffects, pin.Convention.WORLD, \
             step.mission_step, self.cs
         mode = step.EULER_STEP if euler else step.CONTROL_AND_ACCELERATION
+        reference = self._reference
+        slow = bool(reference) or not euler or not compiled  # anything beyond the two calls per step
+        next_event = min(sc.next_t for sc in schedules)
         status, message = "completed", ""
         start = time.perf_counter()
         t = 0.0
@@ -430,24 +433,27 @@ class Simulation:
                 t = k * dt
                 last = k == n_steps
                 row = self.log.n if k % log_every == 0 else -1
-                for sc in schedules:
-                    if t + 1e-12 >= sc.next_t:
-                        sc.update(t)
-                for r in self._reference:
+                if t + 1e-12 >= next_event:
+                    for sc in schedules:
+                        if t + 1e-12 >= sc.next_t:
+                            sc.update(t)
+                    next_event = min(sc.next_t for sc in schedules)
+                for r in reference:
                     r.begin()
                 for model, data, q, v in pin_pass:
                     # M_RB, and the WORLD joint Jacobians data.J on the way; nle = C_RB zeta + g
                     crba(model, data, q, world)
                     nle(model, data, q, v)
+                failed = None
                 if compiled:
                     code = mission_step(ms, dt, row, step.CONTROL_ONLY if last else mode)
-                    failed = None if code < 0 else compiled[code // 16].diverged(code % 16, t + dt)
-                else:
-                    failed = None
-                    if self.coop is not None:
-                        step.cooperation_step(cs, dt, row)
-                for r in self._reference:
-                    r.control(dt)
+                    if code >= 0:
+                        failed = compiled[code // 16].diverged(code % 16, t + dt)
+                elif self.coop is not None:
+                    step.cooperation_step(cs, dt, row)
+                if slow:
+                    for r in reference:
+                        r.control(dt)
                 if row >= 0:
                     self._record(t)
                     if on_sample is not None:
@@ -456,11 +462,12 @@ class Simulation:
                     raise failed
                 if last:
                     break
-                if not euler:
-                    for r in compiled:
-                        r.advance_rk4(t, dt, vc, ac)
-                for r in self._reference:
-                    r.advance(t, dt, vc, ac, m.integrator)
+                if slow:
+                    if not euler:
+                        for r in compiled:
+                            r.advance_rk4(t, dt, vc, ac)
+                    for r in reference:
+                        r.advance(t, dt, vc, ac, m.integrator)
                 if progress is not None and k % 1000 == 0:
                     progress(t, time.perf_counter() - start)
         except SimulationDiverged as exc:
