@@ -33,8 +33,13 @@ ROBOTS = {"phoenix": ROOT / "robots/phoenix", "eelume": ROOT / "robots/eelume",
           "box_rov_so100": ROOT / "robots/examples/box_rov_so100"}
 
 
-def timeit_us(fn: Callable[[], object], n: int = 2000, repeat: int = 7) -> float:
-    """Median over ``repeat`` batches of the mean time of one call [us]."""
+def timeit_us(fn: Callable[[], object], n: int = 2000, repeat: int = 7, best: bool = False) -> float:
+    """Median (or with ``best``, minimum) over ``repeat`` batches of the mean time of one call [us].
+
+    The minimum is what the code costs when the machine lets it run; on this virtual machine,
+    whose speed drifts by up to a factor of 2 over minutes, it is the figure that compares
+    measurements taken at different moments (a ratio of two medians mixes two machine states).
+    """
     fn()
     batches = []
     for _ in range(repeat):
@@ -42,7 +47,7 @@ def timeit_us(fn: Callable[[], object], n: int = 2000, repeat: int = 7) -> float
         for _ in range(n):
             fn()
         batches.append((time.perf_counter() - t0) / n * 1e6)
-    return statistics.median(batches)
+    return min(batches) if best else statistics.median(batches)
 
 
 def random_state(robot, rng):

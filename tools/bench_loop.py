@@ -17,6 +17,9 @@ from uvms.mission import load_mission
 from uvms.simulation import Simulation
 
 PAPER = ROOT / "config/missions/paper.yaml"
+# floor and step: best of 25 batches of 500 calls (see bench.timeit_us), so that the ratio
+# step / floor compares the code, not two moments of the machine
+BEST = {"n": 500, "repeat": 25, "best": True}
 
 
 def _warm_simulation(mission_path: Path = PAPER, seconds: float = 2.0) -> Simulation:
@@ -54,9 +57,9 @@ def bench_floor() -> dict:
             pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED)
             pin.integrate(m, q, v * 1e-3)
 
-        rows[name] = {"floor_us": timeit_us(lambda: _pinocchio_pass(m, d, q, v)),
-                      "computeAllTerms_us": timeit_us(lambda: pin.computeAllTerms(m, d, q, v)),
-                      "first_floor_us": timeit_us(first_floor)}
+        rows[name] = {"floor_us": timeit_us(lambda: _pinocchio_pass(m, d, q, v), **BEST),
+                      "computeAllTerms_us": timeit_us(lambda: pin.computeAllTerms(m, d, q, v), **BEST),
+                      "first_floor_us": timeit_us(first_floor, **BEST)}
     print(f"{'robot':<10}{'floor: crba+nle [us]':>22}{'computeAllTerms':>17}{'cAT+frameJ+integrate':>22}")
     for name, row in rows.items():
         print(f"{name:<10}{row['floor_us']:>22.2f}{row['computeAllTerms_us']:>17.2f}{row['first_floor_us']:>22.2f}")
@@ -97,15 +100,16 @@ def bench_step() -> dict:
 
     The Pinocchio pass and the call overhead are timed from Python; every compiled stage of
     uvms.step.robot_step is timed inside a compiled loop (no call overhead), on copies of a warm
-    state. ``measured_us`` times the real thing: the Pinocchio pass plus one robot_step call.
+    state. ``measured_us`` times the real thing from Python: resetting q and v, the Pinocchio pass
+    and one robot_step call. All figures are the best of 25 batches, the floor's too.
     """
     sim = _warm_simulation()
     floor = bench_floor()
     n_rob = len(sim.loops)
     ms = step.make_mission_state(sim.cs, [r.st for r in sim.loops.values()])
-    t_coop = timeit_us(lambda: step.cooperation_step(sim.cs, 0.0, -1), n=20000) - timeit_us(
-        lambda: _noop(sim.cs), n=20000)
-    t_call = timeit_us(lambda: _noop(ms), n=20000) / n_rob
+    t_coop = timeit_us(lambda: step.cooperation_step(sim.cs, 0.0, -1), **BEST) - timeit_us(
+        lambda: _noop(sim.cs), **BEST)
+    t_call = timeit_us(lambda: _noop(ms), **BEST) / n_rob
     rows = {}
     for name, r in sim.loops.items():
         work = Simulation(_paper_short(0.0))  # a fresh state object to spoil, copied from the warm one
@@ -116,14 +120,16 @@ def bench_step() -> dict:
         m, d = w.robot.model, w.robot.data
         q, v = w.q, w.v
         _pinocchio_pass(m, d, q, v)
-        out = {"pinocchio_pass": timeit_us(lambda: _pinocchio_pass(m, d, q, v), n=5000),
+        out = {"pinocchio_pass": timeit_us(lambda: _pinocchio_pass(m, d, q, v), **BEST),
                "cooperative_layer": t_coop / n_rob, "call_overhead": t_call}
         for i, stage in enumerate(STAGES):
             _repeat(w.st, 10, i, 1e-3)
-            n = 20000
-            t0 = time.perf_counter()
-            _repeat(w.st, n, i, 1e-3)
-            out[stage] = (time.perf_counter() - t0) / n * 1e6 / (10.0 if stage == "logging" else 1.0)
+            batches = []
+            for _ in range(BEST["repeat"]):
+                t0 = time.perf_counter()
+                _repeat(w.st, 2000, i, 1e-3)
+                batches.append((time.perf_counter() - t0) / 2000 * 1e6)
+            out[stage] = min(batches) / (10.0 if stage == "logging" else 1.0)
         out["total_us"] = sum(out.values())
         q0, v0 = q.copy(), v.copy()
 
@@ -132,7 +138,7 @@ def bench_step() -> dict:
             _pinocchio_pass(m, d, q, v)
             step.robot_step(w.st, 1e-3, -1, step.EULER_STEP)
 
-        out["measured_us"] = timeit_us(real, n=5000)
+        out["measured_us"] = timeit_us(real, **BEST)
         out["floor_us"] = floor[name]["floor_us"]
         out["ratio_step_to_floor"] = out["total_us"] / out["floor_us"]
         out["ratio_to_first_floor"] = out["total_us"] / floor[name]["first_floor_us"]

@@ -142,25 +142,22 @@ class ReferenceRobot:
                                         lambda q, v: rb.acceleration(q, v, tau, vc, ac), dt, method, a0=a0)
         self.q_d = pin.integrate(rb.model, self.q_d, self.zeta_d * dt)
         self.o_model.step(self.o_set, dt)
-        st = np.zeros(1)
-        status = _check_state(self.q, self.v, st)
+        status, value = _check_state(self.q, self.v)
         if status:
-            raise SimulationDiverged(t + dt, self.name, _divergence(status, float(st[0])))
+            raise SimulationDiverged(t + dt, self.name, _divergence(status, value))
 
 
-def _check_state(q: np.ndarray, v: np.ndarray, out: np.ndarray) -> int:
-    """step.check for the reference loop: 0, or a status code with the value in out[0]."""
+def _check_state(q: np.ndarray, v: np.ndarray) -> tuple[int, float]:
+    """:func:`uvms.step.check` for the reference loop: (0 or a status code, offending value)."""
     if not np.isfinite(q.sum() + v.sum()):
-        return step.NON_FINITE
+        return step.NON_FINITE, float("nan")
     lin = float(np.linalg.norm(v[:3]))
     if lin > MAX_LINEAR_SPEED:
-        out[0] = lin
-        return step.LINEAR_SPEED
+        return step.LINEAR_SPEED, lin
     ang = float(np.abs(v[3:]).max())
     if ang > MAX_ANGULAR_SPEED:
-        out[0] = ang
-        return step.ANGULAR_SPEED
-    return 0
+        return step.ANGULAR_SPEED, ang
+    return 0, 0.0
 
 
 def orientation_schedule(setup: RobotSetup, q_init: np.ndarray) -> Schedule:
