@@ -280,3 +280,15 @@ def test_three_robot_mission_with_a_thruster_rov_and_a_wide_allocation(tmp_path)
     for key in ("q", "v", "u", "zeta_d"):
         np.testing.assert_allclose(fast.log[f"rov.{key}"], ref.log[f"rov.{key}"], rtol=0, atol=1e-9)
     assert np.abs(fast.log["rov.u"][-1, :8]).max() > 0.1  # the thrusters are working
+
+
+def test_prepare_compiles_without_stepping():
+    """Simulation.prepare loads the kernels before run's clock starts and moves nothing."""
+    sim = Simulation(_mission(0.05))
+    before = {n: (r.q.copy(), r.v.copy()) for n, r in sim.loops.items()}
+    sim.prepare()
+    for n, r in sim.loops.items():
+        np.testing.assert_array_equal(r.q, before[n][0])
+        np.testing.assert_array_equal(r.v, before[n][1])
+    assert sim.log.n == 0 and sim.prepare() == 0.0
+    assert sim.run().status == "completed" and sim.log.n == 6

@@ -84,6 +84,10 @@ def run_mission(mission_path: Path, out: Path | None = None, duration: float | N
 
         def on_sample(t, s, view=view):
             view.update(t, {n: r.q for n, r in s.loops.items()}, *_rho(s))
+    compile_time = sim.prepare()
+    if compile_time > 2.0 and not quiet:
+        print(f"compiled the simulation kernels in {compile_time:.0f} s (first run after installation or "
+              "after a change to them; numba caches them for the next runs)", file=sys.stderr)
     result = sim.run(progress=None if quiet else Progress(mission.duration), on_sample=on_sample)
     summary = write_results(out, result, mission, event_times(mission))
     if plots and result.log["t"].size > 1:

@@ -17,6 +17,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 import pinocchio as pin
 
@@ -337,6 +338,7 @@ class Simulation:
         self.coop = mission.cooperation
         self.n_steps = int(round(mission.duration / mission.dt))
         self.n_log = self.n_steps // mission.log_every + 1
+        self._mission_state = None  # built by prepare()
         self.log = Log()
         self._allocate_log()
         lg = self.log.data
@@ -402,6 +404,26 @@ class Simulation:
             r.record(lg, i)
         self.log.n += 1
 
+    def prepare(self) -> float:
+        """Compile, or load from numba's cache, the compiled loop's kernels for this mission's
+        robots, without stepping anything; returns the seconds it took (a minute or two on the
+        first run after installation, a fraction of a second afterwards). :meth:`run` calls it
+        before its clock starts, so wall time and real-time factor measure the simulation."""
+        if self._mission_state is not None:
+            return 0.0
+        t0 = time.perf_counter()
+        compiled = [r for r in self.loops.values() if r.compiled]
+        if compiled:
+            ms = step.make_mission_state(self.cs, [r.st for r in compiled])
+            i64, f64 = numba.types.int64, numba.types.float64
+            step.mission_step.compile((numba.typeof(ms), f64, i64, i64))
+            if self.mission.integrator != "euler":
+                step.finish_step.compile((numba.typeof(compiled[0].st), f64))
+            self._mission_state = ms
+        else:
+            self._mission_state = False
+        return time.perf_counter() - t0
+
     def run(self, progress: Callable[[float, float], None] | None = None,
             on_sample: Callable[[float, Simulation], None] | None = None) -> SimulationResult:
         """Run to the end, or until divergence or Ctrl-C; the log up to then is kept."""
@@ -413,7 +435,8 @@ class Simulation:
         compiled = [r for r in loops if r.compiled]
         self._reference = [r for r in loops if not r.compiled]
         pin_pass = [(r.robot.model, r.robot.data, r.q, r.v) for r in compiled]
-        ms = step.make_mission_state(self.cs, [r.st for r in compiled]) if compiled else None
+        self.prepare()
+        ms = self._mission_state
         coop_sched = [self.coop_sched] if self.coop is not None else []
         schedules = [r.o_sched for r in loops] + coop_sched
         crba, nle, world, mission_step, cs = pin.crba, pin.nonLinearEffects, pin.Convention.WORLD, \
