@@ -157,7 +157,7 @@ def test_free_flyer_integration_matches_pinocchio(robot, rng):
         for _ in range(20):
             q = random_configuration(robot, rng)
             dq = rng.normal(scale=scale, size=m.nv)
-            kernels.integrate_configuration(q, dq, out)
+            kernels.integrate_configuration(q, dq / 0.25, 0.25, out)
             want = pin.integrate(m, q, dq)
             np.testing.assert_allclose(out, want, rtol=0, atol=1e-14 * max(1.0, 10 * scale))
             assert abs(np.linalg.norm(out[3:7]) - 1.0) < 1e-15

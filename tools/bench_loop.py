@@ -80,7 +80,7 @@ def _repeat(st, n, which, dt):  # the stages of uvms.step.robot_step, n times, w
         elif which == 4:
             step.acceleration(st)
         elif which == 5:
-            kernels.integrate_configuration(st.q, st.v * 0.0, st.q)  # q unchanged: repeatable
+            kernels.integrate_configuration(st.q, st.v, 0.0, st.q)  # q unchanged: repeatable
             step.finish_step(st, dt)
         elif which == 6:
             step.log_row(st, 0)

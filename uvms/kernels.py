@@ -72,22 +72,50 @@ def _add_congruence(Ji, MAi, cols, nc, JT, T, A):  # pragma: no cover - compiled
                                + (j4 * T[mm, 4] + j5 * T[mm, 5]))
 
 
+def hydro_work_size(nb: int, nv: int, nl: int) -> int:
+    """Size of the float scratch of :func:`hydro_terms_into`."""
+    return 12 * nb + 12 * nv + nv * nv + 12 * nl + 12
+
+
+@njit(cache=True, fastmath=False)
+def _take(work, offset, rows, cols):  # pragma: no cover - compiled
+    """A C-contiguous (rows x cols) view of the scratch ``work`` at ``offset``; the next offset."""
+    n = rows * cols
+    return work[offset:offset + n].reshape((rows, cols)), offset + n
+
+
 @njit(cache=True, fastmath=False)
 def hydro_terms(J, support, Rw, A0, V, vc, ac, MA, has_MA, h_body, X, DL, dq, up, cb,
                 s_link, s_x, s_cy, s_cz, M, h):  # pragma: no cover - compiled
+    """:func:`hydro_terms_into` with its own scratch."""
+    nb, _, nv = J.shape
+    work = np.empty(12 * nb + 12 * nv + nv * nv + 12 * h_body.shape[0] + 12)
+    hydro_terms_into(J, support, Rw, A0, V, vc, ac, MA, has_MA, h_body, X, DL, dq, up, cb,
+                     s_link, s_x, s_cy, s_cz, M, h, work, np.empty(nv, dtype=np.int64))
+
+
+@njit(cache=True, fastmath=False)
+def hydro_terms_into(J, support, Rw, A0, V, vc, ac, MA, has_MA, h_body, X, DL, dq, up, cb,
+                     s_link, s_x, s_cy, s_cz, M, h, work, cols):  # pragma: no cover - compiled
     """Add sum_i J_i^T M_A,i J_i to ``M`` and the generalized hydro forces to ``h``.
 
     ``h`` receives sum_i J_i^T (f_cor,i + f_dmp,i - f_buo,i) (see uvms.robot for each term).
     Body i's Jacobian is zero outside its supporting joints (``support[i]``), so products skip
-    those columns.
+    those columns. ``work`` (:func:`hydro_work_size`) and ``cols`` (nv integers) are scratch.
     """
     nb, _, nv = J.shape
-    Vr = np.empty((nb, 6))
-    F = np.zeros((nb, 6))
-    cols = np.empty(nv, dtype=np.int64)
-    JT = np.empty((nv, 6))
-    T = np.empty((nv, 6))
-    A = np.zeros((nv, nv))  # upper triangle of sum_i J_i^T M_A,i J_i
+    nl = h_body.shape[0]
+    Vr, o = _take(work, 0, nb, 6)
+    F, o = _take(work, o, nb, 6)
+    JT, o = _take(work, o, nv, 6)
+    T, o = _take(work, o, nv, 6)
+    A, o = _take(work, o, nv, nv)  # upper triangle of sum_i J_i^T M_A,i J_i
+    Vh, o = _take(work, o, nl, 6)
+    fh, o = _take(work, o, nl, 6)
+    acc = work[o:o + 6]
+    hm = work[o + 6:o + 12]
+    F[:] = 0.0
+    A[:] = 0.0
     for i in range(nb):
         nc = 0
         for k in range(nv):
@@ -107,14 +135,12 @@ def hydro_terms(J, support, Rw, A0, V, vc, ac, MA, has_MA, h_body, X, DL, dq, up
         if has_MA[i]:
             wx, wy, wz = V[i, 3], V[i, 4], V[i, 5]
             ox, oy, oz = _cross(wx, wy, wz, cx, cy, cz)
-            acc = np.empty(6)
             acc[0] = A0[i, 0] - (R[0, 0] * ac[0] + R[1, 0] * ac[1] + R[2, 0] * ac[2] - ox)
             acc[1] = A0[i, 1] - (R[0, 1] * ac[0] + R[1, 1] * ac[1] + R[2, 1] * ac[2] - oy)
             acc[2] = A0[i, 2] - (R[0, 2] * ac[0] + R[1, 2] * ac[1] + R[2, 2] * ac[2] - oz)
             acc[3] = A0[i, 3]
             acc[4] = A0[i, 4]
             acc[5] = A0[i, 5]
-            hm = np.empty(6)
             for a in range(6):
                 s = 0.0
                 t = 0.0
@@ -140,9 +166,6 @@ def hydro_terms(J, support, Rw, A0, V, vc, ac, MA, has_MA, h_body, X, DL, dq, up
         for m in range(k + 1, nv):
             M[k, m] += A[k, m]
             M[m, k] += A[k, m]
-    nl = h_body.shape[0]
-    Vh = np.zeros((nl, 6))
-    fh = np.zeros((nl, 6))
     for l in range(nl):
         j = h_body[l]
         for a in range(6):
@@ -244,32 +267,34 @@ def _cholesky_solve(L, b, x):  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False)
-def _lambda_min_lower_bound(L):  # pragma: no cover - compiled
+def _lambda_min_lower_bound(L, x):  # pragma: no cover - compiled
     """A lower bound of the smallest eigenvalue of A = L L^T: 1 / trace(A^-1) = 1 / |L^-1|_F^2.
 
     trace(A^-1) = sum 1/lambda_i lies between 1/lambda_min and m/lambda_min, so the bound is
-    within a factor m of lambda_min.
+    within a factor m of lambda_min. ``x`` (size >= m) is scratch for one column of L^-1.
     """
     n = L.shape[0]
-    X = np.zeros((n, n))  # L^-1, lower triangular, column by column
     tr = 0.0
     for j in range(n):
-        X[j, j] = 1.0 / L[j, j]
+        xj = 1.0 / L[j, j]
+        x[j] = xj
+        tr += xj * xj
         for i in range(j + 1, n):
             s = 0.0
             for k in range(j, i):
-                s -= L[i, k] * X[k, j]
-            X[i, j] = s / L[i, i]
-        for i in range(j, n):
-            tr += X[i, j] * X[i, j]
+                s -= L[i, k] * x[k]
+            x[i] = s / L[i, i]
+            tr += x[i] * x[i]
     return 1.0 / tr
 
 
 @njit(cache=True, fastmath=False)
-def _gram_factor(Js, L):  # pragma: no cover - compiled
-    """Cholesky factor of Js Js^T into L and a lower bound of s_min(Js)^2 (-1 if not PD)."""
+def _gram_factor(Js, L, A, x):  # pragma: no cover - compiled
+    """Cholesky factor of Js Js^T into L and a lower bound of s_min(Js)^2 (-1 if not PD).
+
+    A (m x m) and x (m) are scratch.
+    """
     m, n = Js.shape
-    A = np.empty((m, m))
     for i in range(m):
         for j in range(i + 1):
             s = 0.0
@@ -279,7 +304,7 @@ def _gram_factor(Js, L):  # pragma: no cover - compiled
             A[j, i] = s
     if not _cholesky(A, L):
         return -1.0
-    return _lambda_min_lower_bound(L)
+    return _lambda_min_lower_bound(L, x)
 
 
 @njit(cache=True, fastmath=False)
@@ -321,9 +346,25 @@ def _project(Q, r, sih, sq, x):  # pragma: no cover - compiled
             x[k] -= sih[k] * Q[i, k] * s
 
 
+def task_priority_work_size(rows: int, nv: int, levels: int) -> int:
+    """Size of the scratch of :func:`task_priority_into`."""
+    return 3 * nv + rows + (levels + 1) * (3 * rows * nv + 2 * rows * rows)
+
+
 @njit(cache=True, fastmath=False)
 def task_priority(J, c, bounds, w, eps, lam_max, rank_tol):  # pragma: no cover - compiled
-    """zeta_d of eq. (25) for stacked level Jacobians ``J`` and commands ``c``.
+    """zeta_d of eq. (25); :func:`task_priority_into` with its own scratch."""
+    rows, nv = J.shape
+    nlev = bounds.shape[0] - 1
+    zeta = np.empty(nv)
+    work = np.empty(3 * nv + rows + (nlev + 1) * (3 * rows * nv + 2 * rows * rows))
+    task_priority_into(J, c, bounds, w, eps, lam_max, rank_tol, work, zeta)
+    return zeta
+
+
+@njit(cache=True, fastmath=False)
+def task_priority_into(J, c, bounds, w, eps, lam_max, rank_tol, work, zeta):  # pragma: no cover
+    """zeta_d of eq. (25) for stacked level Jacobians ``J`` and commands ``c``, into ``zeta``.
 
     Level i occupies rows bounds[i]:bounds[i+1]. Same algebra as
     :meth:`uvms.solver.TaskPrioritySolver.solve_reference` (see there for the damping rule),
@@ -331,62 +372,78 @@ def task_priority(J, c, bounds, w, eps, lam_max, rank_tol):  # pragma: no cover 
     Cholesky factor L of J_s J_s^T) is at least eps^2, no damping applies and J_s has full row
     rank, so with the orthonormal rows Q = L^-1 J_s, J_s^+ c = Q^T L^-1 c and the null-space
     projector is I - Q^T Q exactly. Otherwise (near a singularity, or an augmented Jacobian of
-    lower rank) the SVD gives both, Q being the right singular vectors with s > rank_tol.
-    The projector is applied to each level's step, never formed.
+    lower rank) the SVD gives both, Q being the right singular vectors with s > rank_tol. The
+    projector is applied to each level's step, never formed. ``work`` is scratch
+    (:func:`task_priority_work_size`): no allocation on the Cholesky path.
     """
-    nv = J.shape[1]
-    sih = 1.0 / np.sqrt(w)
-    sq = np.sqrt(w)
-    zeta = np.zeros(nv)
-    step = np.empty(nv)
-    nlev = bounds.shape[0] - 1
-    Qp = np.empty((0, nv))  # orthonormal row basis of the levels above, weighted coordinates
+    rows, nv = J.shape
+    sih = work[0:nv]
+    sq = work[nv:2 * nv]
+    step = work[2 * nv:3 * nv]
+    x = work[3 * nv:3 * nv + rows]
+    o = 3 * nv + rows
+    for k in range(nv):
+        sq[k] = np.sqrt(w[k])
+        sih[k] = 1.0 / sq[k]
+        zeta[k] = 0.0
+    Qp, o = _take(work, o, rows, nv)  # orthonormal rows of the levels above (weighted coordinates)
     rp = 0
+    nlev = bounds.shape[0] - 1
     for i in range(nlev):
         a, b = bounds[i], bounds[i + 1]
         m = b - a
-        Js = J[a:b] * sih
-        L = np.empty((m, m))
-        fast = _gram_factor(Js, L) >= eps * eps
-        Q = np.empty((m, nv))
-        if fast:
+        Js, o = _take(work, o, m, nv)
+        L, o = _take(work, o, m, m)
+        A, o = _take(work, o, m, m)
+        Q, o = _take(work, o, m, nv)
+        for r in range(m):
+            for k in range(nv):
+                Js[r, k] = J[a + r, k] * sih[k]
+        rq = m
+        if _gram_factor(Js, L, A, x) >= eps * eps:
             _orthonormal_rows(Js, L, Q)
-            y = np.empty(m)
-            for r in range(m):  # y = L^-1 c
+            for r in range(m):  # x = L^-1 c
                 s = c[a + r]
                 for j in range(r):
-                    s -= L[r, j] * y[j]
-                y[r] = s / L[r, r]
+                    s -= L[r, j] * x[j]
+                x[r] = s / L[r, r]
             for k in range(nv):
                 s = 0.0
                 for r in range(m):
-                    s += Q[r, k] * y[r]
+                    s += Q[r, k] * x[r]
                 step[k] = s * sih[k]
-            rq = m
         else:
             U, s_, Vt = np.linalg.svd(Js, full_matrices=False)
             inv = _damped_svd_inverse(s_, eps, lam_max)
-            y = U.T @ c[a:b]
+            yv = U.T @ c[a:b]
             for k in range(s_.shape[0]):
-                y[k] *= inv[k]
-            step[:] = (Vt.T @ y) * sih
+                yv[k] *= inv[k]
+            step[:] = (Vt.T @ yv) * sih
             rq = 0
             for k in range(s_.shape[0]):
                 if s_[k] > rank_tol:
                     rq += 1
-            Q = Vt.copy()
+            for r in range(rq):
+                for k in range(nv):
+                    Q[r, k] = Vt[r, k]
         if i > 0:
             _project(Qp, rp, sih, sq, step)
         for k in range(nv):
             zeta[k] += step[k]
         if i < nlev - 1:
             if i == 0:
-                Qp, rp = Q, rq
+                for r in range(rq):
+                    for k in range(nv):
+                        Qp[r, k] = Q[r, k]
+                rp = rq
             else:  # the augmented Jacobian of levels 0..i
-                Ja = J[0:b] * sih
-                La = np.empty((b, b))
-                if _gram_factor(Ja, La) >= eps * eps:
-                    Qp = np.empty((b, nv))
+                Ja, o = _take(work, o, b, nv)
+                La, o = _take(work, o, b, b)
+                Aa, o = _take(work, o, b, b)
+                for r in range(b):
+                    for k in range(nv):
+                        Ja[r, k] = J[r, k] * sih[k]
+                if _gram_factor(Ja, La, Aa, x) >= eps * eps:
                     _orthonormal_rows(Ja, La, Qp)
                     rp = b
                 else:
@@ -395,52 +452,78 @@ def task_priority(J, c, bounds, w, eps, lam_max, rank_tol):  # pragma: no cover 
                     for k in range(s_.shape[0]):
                         if s_[k] > rank_tol:
                             rp += 1
-                    Qp = Vt.copy()
-    return zeta
+                    for r in range(rp):
+                        for k in range(nv):
+                            Qp[r, k] = Vt[r, k]
+
+
+def allocation_work_size(nv: int, na: int) -> int:
+    """Size of the scratch of :func:`allocate_into`."""
+    return nv * na + 2 * nv * nv + 2 * nv
 
 
 @njit(cache=True, fastmath=False)
 def allocate(B, tau_c, limits, eps, lam_max):  # pragma: no cover - compiled
-    """(u_cmd, u, tau) of :func:`uvms.allocation.allocate`, compiled.
+    """(u_cmd, u, tau) of :func:`uvms.allocation.allocate`: :func:`allocate_into` with its own
+    outputs and scratch."""
+    nv, na = B.shape
+    u_cmd, u, tau = np.empty(na), np.empty(na), np.empty(nv)
+    allocate_into(B, tau_c, limits, eps, lam_max, np.empty(nv * na + 2 * nv * nv + 2 * nv), u_cmd, u, tau)
+    return u_cmd, u, tau
 
-    As in :func:`task_priority`: when the Gram bound shows s_min(B_s) >= eps, the undamped
+
+@njit(cache=True, fastmath=False)
+def allocate_into(B, tau_c, limits, eps, lam_max, work, u_cmd, u, tau):  # pragma: no cover - compiled
+    """u_cmd, u = clip(u_cmd) and tau = B u of :func:`uvms.allocation.allocate`, into the outputs.
+
+    As in :func:`task_priority_into`: when the Gram bound shows s_min(B_s) >= eps, the undamped
     minimum-norm solution B_s^T (B_s B_s^T)^-1 tau_c is taken by a Cholesky solve; otherwise the
-    damped SVD solution.
+    damped SVD solution. ``work`` is scratch (:func:`allocation_work_size`).
     """
     nv, na = B.shape
-    Bs = B * limits
-    L = np.empty((nv, nv))
-    if _gram_factor(Bs, L) >= eps * eps:
-        y = tau_c.copy()
-        _cholesky_solve(L, y, y)
-        u_cmd = np.empty(na)
+    Bs, o = _take(work, 0, nv, na)
+    L, o = _take(work, o, nv, nv)
+    A, o = _take(work, o, nv, nv)
+    x = work[o:o + nv]
+    y = work[o + nv:o + 2 * nv]
+    for i in range(nv):
+        for j in range(na):
+            Bs[i, j] = B[i, j] * limits[j]
+    if _gram_factor(Bs, L, A, x) >= eps * eps:
+        _cholesky_solve(L, tau_c, y)
         for j in range(na):
             s = 0.0
             for i in range(nv):
                 s += Bs[i, j] * y[i]
             u_cmd[j] = limits[j] * s
     else:
-        U, s, Vt = np.linalg.svd(Bs, full_matrices=False)
-        inv = _damped_svd_inverse(s, eps, lam_max)
-        y = U.T @ tau_c
-        for k in range(s.shape[0]):
-            y[k] *= inv[k]
-        u_cmd = limits * (Vt.T @ y)
-    u = np.minimum(np.maximum(u_cmd, -limits), limits)
-    tau = np.empty(nv)
+        U, s_, Vt = np.linalg.svd(Bs, full_matrices=False)
+        inv = _damped_svd_inverse(s_, eps, lam_max)
+        yv = U.T @ tau_c
+        for k in range(s_.shape[0]):
+            yv[k] *= inv[k]
+        u_cmd[:] = limits * (Vt.T @ yv)
+    for j in range(na):
+        u[j] = min(max(u_cmd[j], -limits[j]), limits[j])
     for i in range(nv):
         s = 0.0
         for j in range(na):
             s += B[i, j] * u[j]
         tau[i] = s
-    return u_cmd, u, tau
 
 
 @njit(cache=True, fastmath=False)
 def agsta_step(sigma, k1, z, beta, lam, eps, k1_rate, alpha_m, dt):  # pragma: no cover - compiled
     """u of eq. (26)-(28); advances z and k1 in place (eq. 34)."""
+    u = np.empty(sigma.shape[0])
+    agsta_step_into(sigma, k1, z, beta, lam, eps, k1_rate, alpha_m, dt, u)
+    return u
+
+
+@njit(cache=True, fastmath=False)
+def agsta_step_into(sigma, k1, z, beta, lam, eps, k1_rate, alpha_m, dt, u):  # pragma: no cover
+    """:func:`agsta_step` into ``u``."""
     n = sigma.shape[0]
-    u = np.empty(n)
     for i in range(n):
         s = sigma[i]
         root = np.sqrt(abs(s))
@@ -452,19 +535,24 @@ def agsta_step(sigma, k1, z, beta, lam, eps, k1_rate, alpha_m, dt):  # pragma: n
         z[i] -= dt * k2 * phi2
         if abs(s) > alpha_m[i]:
             k1[i] += dt * k1_rate[i]
-    return u
 
 
 @njit(cache=True, fastmath=False)
 def solve_spd(A, b):  # pragma: no cover - compiled
     """x with A x = b for a symmetric positive definite A (Cholesky; LU if A is not SPD)."""
     n = A.shape[0]
-    L = np.empty((n, n))
-    if not _cholesky(A, L):
-        return np.linalg.solve(A, b)
     x = np.empty(n)
-    _cholesky_solve(L, b, x)
+    solve_spd_into(A, b, np.empty((n, n)), x)
     return x
+
+
+@njit(cache=True, fastmath=False)
+def solve_spd_into(A, b, L, x):  # pragma: no cover - compiled
+    """:func:`solve_spd` into ``x``, with ``L`` (n x n) as scratch."""
+    if _cholesky(A, L):
+        _cholesky_solve(L, b, x)
+    else:
+        x[:] = np.linalg.solve(A, b)
 
 
 @njit(cache=True, fastmath=False)
@@ -491,10 +579,9 @@ def quaternion_reference_step(q, omega, alpha, q_set, w, z, dt):  # pragma: no c
     else:
         k = 2.0 / max(e0, 1e-300)
     c = 2.0 * z + 1.0
-    jerk = np.empty(3)
-    jerk[0] = w**3 * k * e1 - c * w * alpha[0] - c * w * w * omega[0]
-    jerk[1] = w**3 * k * e2 - c * w * alpha[1] - c * w * w * omega[1]
-    jerk[2] = w**3 * k * e3 - c * w * alpha[2] - c * w * w * omega[2]
+    j0 = w**3 * k * e1 - c * w * alpha[0] - c * w * w * omega[0]
+    j1 = w**3 * k * e2 - c * w * alpha[1] - c * w * w * omega[1]
+    j2 = w**3 * k * e3 - c * w * alpha[2] - c * w * w * omega[2]
     # q <- q (x) exp(omega dt): the rotation by the angle |omega| dt about omega (body axes)
     th = np.sqrt(omega[0] ** 2 + omega[1] ** 2 + omega[2] ** 2) * dt
     if th > 1e-12:
@@ -508,7 +595,9 @@ def quaternion_reference_step(q, omega, alpha, q_set, w, z, dt):  # pragma: no c
     q[0], q[1], q[2], q[3] = sgn * n0 / nn, sgn * n1 / nn, sgn * n2 / nn, sgn * n3 / nn
     for i in range(3):
         omega[i] += dt * alpha[i]
-        alpha[i] += dt * jerk[i]
+    alpha[0] += dt * j0
+    alpha[1] += dt * j1
+    alpha[2] += dt * j2
 
 
 @njit(cache=True, fastmath=False)
@@ -711,14 +800,14 @@ def rotation_to_rpy(R, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False)
-def integrate_configuration(q, dq, out):  # pragma: no cover - compiled
-    """``pin.integrate`` of a free-flyer chain with one-DOF joints: out = q (+) dq.
+def integrate_configuration(q, v, dt, out):  # pragma: no cover - compiled
+    """``pin.integrate`` of a free-flyer chain with one-DOF joints: out = q (+) v dt.
 
-    The base moves by the SE(3) exponential of the body twist dq[:6] = [v; omega] dt,
+    With dq = v dt, the base moves by the SE(3) exponential of the body twist dq[:6],
     p <- p + R V(omega) v, quat <- quat (x) exp(omega/2) (renormalised; sign kept), and every joint
     by theta <- theta + dtheta. ``out`` may be ``q``.
     """
-    vx, vy, vz, wx, wy, wz = dq[0], dq[1], dq[2], dq[3], dq[4], dq[5]
+    vx, vy, vz, wx, wy, wz = v[0] * dt, v[1] * dt, v[2] * dt, v[3] * dt, v[4] * dt, v[5] * dt
     th2 = wx * wx + wy * wy + wz * wz
     th = np.sqrt(th2)
     if th < 1e-2:  # Taylor series of (1 - cos th)/th^2 and (th - sin th)/th^3 (error < 1e-17)
@@ -747,4 +836,4 @@ def integrate_configuration(q, dq, out):  # pragma: no cover - compiled
         nn = -nn
     out[3], out[4], out[5], out[6] = n1 / nn, n2 / nn, n3 / nn, n0 / nn
     for i in range(7, q.shape[0]):
-        out[i] = q[i] + dq[i - 1]
+        out[i] = q[i] + v[i - 1] * dt

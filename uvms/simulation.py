@@ -273,6 +273,11 @@ class CompiledRobot:
             "zeta_d": np.zeros(nv), "sigma": np.zeros(nv), "tau_c": np.zeros(nv), "u_cmd": np.zeros(na),
             "u": np.zeros(na), "tau": np.zeros(nv), "acc": np.zeros(nv), "xi_err": np.zeros(nv),
             "M": np.zeros((nv, nv)), "h": np.zeros(nv), "diag": np.zeros(1),
+            "hy_work": np.zeros(kernels.hydro_work_size(nb, nv, rb._h_body.size)),
+            "hy_cols": np.zeros(nv, dtype=i64), "M_L": np.zeros((nv, nv)), "rhs": np.zeros(nv),
+            "q4": np.zeros(4),
+            "tp_work": np.zeros(kernels.task_priority_work_size(int(rows[-1]), nv, len(setup.solver.levels))),
+            "al_work": np.zeros(kernels.allocation_work_size(nv, na)),
         }
         for key in ("q", "v", "ee_pos", "ee_pos_d", "ee_quat", "ee_quat_d", "rpy", "tau", "u", "u_cmd",
                     "sigma", "k1", "zeta_d"):

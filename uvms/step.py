@@ -54,13 +54,13 @@ ROBOT_FIELDS = (
     "MA", "has_MA", "h_body", "h_X", "h_DL", "h_dq", "up", "h_cb", "s_link", "s_x", "s_cy", "s_cz",
     "vc", "ac",
     # actuators: thrusters, B(theta), limits; allocation damping (eps, lambda_max); B = I flag
-    "th_body", "th_wrench", "B", "col0", "limits", "alloc_rule", "B_identity",
+    "th_body", "th_wrench", "B", "col0", "limits", "alloc_rule", "B_identity", "al_work",
     # task stack: per task kind, first row, dimension; per row gain, index, value, rate;
     # end-effector references per task (position, velocity, feedback flag, attitude, rate)
     "t_kind", "t_row0", "t_dim", "r_gain", "r_index", "r_value", "r_rate",
     "t_pos", "t_vel", "t_fb", "t_quat", "t_omega", "ee_task", "coop", "coop_pos", "coop_vel",
     # task-priority solver: stacked J and c, level bounds, W, damping rule (eps, lambda_max, rank_tol)
-    "J", "c", "bounds", "w", "tp_rule",
+    "J", "c", "bounds", "w", "tp_rule", "tp_work",
     "w_kind", "w_lower", "w_upper", "w_margin", "w_base", "w_prev",
     # AGSTA (eq. 26-34): gains, states, Lambda of eq. (31)
     "beta", "lam", "eps", "k1_rate", "alpha_m", "z", "k1", "Lambda",
@@ -69,6 +69,8 @@ ROBOT_FIELDS = (
     # state and signals
     "q", "v", "q_d", "zeta_d", "sigma", "tau_c", "u_cmd", "u", "tau", "acc", "xi_err", "M", "h",
     "diag",
+    # scratch of the compiled kernels (no allocation per step): hydro_terms, the M solve, 4-vector
+    "hy_work", "hy_cols", "M_L", "rhs", "q4",
     # log arrays (one row per logged sample)
     "lg_q", "lg_v", "lg_ee_pos", "lg_ee_pos_d", "lg_ee_quat", "lg_ee_quat_d", "lg_rpy", "lg_tau",
     "lg_u", "lg_u_cmd", "lg_sigma", "lg_k1", "lg_zeta_d",
@@ -168,7 +170,7 @@ def placements(st):  # pragma: no cover - compiled
                 t += R[i, m] * st.ee_R0[m, k]
             st.ee_R[i, k] = t
         st.ee_pos[i] = s
-    qn = np.empty(4)
+    qn = st.q4
     kernels.rotation_to_quat(st.ee_R, qn)
     # q and -q are the same attitude: keep the sign continuous so eps_e is a smooth task value
     qe = st.ee_quat
@@ -218,11 +220,10 @@ def tasks(st):  # pragma: no cover - compiled
                         st.t_pos[i, a] = st.coop_pos[a]
                         st.t_vel[i, a] = st.coop_vel[a]
                     st.t_fb[i] = 1
-            qd = st.t_quat[i]
-            qe = st.ee_quat.copy()
-            if qe[0] * qd[0] + qe[1] * qd[1] + qe[2] * qd[2] + qe[3] * qd[3] < 0.0:
-                for a in range(4):
-                    qe[a] = -qe[a]
+            qd, qa, qe = st.t_quat[i], st.ee_quat, st.q4
+            sg = -1.0 if qa[0] * qd[0] + qa[1] * qd[1] + qa[2] * qd[2] + qa[3] * qd[3] < 0.0 else 1.0
+            for a in range(4):
+                qe[a] = sg * qa[a]
             kernels.ee_task(st.ee_pos, qe, st.ee_J, st.ee_R, st.t_pos[i], st.t_vel[i], st.t_fb[i] != 0,
                             qd, st.t_omega[i], st.r_gain[r0:r0 + 6], st.J[r0:r0 + 6], st.c[r0:r0 + 6])
         elif kind == TASK_BASE_ATTITUDE:
@@ -255,7 +256,7 @@ def tasks(st):  # pragma: no cover - compiled
         kernels.joint_limit_weights(st.q[7:], st.w_lower, st.w_upper, st.w_margin[0], st.w_base,
                                     st.w_prev, st.w_kind[0] == WEIGHT_SARKAR, st.w)
     rule = st.tp_rule
-    st.zeta_d[:] = kernels.task_priority(st.J, st.c, st.bounds, st.w, rule[0], rule[1], rule[2])
+    kernels.task_priority_into(st.J, st.c, st.bounds, st.w, rule[0], rule[1], rule[2], st.tp_work, st.zeta_d)
 
 
 @njit(cache=True)
@@ -267,8 +268,8 @@ def dynamic_control(st, dt):  # pragma: no cover - compiled
         if 3 <= i < 6:
             lam_e *= sgn
         st.sigma[i] = st.v[i] - (st.zeta_d[i] - lam_e)
-    st.tau_c[:] = kernels.agsta_step(st.sigma, st.k1, st.z, st.beta, st.lam, st.eps, st.k1_rate,
-                                     st.alpha_m, dt)
+    kernels.agsta_step_into(st.sigma, st.k1, st.z, st.beta, st.lam, st.eps, st.k1_rate, st.alpha_m, dt,
+                            st.tau_c)
 
 
 @njit(cache=True)
@@ -286,10 +287,8 @@ def allocation(st):  # pragma: no cover - compiled
             st.tau[i] = st.u[i]
         return
     kernels.thrust_columns(st.Jl, st.th_body, st.th_wrench, st.B, st.col0[0])
-    u_cmd, u, tau = kernels.allocate(st.B, st.tau_c, st.limits, st.alloc_rule[0], st.alloc_rule[1])
-    st.u_cmd[:] = u_cmd
-    st.u[:] = u
-    st.tau[:] = tau
+    kernels.allocate_into(st.B, st.tau_c, st.limits, st.alloc_rule[0], st.alloc_rule[1], st.al_work,
+                          st.u_cmd, st.u, st.tau)
 
 
 @njit(cache=True)
@@ -325,10 +324,12 @@ def acceleration(st):  # pragma: no cover - compiled
         st.h[i] = st.nle[i]
         for k in range(nv):
             st.M[i, k] = st.M_rb[i, k]
-    kernels.hydro_terms(st.Jl, st.support, st.Rw, st.A0, st.Vb, st.vc, st.ac, st.MA, st.has_MA, st.h_body,
-                        st.h_X, st.h_DL, st.h_dq, st.up, st.h_cb, st.s_link, st.s_x, st.s_cy, st.s_cz,
-                        st.M, st.h)
-    st.acc[:] = kernels.solve_spd(st.M, st.tau - st.h)
+    kernels.hydro_terms_into(st.Jl, st.support, st.Rw, st.A0, st.Vb, st.vc, st.ac, st.MA, st.has_MA,
+                             st.h_body, st.h_X, st.h_DL, st.h_dq, st.up, st.h_cb, st.s_link, st.s_x,
+                             st.s_cy, st.s_cz, st.M, st.h, st.hy_work, st.hy_cols)
+    for i in range(nv):
+        st.rhs[i] = st.tau[i] - st.h[i]
+    kernels.solve_spd_into(st.M, st.rhs, st.M_L, st.acc)
 
 
 @njit(cache=True)
@@ -359,8 +360,7 @@ def check(st):  # pragma: no cover - compiled
 def finish_step(st, dt):  # pragma: no cover - compiled
     """After (q, v) moved by dt: xi_d <- xi_d (+) zeta_d dt, the attitude reference model's step
     and the placements at the new state; returns :func:`check`'s status."""
-    dq = st.zeta_d * dt
-    kernels.integrate_configuration(st.q_d, dq, st.q_d)
+    kernels.integrate_configuration(st.q_d, st.zeta_d, dt, st.q_d)
     p = st.o_params
     kernels.quaternion_reference_step(st.o_q, st.o_omega, st.o_alpha, st.o_set, p[0], p[1], dt)
     status = check(st)
@@ -393,8 +393,7 @@ def robot_step(st, dt, row, mode):  # pragma: no cover - compiled
     acceleration(st)
     if mode == CONTROL_AND_ACCELERATION:
         return 0
-    dq = st.v * dt
-    kernels.integrate_configuration(st.q, dq, st.q)
+    kernels.integrate_configuration(st.q, st.v, dt, st.q)
     for i in range(st.v.shape[0]):
         st.v[i] += st.acc[i] * dt
     return finish_step(st, dt)
