@@ -72,48 +72,33 @@ def _add_congruence(Ji, MAi, cols, nc, JT, T, A):  # pragma: no cover - compiled
                                + (j4 * T[mm, 4] + j5 * T[mm, 5]))
 
 
-def hydro_work_size(nb: int, nv: int, nl: int) -> int:
-    """Size of the float scratch of :func:`hydro_terms_into`."""
-    return 12 * nb + 12 * nv + nv * nv + 12 * nl + 12
-
-
-@njit(cache=True, fastmath=False)
-def _take(work, offset, rows, cols):  # pragma: no cover - compiled
-    """A C-contiguous (rows x cols) view of the scratch ``work`` at ``offset``; the next offset."""
-    n = rows * cols
-    return work[offset:offset + n].reshape((rows, cols)), offset + n
-
-
 @njit(cache=True, fastmath=False)
 def hydro_terms(J, support, Rw, A0, V, vc, ac, MA, has_MA, h_body, X, DL, dq, up, cb,
                 s_link, s_x, s_cy, s_cz, M, h):  # pragma: no cover - compiled
     """:func:`hydro_terms_into` with its own scratch."""
     nb, _, nv = J.shape
-    work = np.empty(12 * nb + 12 * nv + nv * nv + 12 * h_body.shape[0] + 12)
+    nl = h_body.shape[0]
     hydro_terms_into(J, support, Rw, A0, V, vc, ac, MA, has_MA, h_body, X, DL, dq, up, cb,
-                     s_link, s_x, s_cy, s_cz, M, h, work, np.empty(nv, dtype=np.int64))
+                     s_link, s_x, s_cy, s_cz, M, h, np.empty((nb, 6)), np.empty((nb, 6)),
+                     np.empty((nv, 6)), np.empty((nv, 6)), np.empty((nv, nv)), np.empty((nl, 6)),
+                     np.empty((nl, 6)), np.empty(12), np.empty(nv, dtype=np.int64))
 
 
 @njit(cache=True, fastmath=False)
 def hydro_terms_into(J, support, Rw, A0, V, vc, ac, MA, has_MA, h_body, X, DL, dq, up, cb,
-                     s_link, s_x, s_cy, s_cz, M, h, work, cols):  # pragma: no cover - compiled
+                     s_link, s_x, s_cy, s_cz, M, h, Vr, F, JT, T, A, Vh, fh, v12,
+                     cols):  # pragma: no cover - compiled
     """Add sum_i J_i^T M_A,i J_i to ``M`` and the generalized hydro forces to ``h``.
 
     ``h`` receives sum_i J_i^T (f_cor,i + f_dmp,i - f_buo,i) (see uvms.robot for each term).
     Body i's Jacobian is zero outside its supporting joints (``support[i]``), so products skip
-    those columns. ``work`` (:func:`hydro_work_size`) and ``cols`` (nv integers) are scratch.
+    those columns. Scratch: Vr, F (nb x 6), JT, T (nv x 6), A (nv x nv), Vh, fh (n_links x 6),
+    v12 (12), cols (nv integers).
     """
     nb, _, nv = J.shape
     nl = h_body.shape[0]
-    Vr, o = _take(work, 0, nb, 6)
-    F, o = _take(work, o, nb, 6)
-    JT, o = _take(work, o, nv, 6)
-    T, o = _take(work, o, nv, 6)
-    A, o = _take(work, o, nv, nv)  # upper triangle of sum_i J_i^T M_A,i J_i
-    Vh, o = _take(work, o, nl, 6)
-    fh, o = _take(work, o, nl, 6)
-    acc = work[o:o + 6]
-    hm = work[o + 6:o + 12]
+    acc = v12[0:6]
+    hm = v12[6:12]
     F[:] = 0.0
     A[:] = 0.0
     for i in range(nb):
@@ -229,9 +214,10 @@ def thrust_columns(J, th_body, th_wrench, B, col0):  # pragma: no cover - compil
 
 
 @njit(cache=True, fastmath=False)
-def _cholesky(A, L):  # pragma: no cover - compiled
-    """Lower Cholesky factor of the SPD matrix A into L; False if A is not positive definite."""
-    n = A.shape[0]
+def _cholesky(A, L, n):  # pragma: no cover - compiled
+    """Lower Cholesky factor of the SPD matrix A[:n, :n] into L[:n, :n]; False if A is not
+    positive definite. (Sizes are arguments, so buffers can be larger: a view costs more than
+    the arithmetic here.)"""
     for j in range(n):
         s = A[j, j]
         for k in range(j):
@@ -251,9 +237,8 @@ def _cholesky(A, L):  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False)
-def _cholesky_solve(L, b, x):  # pragma: no cover - compiled
-    """x with L L^T x = b (x may be b)."""
-    n = L.shape[0]
+def _cholesky_solve(L, b, x, n):  # pragma: no cover - compiled
+    """x[:n] with L L^T x = b over the leading n x n block (x may be b)."""
     for i in range(n):
         s = b[i]
         for k in range(i):
@@ -267,13 +252,13 @@ def _cholesky_solve(L, b, x):  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False)
-def _lambda_min_lower_bound(L, x):  # pragma: no cover - compiled
+def _lambda_min_lower_bound(L, x, n):  # pragma: no cover - compiled
     """A lower bound of the smallest eigenvalue of A = L L^T: 1 / trace(A^-1) = 1 / |L^-1|_F^2.
 
     trace(A^-1) = sum 1/lambda_i lies between 1/lambda_min and m/lambda_min, so the bound is
-    within a factor m of lambda_min. ``x`` (size >= m) is scratch for one column of L^-1.
+    within a factor m of lambda_min (L: the leading n x n block). ``x`` (size >= n) is scratch for
+    one column of L^-1.
     """
-    n = L.shape[0]
     tr = 0.0
     for j in range(n):
         xj = 1.0 / L[j, j]
@@ -289,12 +274,10 @@ def _lambda_min_lower_bound(L, x):  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False)
-def _gram_factor(Js, L, A, x):  # pragma: no cover - compiled
-    """Cholesky factor of Js Js^T into L and a lower bound of s_min(Js)^2 (-1 if not PD).
-
-    A (m x m) and x (m) are scratch.
+def _gram_factor(Js, m, n, L, A, x):  # pragma: no cover - compiled
+    """Cholesky factor of Js Js^T (Js: the leading m x n block) into L and a lower bound of
+    s_min(Js)^2 (-1 if not positive definite). A (>= m x m) and x (>= m) are scratch.
     """
-    m, n = Js.shape
     for i in range(m):
         for j in range(i + 1):
             s = 0.0
@@ -302,9 +285,9 @@ def _gram_factor(Js, L, A, x):  # pragma: no cover - compiled
                 s += Js[i, k] * Js[j, k]
             A[i, j] = s
             A[j, i] = s
-    if not _cholesky(A, L):
+    if not _cholesky(A, L, m):
         return -1.0
-    return _lambda_min_lower_bound(L, x)
+    return _lambda_min_lower_bound(L, x, m)
 
 
 @njit(cache=True, fastmath=False)
@@ -323,9 +306,9 @@ def _damped_svd_inverse(s, eps, lam_max):  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False)
-def _orthonormal_rows(Js, L, Q):  # pragma: no cover - compiled
-    """Q = L^-1 Js: rows spanning the row space of Js, orthonormal since Js Js^T = L L^T."""
-    m, n = Js.shape
+def _orthonormal_rows(Js, L, Q, m, n):  # pragma: no cover - compiled
+    """Q = L^-1 Js (leading m x n blocks): rows spanning the row space of Js, orthonormal since
+    Js Js^T = L L^T."""
     for k in range(n):
         for i in range(m):
             s = Js[i, k]
@@ -346,24 +329,20 @@ def _project(Q, r, sih, sq, x):  # pragma: no cover - compiled
             x[k] -= sih[k] * Q[i, k] * s
 
 
-def task_priority_work_size(rows: int, nv: int, levels: int) -> int:
-    """Size of the scratch of :func:`task_priority_into`."""
-    return 3 * nv + rows + (levels + 1) * (3 * rows * nv + 2 * rows * rows)
-
-
 @njit(cache=True, fastmath=False)
 def task_priority(J, c, bounds, w, eps, lam_max, rank_tol):  # pragma: no cover - compiled
     """zeta_d of eq. (25); :func:`task_priority_into` with its own scratch."""
     rows, nv = J.shape
-    nlev = bounds.shape[0] - 1
     zeta = np.empty(nv)
-    work = np.empty(3 * nv + rows + (nlev + 1) * (3 * rows * nv + 2 * rows * rows))
-    task_priority_into(J, c, bounds, w, eps, lam_max, rank_tol, work, zeta)
+    task_priority_into(J, c, bounds, w, eps, lam_max, rank_tol, np.empty(3 * nv + rows),
+                       np.empty((rows, nv)), np.empty((rows, nv)), np.empty((rows, nv)),
+                       np.empty((rows, rows)), np.empty((rows, rows)), zeta)
     return zeta
 
 
 @njit(cache=True, fastmath=False)
-def task_priority_into(J, c, bounds, w, eps, lam_max, rank_tol, work, zeta):  # pragma: no cover
+def task_priority_into(J, c, bounds, w, eps, lam_max, rank_tol, vec, Qp, Js, Q, L, A,
+                       zeta):  # pragma: no cover - compiled
     """zeta_d of eq. (25) for stacked level Jacobians ``J`` and commands ``c``, into ``zeta``.
 
     Level i occupies rows bounds[i]:bounds[i+1]. Same algebra as
@@ -373,35 +352,30 @@ def task_priority_into(J, c, bounds, w, eps, lam_max, rank_tol, work, zeta):  # 
     rank, so with the orthonormal rows Q = L^-1 J_s, J_s^+ c = Q^T L^-1 c and the null-space
     projector is I - Q^T Q exactly. Otherwise (near a singularity, or an augmented Jacobian of
     lower rank) the SVD gives both, Q being the right singular vectors with s > rank_tol. The
-    projector is applied to each level's step, never formed. ``work`` is scratch
-    (:func:`task_priority_work_size`): no allocation on the Cholesky path.
+    projector is applied to each level's step, never formed.
+
+    Scratch (rows = J.shape[0]): vec (3 nv + rows); Qp, Js, Q (rows x nv); L, A (rows x rows).
     """
     rows, nv = J.shape
-    sih = work[0:nv]
-    sq = work[nv:2 * nv]
-    step = work[2 * nv:3 * nv]
-    x = work[3 * nv:3 * nv + rows]
-    o = 3 * nv + rows
+    sih = vec[0:nv]
+    sq = vec[nv:2 * nv]
+    step = vec[2 * nv:3 * nv]
+    x = vec[3 * nv:3 * nv + rows]
     for k in range(nv):
         sq[k] = np.sqrt(w[k])
         sih[k] = 1.0 / sq[k]
         zeta[k] = 0.0
-    Qp, o = _take(work, o, rows, nv)  # orthonormal rows of the levels above (weighted coordinates)
-    rp = 0
+    rp = 0  # Qp[:rp]: orthonormal rows of the levels above (weighted coordinates)
     nlev = bounds.shape[0] - 1
     for i in range(nlev):
         a, b = bounds[i], bounds[i + 1]
         m = b - a
-        Js, o = _take(work, o, m, nv)
-        L, o = _take(work, o, m, m)
-        A, o = _take(work, o, m, m)
-        Q, o = _take(work, o, m, nv)
         for r in range(m):
             for k in range(nv):
                 Js[r, k] = J[a + r, k] * sih[k]
         rq = m
-        if _gram_factor(Js, L, A, x) >= eps * eps:
-            _orthonormal_rows(Js, L, Q)
+        if _gram_factor(Js, m, nv, L, A, x) >= eps * eps:
+            _orthonormal_rows(Js, L, Q, m, nv)
             for r in range(m):  # x = L^-1 c
                 s = c[a + r]
                 for j in range(r):
@@ -413,7 +387,7 @@ def task_priority_into(J, c, bounds, w, eps, lam_max, rank_tol, work, zeta):  # 
                     s += Q[r, k] * x[r]
                 step[k] = s * sih[k]
         else:
-            U, s_, Vt = np.linalg.svd(Js, full_matrices=False)
+            U, s_, Vt = np.linalg.svd(np.ascontiguousarray(Js[:m]), full_matrices=False)
             inv = _damped_svd_inverse(s_, eps, lam_max)
             yv = U.T @ c[a:b]
             for k in range(s_.shape[0]):
@@ -436,18 +410,15 @@ def task_priority_into(J, c, bounds, w, eps, lam_max, rank_tol, work, zeta):  # 
                     for k in range(nv):
                         Qp[r, k] = Q[r, k]
                 rp = rq
-            else:  # the augmented Jacobian of levels 0..i
-                Ja, o = _take(work, o, b, nv)
-                La, o = _take(work, o, b, b)
-                Aa, o = _take(work, o, b, b)
+            else:  # the augmented Jacobian of levels 0..i (this level's buffers are free now)
                 for r in range(b):
                     for k in range(nv):
-                        Ja[r, k] = J[r, k] * sih[k]
-                if _gram_factor(Ja, La, Aa, x) >= eps * eps:
-                    _orthonormal_rows(Ja, La, Qp)
+                        Js[r, k] = J[r, k] * sih[k]
+                if _gram_factor(Js, b, nv, L, A, x) >= eps * eps:
+                    _orthonormal_rows(Js, L, Qp, b, nv)
                     rp = b
                 else:
-                    _, s_, Vt = np.linalg.svd(Ja, full_matrices=False)
+                    _, s_, Vt = np.linalg.svd(np.ascontiguousarray(Js[:b]), full_matrices=False)
                     rp = 0
                     for k in range(s_.shape[0]):
                         if s_[k] > rank_tol:
@@ -457,40 +428,33 @@ def task_priority_into(J, c, bounds, w, eps, lam_max, rank_tol, work, zeta):  # 
                             Qp[r, k] = Vt[r, k]
 
 
-def allocation_work_size(nv: int, na: int) -> int:
-    """Size of the scratch of :func:`allocate_into`."""
-    return nv * na + 2 * nv * nv + 2 * nv
-
-
 @njit(cache=True, fastmath=False)
 def allocate(B, tau_c, limits, eps, lam_max):  # pragma: no cover - compiled
     """(u_cmd, u, tau) of :func:`uvms.allocation.allocate`: :func:`allocate_into` with its own
     outputs and scratch."""
     nv, na = B.shape
     u_cmd, u, tau = np.empty(na), np.empty(na), np.empty(nv)
-    allocate_into(B, tau_c, limits, eps, lam_max, np.empty(nv * na + 2 * nv * nv + 2 * nv), u_cmd, u, tau)
+    allocate_into(B, tau_c, limits, eps, lam_max, np.empty((nv, na)), np.empty((nv, nv)),
+                  np.empty((nv, nv)), np.empty(2 * nv), u_cmd, u, tau)
     return u_cmd, u, tau
 
 
 @njit(cache=True, fastmath=False)
-def allocate_into(B, tau_c, limits, eps, lam_max, work, u_cmd, u, tau):  # pragma: no cover - compiled
+def allocate_into(B, tau_c, limits, eps, lam_max, Bs, L, A, vec, u_cmd, u, tau):  # pragma: no cover
     """u_cmd, u = clip(u_cmd) and tau = B u of :func:`uvms.allocation.allocate`, into the outputs.
 
     As in :func:`task_priority_into`: when the Gram bound shows s_min(B_s) >= eps, the undamped
     minimum-norm solution B_s^T (B_s B_s^T)^-1 tau_c is taken by a Cholesky solve; otherwise the
-    damped SVD solution. ``work`` is scratch (:func:`allocation_work_size`).
+    damped SVD solution. Scratch: Bs (nv x na), L and A (nv x nv), vec (2 nv).
     """
     nv, na = B.shape
-    Bs, o = _take(work, 0, nv, na)
-    L, o = _take(work, o, nv, nv)
-    A, o = _take(work, o, nv, nv)
-    x = work[o:o + nv]
-    y = work[o + nv:o + 2 * nv]
+    x = vec[0:nv]
+    y = vec[nv:2 * nv]
     for i in range(nv):
         for j in range(na):
             Bs[i, j] = B[i, j] * limits[j]
-    if _gram_factor(Bs, L, A, x) >= eps * eps:
-        _cholesky_solve(L, tau_c, y)
+    if _gram_factor(Bs, nv, na, L, A, x) >= eps * eps:
+        _cholesky_solve(L, tau_c, y, nv)
         for j in range(na):
             s = 0.0
             for i in range(nv):
@@ -549,8 +513,9 @@ def solve_spd(A, b):  # pragma: no cover - compiled
 @njit(cache=True, fastmath=False)
 def solve_spd_into(A, b, L, x):  # pragma: no cover - compiled
     """:func:`solve_spd` into ``x``, with ``L`` (n x n) as scratch."""
-    if _cholesky(A, L):
-        _cholesky_solve(L, b, x)
+    n = A.shape[0]
+    if _cholesky(A, L, n):
+        _cholesky_solve(L, b, x, n)
     else:
         x[:] = np.linalg.solve(A, b)
 

@@ -205,6 +205,7 @@ class CompiledRobot:
         tasks = setup.solver.tasks
         dims = [t.dim for t in tasks]
         rows = np.cumsum([0] + dims)
+        n_rows, n_links = int(rows[-1]), rb._h_body.size
         i64 = np.int64
         self.o_sched = orientation_schedule(setup, kin.ee_quat)
         g = setup.gains
@@ -273,11 +274,15 @@ class CompiledRobot:
             "zeta_d": np.zeros(nv), "sigma": np.zeros(nv), "tau_c": np.zeros(nv), "u_cmd": np.zeros(na),
             "u": np.zeros(na), "tau": np.zeros(nv), "acc": np.zeros(nv), "xi_err": np.zeros(nv),
             "M": np.zeros((nv, nv)), "h": np.zeros(nv), "diag": np.zeros(1),
-            "hy_work": np.zeros(kernels.hydro_work_size(nb, nv, rb._h_body.size)),
-            "hy_cols": np.zeros(nv, dtype=i64), "M_L": np.zeros((nv, nv)), "rhs": np.zeros(nv),
-            "q4": np.zeros(4),
-            "tp_work": np.zeros(kernels.task_priority_work_size(int(rows[-1]), nv, len(setup.solver.levels))),
-            "al_work": np.zeros(kernels.allocation_work_size(nv, na)),
+            "hy_Vr": np.zeros((nb, 6)), "hy_F": np.zeros((nb, 6)), "hy_JT": np.zeros((nv, 6)),
+            "hy_T": np.zeros((nv, 6)), "hy_A": np.zeros((nv, nv)), "hy_Vh": np.zeros((n_links, 6)),
+            "hy_fh": np.zeros((n_links, 6)), "hy_v12": np.zeros(12), "hy_cols": np.zeros(nv, dtype=i64),
+            "M_L": np.zeros((nv, nv)), "rhs": np.zeros(nv), "q4": np.zeros(4),
+            "tp_vec": np.zeros(3 * nv + n_rows), "tp_Qp": np.zeros((n_rows, nv)),
+            "tp_Js": np.zeros((n_rows, nv)), "tp_Q": np.zeros((n_rows, nv)),
+            "tp_L": np.zeros((n_rows, n_rows)), "tp_A": np.zeros((n_rows, n_rows)),
+            "al_Bs": np.zeros((nv, na)), "al_L": np.zeros((nv, nv)), "al_A": np.zeros((nv, nv)),
+            "al_vec": np.zeros(2 * nv),
         }
         for key in ("q", "v", "ee_pos", "ee_pos_d", "ee_quat", "ee_quat_d", "rpy", "tau", "u", "u_cmd",
                     "sigma", "k1", "zeta_d"):

@@ -54,13 +54,13 @@ ROBOT_FIELDS = (
     "MA", "has_MA", "h_body", "h_X", "h_DL", "h_dq", "up", "h_cb", "s_link", "s_x", "s_cy", "s_cz",
     "vc", "ac",
     # actuators: thrusters, B(theta), limits; allocation damping (eps, lambda_max); B = I flag
-    "th_body", "th_wrench", "B", "col0", "limits", "alloc_rule", "B_identity", "al_work",
+    "th_body", "th_wrench", "B", "col0", "limits", "alloc_rule", "B_identity",
     # task stack: per task kind, first row, dimension; per row gain, index, value, rate;
     # end-effector references per task (position, velocity, feedback flag, attitude, rate)
     "t_kind", "t_row0", "t_dim", "r_gain", "r_index", "r_value", "r_rate",
     "t_pos", "t_vel", "t_fb", "t_quat", "t_omega", "ee_task", "coop", "coop_pos", "coop_vel",
     # task-priority solver: stacked J and c, level bounds, W, damping rule (eps, lambda_max, rank_tol)
-    "J", "c", "bounds", "w", "tp_rule", "tp_work",
+    "J", "c", "bounds", "w", "tp_rule",
     "w_kind", "w_lower", "w_upper", "w_margin", "w_base", "w_prev",
     # AGSTA (eq. 26-34): gains, states, Lambda of eq. (31)
     "beta", "lam", "eps", "k1_rate", "alpha_m", "z", "k1", "Lambda",
@@ -69,8 +69,10 @@ ROBOT_FIELDS = (
     # state and signals
     "q", "v", "q_d", "zeta_d", "sigma", "tau_c", "u_cmd", "u", "tau", "acc", "xi_err", "M", "h",
     "diag",
-    # scratch of the compiled kernels (no allocation per step): hydro_terms, the M solve, 4-vector
-    "hy_work", "hy_cols", "M_L", "rhs", "q4",
+    # scratch of the compiled kernels, so that a step allocates nothing: hydro_terms, the M solve,
+    # a 4-vector, task priority, allocation
+    "hy_Vr", "hy_F", "hy_JT", "hy_T", "hy_A", "hy_Vh", "hy_fh", "hy_v12", "hy_cols", "M_L", "rhs", "q4",
+    "tp_vec", "tp_Qp", "tp_Js", "tp_Q", "tp_L", "tp_A", "al_Bs", "al_L", "al_A", "al_vec",
     # log arrays (one row per logged sample)
     "lg_q", "lg_v", "lg_ee_pos", "lg_ee_pos_d", "lg_ee_quat", "lg_ee_quat_d", "lg_rpy", "lg_tau",
     "lg_u", "lg_u_cmd", "lg_sigma", "lg_k1", "lg_zeta_d",
@@ -256,7 +258,8 @@ def tasks(st):  # pragma: no cover - compiled
         kernels.joint_limit_weights(st.q[7:], st.w_lower, st.w_upper, st.w_margin[0], st.w_base,
                                     st.w_prev, st.w_kind[0] == WEIGHT_SARKAR, st.w)
     rule = st.tp_rule
-    kernels.task_priority_into(st.J, st.c, st.bounds, st.w, rule[0], rule[1], rule[2], st.tp_work, st.zeta_d)
+    kernels.task_priority_into(st.J, st.c, st.bounds, st.w, rule[0], rule[1], rule[2], st.tp_vec, st.tp_Qp,
+                               st.tp_Js, st.tp_Q, st.tp_L, st.tp_A, st.zeta_d)
 
 
 @njit(cache=True)
@@ -287,8 +290,8 @@ def allocation(st):  # pragma: no cover - compiled
             st.tau[i] = st.u[i]
         return
     kernels.thrust_columns(st.Jl, st.th_body, st.th_wrench, st.B, st.col0[0])
-    kernels.allocate_into(st.B, st.tau_c, st.limits, st.alloc_rule[0], st.alloc_rule[1], st.al_work,
-                          st.u_cmd, st.u, st.tau)
+    kernels.allocate_into(st.B, st.tau_c, st.limits, st.alloc_rule[0], st.alloc_rule[1], st.al_Bs, st.al_L,
+                          st.al_A, st.al_vec, st.u_cmd, st.u, st.tau)
 
 
 @njit(cache=True)
@@ -326,7 +329,8 @@ def acceleration(st):  # pragma: no cover - compiled
             st.M[i, k] = st.M_rb[i, k]
     kernels.hydro_terms_into(st.Jl, st.support, st.Rw, st.A0, st.Vb, st.vc, st.ac, st.MA, st.has_MA,
                              st.h_body, st.h_X, st.h_DL, st.h_dq, st.up, st.h_cb, st.s_link, st.s_x,
-                             st.s_cy, st.s_cz, st.M, st.h, st.hy_work, st.hy_cols)
+                             st.s_cy, st.s_cz, st.M, st.h, st.hy_Vr, st.hy_F, st.hy_JT, st.hy_T, st.hy_A,
+                             st.hy_Vh, st.hy_fh, st.hy_v12, st.hy_cols)
     for i in range(nv):
         st.rhs[i] = st.tau[i] - st.h[i]
     kernels.solve_spd_into(st.M, st.rhs, st.M_L, st.acc)
