@@ -330,6 +330,19 @@ def _project(Q, r, sih, sq, x):  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False)
+def _rank_rows(s, Vt, rank_tol, Q):  # pragma: no cover - compiled
+    """Copy the right singular vectors with s > rank_tol into the rows of Q; return their count."""
+    r = 0
+    for k in range(s.shape[0]):
+        if s[k] > rank_tol:
+            r += 1
+    for i in range(r):
+        for k in range(Vt.shape[1]):
+            Q[i, k] = Vt[i, k]
+    return r
+
+
+@njit(cache=True, fastmath=False)
 def task_priority(J, c, bounds, w, eps, lam_max, rank_tol):  # pragma: no cover - compiled
     """zeta_d of eq. (25); :func:`task_priority_into` with its own scratch."""
     rows, nv = J.shape
@@ -393,13 +406,7 @@ def task_priority_into(J, c, bounds, w, eps, lam_max, rank_tol, vec, Qp, Js, Q, 
             for k in range(s_.shape[0]):
                 yv[k] *= inv[k]
             step[:] = (Vt.T @ yv) * sih
-            rq = 0
-            for k in range(s_.shape[0]):
-                if s_[k] > rank_tol:
-                    rq += 1
-            for r in range(rq):
-                for k in range(nv):
-                    Q[r, k] = Vt[r, k]
+            rq = _rank_rows(s_, Vt, rank_tol, Q)
         if i > 0:
             _project(Qp, rp, sih, sq, step)
         for k in range(nv):
@@ -419,13 +426,7 @@ def task_priority_into(J, c, bounds, w, eps, lam_max, rank_tol, vec, Qp, Js, Q, 
                     rp = b
                 else:
                     _, s_, Vt = np.linalg.svd(np.ascontiguousarray(Js[:b]), full_matrices=False)
-                    rp = 0
-                    for k in range(s_.shape[0]):
-                        if s_[k] > rank_tol:
-                            rp += 1
-                    for r in range(rp):
-                        for k in range(nv):
-                            Qp[r, k] = Vt[r, k]
+                    rp = _rank_rows(s_, Vt, rank_tol, Qp)
 
 
 @njit(cache=True, fastmath=False)
