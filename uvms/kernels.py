@@ -624,11 +624,10 @@ def ee_task(ee_pos, q_e, J_world, R_e, p_d, v_d, feedback_included, q_d, w_d, ga
     """
     nv = J_world.shape[1]
     eta, e1, e2, e3 = q_e[0], q_e[1], q_e[2], q_e[3]
-    # T_eps(q_e) = 1/2 (eta I + S(eps))
-    T = np.empty((3, 3))
-    T[0, 0], T[0, 1], T[0, 2] = 0.5 * eta, -0.5 * e3, 0.5 * e2
-    T[1, 0], T[1, 1], T[1, 2] = 0.5 * e3, 0.5 * eta, -0.5 * e1
-    T[2, 0], T[2, 1], T[2, 2] = -0.5 * e2, 0.5 * e1, 0.5 * eta
+    # T_eps(q_e) = 1/2 (eta I + S(eps)), in scalars (no temporary array in the loop)
+    t00, t01, t02 = 0.5 * eta, -0.5 * e3, 0.5 * e2
+    t10, t11, t12 = 0.5 * e3, 0.5 * eta, -0.5 * e1
+    t20, t21, t22 = -0.5 * e2, 0.5 * e1, 0.5 * eta
     for k in range(nv):
         J[0, k] = J_world[0, k]
         J[1, k] = J_world[1, k]
@@ -637,8 +636,9 @@ def ee_task(ee_pos, q_e, J_world, R_e, p_d, v_d, feedback_included, q_d, w_d, ga
         a0 = R_e[0, 0] * J_world[3, k] + R_e[1, 0] * J_world[4, k] + R_e[2, 0] * J_world[5, k]
         a1 = R_e[0, 1] * J_world[3, k] + R_e[1, 1] * J_world[4, k] + R_e[2, 1] * J_world[5, k]
         a2 = R_e[0, 2] * J_world[3, k] + R_e[1, 2] * J_world[4, k] + R_e[2, 2] * J_world[5, k]
-        for i in range(3):
-            J[3 + i, k] = T[i, 0] * a0 + T[i, 1] * a1 + T[i, 2] * a2
+        J[3, k] = t00 * a0 + t01 * a1 + t02 * a2
+        J[4, k] = t10 * a0 + t11 * a1 + t12 * a2
+        J[5, k] = t20 * a0 + t21 * a1 + t22 * a2
     for i in range(3):
         cmd[i] = v_d[i] if feedback_included else v_d[i] + gain[i] * (p_d[i] - ee_pos[i])
     d0, d1, d2, d3 = q_d[0], q_d[1], q_d[2], q_d[3]
@@ -656,6 +656,22 @@ def ee_task(ee_pos, q_e, J_world, R_e, p_d, v_d, feedback_included, q_d, w_d, ga
 
 
 @njit(cache=True, fastmath=False)
+def _motion_to_child(X, pa, i, l00, l01, l02, l10, l11, l12, l20, l21, l22, px, py, pz):  # pragma: no cover
+    """X[i] = the motion X[pa] of the parent expressed in body i, placed at (Rl, pl) in the parent:
+    [Rl^T (v + w x pl); Rl^T w]."""
+    vx, vy, vz = X[pa, 0], X[pa, 1], X[pa, 2]
+    wx, wy, wz = X[pa, 3], X[pa, 4], X[pa, 5]
+    cx, cy, cz = _cross(wx, wy, wz, px, py, pz)
+    vx, vy, vz = vx + cx, vy + cy, vz + cz
+    X[i, 0] = l00 * vx + l10 * vy + l20 * vz
+    X[i, 1] = l01 * vx + l11 * vy + l21 * vz
+    X[i, 2] = l02 * vx + l12 * vy + l22 * vz
+    X[i, 3] = l00 * wx + l10 * wy + l20 * wz
+    X[i, 4] = l01 * wx + l11 * wy + l21 * wz
+    X[i, 5] = l02 * wx + l12 * wy + l22 * wz
+
+
+@njit(cache=True, fastmath=False)
 def body_kinematics(q, v, parent, kind, S, R0, p0, iq, iv, Rw, pw, A0, V):  # pragma: no cover - compiled
     """Placements (Rw, pw), velocities (V = J_i zeta) and Jdot zeta (A0) of every body, in the body
     frames, by Pinocchio's recursion.
@@ -664,6 +680,8 @@ def body_kinematics(q, v, parent, kind, S, R0, p0, iq, iv, Rw, pw, A0, V):  # pr
     placement (R0[i], p0[i]) and a one-DOF joint of ``kind`` 1 (revolute) or 2 (prismatic) with
     motion subspace S[i] = [linear; angular] in its own frame. With zero joint accelerations
     a_i = X_i a_parent + v_i x (S_i theta_dot_i) (Featherstone; Pinocchio's data.a), a_0 = 0.
+    The joint placement (Rl, pl) lives in scalars: a 3 x 3 temporary array would be a heap
+    allocation, which costs more than this whole body's arithmetic.
     """
     nb = parent.shape[0]
     x, y, z, w = q[3], q[4], q[5], q[6]
@@ -675,44 +693,43 @@ def body_kinematics(q, v, parent, kind, S, R0, p0, iq, iv, Rw, pw, A0, V):  # pr
     for a in range(6):
         V[0, a] = v[a]
         A0[0, a] = 0.0
-    Rj = np.empty((3, 3))
-    Rl = np.empty((3, 3))
-    pl = np.empty(3)
     for i in range(1, nb):
         th = q[iq[i]]
         thd = v[iv[i]]
-        if kind[i] == 1:  # rotation by th about the unit axis S[i, 3:]
+        R = R0[i]
+        if kind[i] == 1:  # Rl = R0 Rj, Rj the rotation by th about the unit axis S[i, 3:]
             ux, uy, uz = S[i, 3], S[i, 4], S[i, 5]
             c, s = np.cos(th), np.sin(th)
             t = 1.0 - c
-            Rj[0, 0], Rj[0, 1], Rj[0, 2] = c + ux * ux * t, ux * uy * t - uz * s, ux * uz * t + uy * s
-            Rj[1, 0], Rj[1, 1], Rj[1, 2] = uy * ux * t + uz * s, c + uy * uy * t, uy * uz * t - ux * s
-            Rj[2, 0], Rj[2, 1], Rj[2, 2] = uz * ux * t - uy * s, uz * uy * t + ux * s, c + uz * uz * t
-            for a in range(3):
-                for b in range(3):
-                    Rl[a, b] = R0[i, a, 0] * Rj[0, b] + R0[i, a, 1] * Rj[1, b] + R0[i, a, 2] * Rj[2, b]
-                pl[a] = p0[i, a]
+            j00, j01, j02 = c + ux * ux * t, ux * uy * t - uz * s, ux * uz * t + uy * s
+            j10, j11, j12 = uy * ux * t + uz * s, c + uy * uy * t, uy * uz * t - ux * s
+            j20, j21, j22 = uz * ux * t - uy * s, uz * uy * t + ux * s, c + uz * uz * t
+            l00 = R[0, 0] * j00 + R[0, 1] * j10 + R[0, 2] * j20
+            l01 = R[0, 0] * j01 + R[0, 1] * j11 + R[0, 2] * j21
+            l02 = R[0, 0] * j02 + R[0, 1] * j12 + R[0, 2] * j22
+            l10 = R[1, 0] * j00 + R[1, 1] * j10 + R[1, 2] * j20
+            l11 = R[1, 0] * j01 + R[1, 1] * j11 + R[1, 2] * j21
+            l12 = R[1, 0] * j02 + R[1, 1] * j12 + R[1, 2] * j22
+            l20 = R[2, 0] * j00 + R[2, 1] * j10 + R[2, 2] * j20
+            l21 = R[2, 0] * j01 + R[2, 1] * j11 + R[2, 2] * j21
+            l22 = R[2, 0] * j02 + R[2, 1] * j12 + R[2, 2] * j22
+            px, py, pz = p0[i, 0], p0[i, 1], p0[i, 2]
         else:  # translation th along S[i, :3]
-            for a in range(3):
-                for b in range(3):
-                    Rl[a, b] = R0[i, a, b]
-            for a in range(3):
-                pl[a] = p0[i, a] + th * (R0[i, a, 0] * S[i, 0] + R0[i, a, 1] * S[i, 1]
-                                         + R0[i, a, 2] * S[i, 2])
+            l00, l01, l02 = R[0, 0], R[0, 1], R[0, 2]
+            l10, l11, l12 = R[1, 0], R[1, 1], R[1, 2]
+            l20, l21, l22 = R[2, 0], R[2, 1], R[2, 2]
+            px = p0[i, 0] + th * (R[0, 0] * S[i, 0] + R[0, 1] * S[i, 1] + R[0, 2] * S[i, 2])
+            py = p0[i, 1] + th * (R[1, 0] * S[i, 0] + R[1, 1] * S[i, 1] + R[1, 2] * S[i, 2])
+            pz = p0[i, 2] + th * (R[2, 0] * S[i, 0] + R[2, 1] * S[i, 1] + R[2, 2] * S[i, 2])
         pa = parent[i]
         for a in range(3):
-            for b in range(3):
-                Rw[i, a, b] = Rw[pa, a, 0] * Rl[0, b] + Rw[pa, a, 1] * Rl[1, b] + Rw[pa, a, 2] * Rl[2, b]
-            pw[i, a] = pw[pa, a] + Rw[pa, a, 0] * pl[0] + Rw[pa, a, 1] * pl[1] + Rw[pa, a, 2] * pl[2]
-        # motion of the parent expressed in this body: [R^T (v + w x p); R^T w], (R, p) = (Rl, pl)
-        for src, dst in ((V, V), (A0, A0)):
-            vx, vy, vz = src[pa, 0], src[pa, 1], src[pa, 2]
-            wx, wy, wz = src[pa, 3], src[pa, 4], src[pa, 5]
-            cx, cy, cz = _cross(wx, wy, wz, pl[0], pl[1], pl[2])
-            vx, vy, vz = vx + cx, vy + cy, vz + cz
-            for a in range(3):
-                dst[i, a] = Rl[0, a] * vx + Rl[1, a] * vy + Rl[2, a] * vz
-                dst[i, 3 + a] = Rl[0, a] * wx + Rl[1, a] * wy + Rl[2, a] * wz
+            r0, r1, r2 = Rw[pa, a, 0], Rw[pa, a, 1], Rw[pa, a, 2]
+            Rw[i, a, 0] = r0 * l00 + r1 * l10 + r2 * l20
+            Rw[i, a, 1] = r0 * l01 + r1 * l11 + r2 * l21
+            Rw[i, a, 2] = r0 * l02 + r1 * l12 + r2 * l22
+            pw[i, a] = pw[pa, a] + r0 * px + r1 * py + r2 * pz
+        _motion_to_child(V, pa, i, l00, l01, l02, l10, l11, l12, l20, l21, l22, px, py, pz)
+        _motion_to_child(A0, pa, i, l00, l01, l02, l10, l11, l12, l20, l21, l22, px, py, pz)
         # A0 += v_i x (S thd), with v_i the body's velocity including its own joint rate
         for a in range(6):
             V[i, a] += S[i, a] * thd
@@ -746,13 +763,17 @@ def rotation_to_quat(R, out):  # pragma: no cover - compiled
             i = 2
         j, k = (i + 1) % 3, (i + 2) % 3
         t = np.sqrt(R[i, i] - R[j, j] - R[k, k] + 1.0)
-        v = np.empty(3)
-        v[i] = 0.5 * t
+        vi = 0.5 * t
         t = 0.5 / t
         w = (R[k, j] - R[j, k]) * t
-        v[j] = (R[j, i] + R[i, j]) * t
-        v[k] = (R[k, i] + R[i, k]) * t
-        x, y, z = v[0], v[1], v[2]
+        vj = (R[j, i] + R[i, j]) * t
+        vk = (R[k, i] + R[i, k]) * t
+        if i == 0:
+            x, y, z = vi, vj, vk
+        elif i == 1:
+            x, y, z = vk, vi, vj
+        else:
+            x, y, z = vj, vk, vi
     sgn = 1.0 if w >= 0.0 else -1.0
     out[0], out[1], out[2], out[3] = sgn * w, sgn * x, sgn * y, sgn * z
 

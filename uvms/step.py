@@ -408,18 +408,17 @@ def cooperation_step(cs, dt, row):  # pragma: no cover - compiled
     """Eq. (3)-(9): the end-effector references of both robots from rho_d and the actual P, L,
     logged in row ``row`` (if >= 0); then one Euler step of the third-order model of rho_d."""
     x, xd, xdd = cs.x, cs.xd, cs.xdd
-    wv = np.empty(6)
     for i in range(3):
         P = 0.5 * (cs.p_a[i] + cs.p_b[i])
         L = cs.p_a[i] - cs.p_b[i]
-        wv[i] = xd[i] + cs.K[i] * (x[i] - P)
-        wv[3 + i] = xd[3 + i] + cs.K[3 + i] * (x[3 + i] - L)
+        wp = xd[i] + cs.K[i] * (x[i] - P)
+        wl = xd[3 + i] + cs.K[3 + i] * (x[3 + i] - L)
         if row >= 0:
             cs.lg_P[row, i], cs.lg_L[row, i] = P, L
-    for i in range(3):
         # J_PL^-1 = [[I, I/2], [I, -I/2]]
-        cs.out_vel[0, i] = wv[i] + 0.5 * wv[3 + i]
-        cs.out_vel[1, i] = wv[i] - 0.5 * wv[3 + i]
+        cs.out_vel[0, i] = wp + 0.5 * wl
+        cs.out_vel[1, i] = wp - 0.5 * wl
+    for i in range(3):
         cs.out_pos[0, i] = x[i] + 0.5 * x[3 + i]
         cs.out_pos[1, i] = x[i] - 0.5 * x[3 + i]
     if row >= 0:
