@@ -6,9 +6,12 @@ spread over dozens of small calls, each costing more than the arithmetic. These 
 same algebra as the numpy reference implementation in :meth:`uvms.robot.Robot.dynamics_from_data`
 with ``separate=True`` (a test checks they agree to round-off), in one compiled call.
 
-Frames: ``Rw[i]``, ``pw[i]`` place body i in the world; ``Jw`` is Pinocchio's WORLD Jacobian
-(spatial velocity at the world origin, [v_o; omega]); body i's LOCAL Jacobian is
-``[R^T (Jv - S(p) Jw); R^T Jw]`` over the columns of its supporting joints.
+Frames: ``Rw[i]``, ``pw[i]`` place body i in the world and ``Rl[i]``, ``pl[i]`` in its parent;
+body quantities (velocities, wrenches, inertias) are in the body's frame at its origin. The sums
+over bodies (sum_i J_i^T M_A,i J_i and sum_i J_i^T f_i, B(theta)) run over the tree by the
+composite-rigid-body and Newton-Euler recursions, O(bodies x depth), as Pinocchio does for the
+rigid part; no body Jacobian is formed. ``Jw`` is Pinocchio's WORLD Jacobian (spatial velocity
+at the world origin, [v_o; omega]), read for the end effector.
 """
 
 from __future__ import annotations
@@ -18,95 +21,167 @@ from numba import njit
 
 
 @njit(cache=True, fastmath=False)
-def local_jacobians(Rw, pw, Jw, support, out):  # pragma: no cover - compiled
-    """Body Jacobians in their own frames, (nb, 6, nv), into ``out``."""
-    nb, nv = support.shape
-    for i in range(nb):
-        R = Rw[i]
-        p = pw[i]
-        for k in range(nv):
-            if not support[i, k]:
-                for a in range(6):
-                    out[i, a, k] = 0.0
-                continue
-            vx, vy, vz = Jw[0, k], Jw[1, k], Jw[2, k]
-            wx, wy, wz = Jw[3, k], Jw[4, k], Jw[5, k]
-            # v_o - p x w
-            ux = vx - (p[1] * wz - p[2] * wy)
-            uy = vy - (p[2] * wx - p[0] * wz)
-            uz = vz - (p[0] * wy - p[1] * wx)
-            for a in range(3):
-                out[i, a, k] = R[0, a] * ux + R[1, a] * uy + R[2, a] * uz
-                out[i, 3 + a, k] = R[0, a] * wx + R[1, a] * wy + R[2, a] * wz
-
-
-@njit(cache=True, fastmath=False)
 def _cross(a0, a1, a2, b0, b1, b2):  # pragma: no cover - compiled
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
 @njit(cache=True, fastmath=False)
-def _add_congruence(Ji, MAi, cols, nc, JT, T, A):  # pragma: no cover - compiled
-    """Upper triangle of A += J_i^T M_A,i J_i over the columns ``cols[:nc]`` (ascending) where
-    J_i is non-zero; M_A,i is symmetric, so the caller mirrors A once at the end.
-
-    Each entry is a 6-term dot product written as a balanced sum of independent products, on
-    contiguous copies (JT = J_i^T) and into a private accumulator: the latency of long addition
-    chains and of loads the compiler must repeat after every store to M, not the arithmetic, is
-    what bounds this loop.
-    """
-    for kk in range(nc):
-        k = cols[kk]
-        for a in range(6):
-            JT[kk, a] = Ji[a, k]
-    for kk in range(nc):
-        j0, j1, j2, j3, j4, j5 = JT[kk, 0], JT[kk, 1], JT[kk, 2], JT[kk, 3], JT[kk, 4], JT[kk, 5]
-        for a in range(6):
-            T[kk, a] = ((MAi[a, 0] * j0 + MAi[a, 1] * j1) + (MAi[a, 2] * j2 + MAi[a, 3] * j3)
-                        + (MAi[a, 4] * j4 + MAi[a, 5] * j5))
-    for kk in range(nc):
-        k = cols[kk]
-        j0, j1, j2, j3, j4, j5 = JT[kk, 0], JT[kk, 1], JT[kk, 2], JT[kk, 3], JT[kk, 4], JT[kk, 5]
-        for mm in range(kk, nc):
-            A[k, cols[mm]] += ((j0 * T[mm, 0] + j1 * T[mm, 1]) + (j2 * T[mm, 2] + j3 * T[mm, 3])
-                               + (j4 * T[mm, 4] + j5 * T[mm, 5]))
+def _force_to_parent(R, p, f, g):  # pragma: no cover - compiled
+    """g = X^T f: the wrench f = [force; moment] on a body, in its frame at its origin, expressed
+    in its parent's frame at the parent's origin; (R, p) is the body's placement in the parent
+    (X, the motion transform parent -> body, is [[R^T, -R^T S(p)], [0, R^T]]). g may be f."""
+    f0, f1, f2, f3, f4, f5 = f[0], f[1], f[2], f[3], f[4], f[5]
+    g0 = R[0, 0] * f0 + R[0, 1] * f1 + R[0, 2] * f2
+    g1 = R[1, 0] * f0 + R[1, 1] * f1 + R[1, 2] * f2
+    g2 = R[2, 0] * f0 + R[2, 1] * f1 + R[2, 2] * f2
+    c0, c1, c2 = _cross(p[0], p[1], p[2], g0, g1, g2)
+    g[3] = R[0, 0] * f3 + R[0, 1] * f4 + R[0, 2] * f5 + c0
+    g[4] = R[1, 0] * f3 + R[1, 1] * f4 + R[1, 2] * f5 + c1
+    g[5] = R[2, 0] * f3 + R[2, 1] * f4 + R[2, 2] * f5 + c2
+    g[0], g[1], g[2] = g0, g1, g2
 
 
 @njit(cache=True, fastmath=False)
-def hydro_terms(J, support, Rw, A0, V, vc, ac, MA, has_MA, h_body, X, DL, dq, up, cb,
+def _rotate_block(R, I, r0, c0, Y):  # pragma: no cover - compiled
+    """Y[r0:r0+3, c0:c0+3] = R I[r0:r0+3, c0:c0+3] R^T (Y[:, 6:9] is scratch)."""
+    for a in range(3):
+        for c in range(3):
+            Y[a, 6 + c] = I[r0 + a, c0] * R[c, 0] + I[r0 + a, c0 + 1] * R[c, 1] + I[r0 + a, c0 + 2] * R[c, 2]
+    for a in range(3):
+        for c in range(3):
+            Y[r0 + a, c0 + c] = R[a, 0] * Y[0, 6 + c] + R[a, 1] * Y[1, 6 + c] + R[a, 2] * Y[2, 6 + c]
+
+
+@njit(cache=True, fastmath=False)
+def _add_inertia_to_parent(R, p, I, Y, out):  # pragma: no cover - compiled
+    """out += X^T I X: a body's symmetric 6 x 6 (added) inertia I, in its frame at its origin,
+    expressed in its parent's frame at the parent's origin ((R, p), X as in _force_to_parent).
+
+    With the rotated blocks [[A, B], [B^T, C]] = diag(R, R) I diag(R^T, R^T) and P = S(p):
+    X^T I X = [[A, E^T], [E, P B + C - E P]], E = P A + B^T. Only upper triangles are formed and
+    mirrored, so ``out`` stays exactly symmetric. Y (6 x 9) is scratch.
+    """
+    _rotate_block(R, I, 0, 0, Y)
+    _rotate_block(R, I, 0, 3, Y)
+    _rotate_block(R, I, 3, 3, Y)
+    px, py, pz = p[0], p[1], p[2]
+    # E = P A + B^T into Y[3:6, 0:3] (column c of P A is p x A[:, c])
+    for c in range(3):
+        e0, e1, e2 = _cross(px, py, pz, Y[0, c], Y[1, c], Y[2, c])
+        Y[3, c] = e0 + Y[c, 3]
+        Y[4, c] = e1 + Y[c, 4]
+        Y[5, c] = e2 + Y[c, 5]
+    for a in range(3):
+        for c in range(a, 3):
+            out[a, c] += Y[a, c]
+        for c in range(3):
+            out[a, 3 + c] += Y[3 + c, a]
+    # P B + C - E P: column c of P B is p x B[:, c]; row a of E P is E[a, :] x p
+    for c in range(3):
+        b0, b1, b2 = _cross(px, py, pz, Y[0, 3 + c], Y[1, 3 + c], Y[2, 3 + c])
+        Y[0, 6 + c], Y[1, 6 + c], Y[2, 6 + c] = b0, b1, b2
+    for a in range(3):
+        q0, q1, q2 = _cross(Y[3 + a, 0], Y[3 + a, 1], Y[3 + a, 2], px, py, pz)
+        if a == 0:
+            out[3, 3] += Y[0, 6] + Y[3, 3] - q0
+        if a <= 1:
+            out[3 + a, 4] += Y[a, 7] + Y[3 + a, 4] - q1
+        out[3 + a, 5] += Y[a, 8] + Y[3 + a, 5] - q2
+    for a in range(6):
+        for c in range(a + 1, 6):
+            out[c, a] = out[a, c]
+
+
+@njit(cache=True, fastmath=False)
+def generalized_forces(parent, iv, S, Rl, pl, F, h):  # pragma: no cover - compiled
+    """h += sum_i J_i^T F[i] for body wrenches F[i] (body frames, at the origins), by the backward
+    pass of the recursive Newton-Euler algorithm: each body's wrench is projected on its joint
+    axis and handed to its parent. O(bodies) instead of O(bodies x dofs); F is consumed."""
+    for i in range(parent.shape[0] - 1, 0, -1):
+        f = F[i]
+        h[iv[i]] += (S[i, 0] * f[0] + S[i, 1] * f[1] + S[i, 2] * f[2]
+                     + S[i, 3] * f[3] + S[i, 4] * f[4] + S[i, 5] * f[5])
+        _force_to_parent(Rl[i], pl[i], f, f)
+        pa = parent[i]
+        for a in range(6):
+            F[pa, a] += f[a]
+    for a in range(6):
+        h[a] += F[0, a]
+
+
+@njit(cache=True, fastmath=False)
+def composite_inertia_matrix(parent, iv, S, Rl, pl, I, has_I, M, Ic, Y, f):  # pragma: no cover
+    """M += sum_i J_i^T I_i J_i for symmetric 6 x 6 body inertias I_i (body frames, at the
+    origins; body i only if ``has_I[i]``), by the composite-rigid-body algorithm (Featherstone,
+    ch. 6), which holds for any symmetric body inertia and so for added mass:
+
+        Ic_i = I_i + sum over children c of X_c^T Ic_c X_c,
+        M[k(i), k(j)] = S_j^T X^T ... Ic_i S_i for j = i and each ancestor j of i,
+
+    the free-flyer base taking the 6 x 6 block Ic_0. O(bodies x depth) instead of O(bodies x
+    dofs^2), and no body Jacobian is formed. Scratch: Ic (nb x 6 x 6), Y (6 x 9), f (6).
+    """
+    nb = parent.shape[0]
+    for i in range(nb):
+        for a in range(6):
+            for b in range(6):
+                Ic[i, a, b] = I[i, a, b] if has_I[i] else 0.0
+    for i in range(nb - 1, 0, -1):
+        C, s, k = Ic[i], S[i], iv[i]
+        for a in range(6):
+            f[a] = (C[a, 0] * s[0] + C[a, 1] * s[1] + C[a, 2] * s[2]
+                    + C[a, 3] * s[3] + C[a, 4] * s[4] + C[a, 5] * s[5])
+        M[k, k] += s[0] * f[0] + s[1] * f[1] + s[2] * f[2] + s[3] * f[3] + s[4] * f[4] + s[5] * f[5]
+        j = i
+        while True:
+            _force_to_parent(Rl[j], pl[j], f, f)
+            j = parent[j]
+            if j == 0:
+                for a in range(6):
+                    M[a, k] += f[a]
+                    M[k, a] += f[a]
+                break
+            sj = S[j]
+            val = (sj[0] * f[0] + sj[1] * f[1] + sj[2] * f[2]
+                   + sj[3] * f[3] + sj[4] * f[4] + sj[5] * f[5])
+            M[iv[j], k] += val
+            M[k, iv[j]] += val
+        _add_inertia_to_parent(Rl[i], pl[i], C, Y, Ic[parent[i]])
+    for a in range(6):
+        for b in range(6):
+            M[a, b] += Ic[0, a, b]
+
+
+@njit(cache=True, fastmath=False)
+def hydro_terms(parent, iv, S, Rl, pl, Rw, A0, V, vc, ac, MA, has_MA, h_body, X, DL, dq, up, cb,
                 s_link, s_x, s_cy, s_cz, M, h):  # pragma: no cover - compiled
     """:func:`hydro_terms_into` with its own scratch."""
-    nb, _, nv = J.shape
+    nb = parent.shape[0]
     nl = h_body.shape[0]
-    hydro_terms_into(J, support, Rw, A0, V, vc, ac, MA, has_MA, h_body, X, DL, dq, up, cb,
+    hydro_terms_into(parent, iv, S, Rl, pl, Rw, A0, V, vc, ac, MA, has_MA, h_body, X, DL, dq, up, cb,
                      s_link, s_x, s_cy, s_cz, M, h, np.empty((nb, 6)), np.empty((nb, 6)),
-                     np.empty((nv, 6)), np.empty((nv, 6)), np.empty((nv, nv)), np.empty((nl, 6)),
-                     np.empty((nl, 6)), np.empty(12), np.empty(nv, dtype=np.int64))
+                     np.empty((nb, 6, 6)), np.empty((6, 9)), np.empty((nl, 6)), np.empty((nl, 6)),
+                     np.empty(12))
 
 
 @njit(cache=True, fastmath=False)
-def hydro_terms_into(J, support, Rw, A0, V, vc, ac, MA, has_MA, h_body, X, DL, dq, up, cb,
-                     s_link, s_x, s_cy, s_cz, M, h, Vr, F, JT, T, A, Vh, fh, v12,
-                     cols):  # pragma: no cover - compiled
+def hydro_terms_into(parent, iv, S, Rl, pl, Rw, A0, V, vc, ac, MA, has_MA, h_body, X, DL, dq, up, cb,
+                     s_link, s_x, s_cy, s_cz, M, h, Vr, F, Ic, Y, Vh, fh,
+                     v12):  # pragma: no cover - compiled
     """Add sum_i J_i^T M_A,i J_i to ``M`` and the generalized hydro forces to ``h``.
 
     ``h`` receives sum_i J_i^T (f_cor,i + f_dmp,i - f_buo,i) (see uvms.robot for each term).
-    Body i's Jacobian is zero outside its supporting joints (``support[i]``), so products skip
-    those columns. Scratch: Vr, F (nb x 6), JT, T (nv x 6), A (nv x nv), Vh, fh (n_links x 6),
-    v12 (12), cols (nv integers).
+    Both sums run over the body tree (parent, iv, S and the placements Rl, pl of
+    :func:`body_kinematics`) by the recursions Pinocchio uses for the rigid bodies:
+    :func:`composite_inertia_matrix` and :func:`generalized_forces`, so no body Jacobian is formed.
+    Scratch: Vr, F (nb x 6), Ic (nb x 6 x 6), Y (6 x 9), Vh, fh (n_links x 6), v12 (12).
     """
-    nb, _, nv = J.shape
+    nb = parent.shape[0]
     nl = h_body.shape[0]
     acc = v12[0:6]
     hm = v12[6:12]
     F[:] = 0.0
-    A[:] = 0.0
     for i in range(nb):
-        nc = 0
-        for k in range(nv):
-            if support[i, k]:
-                cols[nc] = k
-                nc += 1
         for a in range(6):
             Vr[i, a] = V[i, a]
         R = Rw[i]
@@ -145,12 +220,7 @@ def hydro_terms_into(J, support, Rw, A0, V, vc, ac, MA, has_MA, h_body, X, DL, d
             F[i, 3] += b0 + c0
             F[i, 4] += b1 + c1
             F[i, 5] += b2 + c2
-            _add_congruence(J[i], MA[i], cols, nc, JT, T, A)
-    for k in range(nv):
-        M[k, k] += A[k, k]
-        for m in range(k + 1, nv):
-            M[k, m] += A[k, m]
-            M[m, k] += A[k, m]
+    composite_inertia_matrix(parent, iv, S, Rl, pl, MA, has_MA, M, Ic, Y, acc)
     for l in range(nl):
         j = h_body[l]
         for a in range(6):
@@ -191,26 +261,28 @@ def hydro_terms_into(J, support, Rw, A0, V, vc, ac, MA, has_MA, h_body, X, DL, d
         F[j, 3] -= mx
         F[j, 4] -= my
         F[j, 5] -= mz
-    for i in range(nb):
-        for k in range(nv):
-            if support[i, k]:
-                s = 0.0
-                for a in range(6):
-                    s += J[i, a, k] * F[i, a]
-                h[k] += s
+    generalized_forces(parent, iv, S, Rl, pl, F, h)
 
 
 @njit(cache=True, fastmath=False)
-def thrust_columns(J, th_body, th_wrench, B, col0):  # pragma: no cover - compiled
-    """B[:, col0 + k] = J_body(k)^T w_k for every thruster k (unit wrench in the body frame)."""
-    nv = J.shape[2]
+def thrust_columns(parent, iv, S, Rl, pl, th_body, th_wrench, B, col0, f):  # pragma: no cover
+    """B[:, col0 + k] = J_body(k)^T w_k for every thruster k (unit wrench w_k in the body frame),
+    by the backward pass of :func:`generalized_forces` from the thruster's body. f (6) is scratch."""
+    nv = B.shape[0]
     for t in range(th_body.shape[0]):
-        i = th_body[t]
+        c = col0 + t
         for k in range(nv):
-            s = 0.0
-            for a in range(6):
-                s += J[i, a, k] * th_wrench[t, a]
-            B[k, col0 + t] = s
+            B[k, c] = 0.0
+        for a in range(6):
+            f[a] = th_wrench[t, a]
+        j = th_body[t]
+        while j > 0:
+            B[iv[j], c] = (S[j, 0] * f[0] + S[j, 1] * f[1] + S[j, 2] * f[2]
+                           + S[j, 3] * f[3] + S[j, 4] * f[4] + S[j, 5] * f[5])
+            _force_to_parent(Rl[j], pl[j], f, f)
+            j = parent[j]
+        for a in range(6):
+            B[a, c] = f[a]
 
 
 @njit(cache=True, fastmath=False)
@@ -274,10 +346,9 @@ def _lambda_min_lower_bound(L, x, n):  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False)
-def _gram_factor(Js, m, n, L, A, x):  # pragma: no cover - compiled
-    """Cholesky factor of Js Js^T (Js: the leading m x n block) into L and a lower bound of
-    s_min(Js)^2 (-1 if not positive definite). A (>= m x m) and x (>= m) are scratch.
-    """
+def _gram_cholesky(Js, m, n, L, A):  # pragma: no cover - compiled
+    """Cholesky factor of Js Js^T (Js: the leading m x n block) into L; False if not positive
+    definite. A (>= m x m) is scratch."""
     for i in range(m):
         for j in range(i + 1):
             s = 0.0
@@ -285,9 +356,45 @@ def _gram_factor(Js, m, n, L, A, x):  # pragma: no cover - compiled
                 s += Js[i, k] * Js[j, k]
             A[i, j] = s
             A[j, i] = s
-    if not _cholesky(A, L, m):
-        return -1.0
-    return _lambda_min_lower_bound(L, x, m)
+    return _cholesky(A, L, m)
+
+
+@njit(cache=True, fastmath=False)
+def _distance(X, Y, idx, m, n0, n1):  # pragma: no cover - compiled
+    """Frobenius norm of X - Y[idx] over rows :m and columns n0:n1 (one accumulator per row, so
+    the sums run side by side)."""
+    total = 0.0
+    for i in range(m):
+        s = 0.0
+        for k in range(n0, n1):
+            d = X[i, k] - Y[idx, i, k]
+            s += d * d
+        total += s
+    return np.sqrt(total)
+
+
+@njit(cache=True, fastmath=False)
+def _smin_sq_lower_bound(Js, m, n, L, x, ref, sbound, idx, eps):  # pragma: no cover - compiled
+    """A lower bound of s_min(Js)^2 (Js: the leading m x n block, L its Gram Cholesky factor).
+
+    Weyl's inequality s_min(J) >= s_min(J_ref) - |J - J_ref|_F gives it for the price of one
+    distance when ``sbound[idx]``, a lower bound of s_min(J_ref) for the matrix kept in
+    ``ref[idx]``, proves s_min(Js) >= eps. Otherwise the exact 1/trace((Js Js^T)^-1) is evaluated
+    and Js becomes the new reference. Either way the bound is a proven one, so the caller's choice
+    between the undamped solve and the SVD is the one an SVD of Js would make; only the work
+    changes (at 1 kHz, Js moves by about 1e-3 per step, so most steps need the distance only).
+    ``sbound[idx] < 0`` forces the exact evaluation.
+    """
+    if sbound[idx] > eps:
+        lb = sbound[idx] - _distance(Js, ref, idx, m, 0, n)
+        if lb >= eps:
+            return lb * lb
+    lam = _lambda_min_lower_bound(L, x, m)
+    sbound[idx] = np.sqrt(lam)
+    for i in range(m):
+        for k in range(n):
+            ref[idx, i, k] = Js[i, k]
+    return lam
 
 
 @njit(cache=True, fastmath=False)
@@ -344,17 +451,20 @@ def _rank_rows(s, Vt, rank_tol, Q):  # pragma: no cover - compiled
 
 @njit(cache=True, fastmath=False)
 def task_priority(J, c, bounds, w, eps, lam_max, rank_tol):  # pragma: no cover - compiled
-    """zeta_d of eq. (25); :func:`task_priority_into` with its own scratch."""
+    """zeta_d of eq. (25); :func:`task_priority_into` with its own scratch (and no reference
+    Jacobians: every s_min bound is evaluated exactly)."""
     rows, nv = J.shape
     zeta = np.empty(nv)
+    nchk = 2 * (bounds.shape[0] - 1)
     task_priority_into(J, c, bounds, w, eps, lam_max, rank_tol, np.empty(3 * nv + rows),
                        np.empty((rows, nv)), np.empty((rows, nv)), np.empty((rows, nv)),
-                       np.empty((rows, rows)), np.empty((rows, rows)), zeta)
+                       np.empty((rows, rows)), np.empty((rows, rows)), np.empty((nchk, rows, nv)),
+                       np.full(nchk, -1.0), zeta)
     return zeta
 
 
 @njit(cache=True, fastmath=False)
-def task_priority_into(J, c, bounds, w, eps, lam_max, rank_tol, vec, Qp, Js, Q, L, A,
+def task_priority_into(J, c, bounds, w, eps, lam_max, rank_tol, vec, Qp, Js, Q, L, A, ref, sbound,
                        zeta):  # pragma: no cover - compiled
     """zeta_d of eq. (25) for stacked level Jacobians ``J`` and commands ``c``, into ``zeta``.
 
@@ -366,6 +476,10 @@ def task_priority_into(J, c, bounds, w, eps, lam_max, rank_tol, vec, Qp, Js, Q, 
     projector is I - Q^T Q exactly. Otherwise (near a singularity, or an augmented Jacobian of
     lower rank) the SVD gives both, Q being the right singular vectors with s > rank_tol. The
     projector is applied to each level's step, never formed.
+
+    The s_min bounds come from :func:`_smin_sq_lower_bound`, with the reference matrices of
+    level i in ref[2 i] (its own rows) and ref[2 i + 1] (the augmented stack of levels 0..i), and
+    their bounds in sbound (state kept between steps; -1 forces an exact evaluation).
 
     Scratch (rows = J.shape[0]): vec (3 nv + rows); Qp, Js, Q (rows x nv); L, A (rows x rows).
     """
@@ -387,7 +501,8 @@ def task_priority_into(J, c, bounds, w, eps, lam_max, rank_tol, vec, Qp, Js, Q, 
             for k in range(nv):
                 Js[r, k] = J[a + r, k] * sih[k]
         rq = m
-        if _gram_factor(Js, m, nv, L, A, x) >= eps * eps:
+        if _gram_cholesky(Js, m, nv, L, A) and _smin_sq_lower_bound(Js, m, nv, L, x, ref, sbound, 2 * i,
+                                                                 eps) >= eps * eps:
             _orthonormal_rows(Js, L, Q, m, nv)
             for r in range(m):  # x = L^-1 c
                 s = c[a + r]
@@ -421,7 +536,8 @@ def task_priority_into(J, c, bounds, w, eps, lam_max, rank_tol, vec, Qp, Js, Q, 
                 for r in range(b):
                     for k in range(nv):
                         Js[r, k] = J[r, k] * sih[k]
-                if _gram_factor(Js, b, nv, L, A, x) >= eps * eps:
+                if _gram_cholesky(Js, b, nv, L, A) and _smin_sq_lower_bound(
+                        Js, b, nv, L, x, ref, sbound, 2 * i + 1, eps) >= eps * eps:
                     _orthonormal_rows(Js, L, Qp, b, nv)
                     rp = b
                 else:
@@ -432,42 +548,107 @@ def task_priority_into(J, c, bounds, w, eps, lam_max, rank_tol, vec, Qp, Js, Q, 
 @njit(cache=True, fastmath=False)
 def allocate(B, tau_c, limits, eps, lam_max):  # pragma: no cover - compiled
     """(u_cmd, u, tau) of :func:`uvms.allocation.allocate`: :func:`allocate_into` with its own
-    outputs and scratch."""
+    outputs and scratch (general B, every s_min bound evaluated exactly)."""
     nv, na = B.shape
     u_cmd, u, tau = np.empty(na), np.empty(na), np.empty(nv)
-    allocate_into(B, tau_c, limits, eps, lam_max, np.empty((nv, na)), np.empty((nv, nv)),
-                  np.empty((nv, nv)), np.empty(2 * nv), u_cmd, u, tau)
+    allocate_into(B, tau_c, limits, eps, lam_max, -1, np.empty((nv, na)), np.empty((nv, nv)),
+                  np.empty((nv, nv)), np.empty(2 * nv), np.empty((1, nv, na)), np.full(1, -1.0),
+                  u_cmd, u, tau)
     return u_cmd, u, tau
 
 
 @njit(cache=True, fastmath=False)
-def allocate_into(B, tau_c, limits, eps, lam_max, Bs, L, A, vec, u_cmd, u, tau):  # pragma: no cover
+def _lu_solve(A, b, n):  # pragma: no cover - compiled
+    """b[:n] <- A[:n, :n]^-1 b by Gaussian elimination with partial pivoting (A is overwritten);
+    False on a zero pivot."""
+    for j in range(n):
+        p, amax = j, abs(A[j, j])
+        for i in range(j + 1, n):
+            if abs(A[i, j]) > amax:
+                p, amax = i, abs(A[i, j])
+        if not amax > 0.0:
+            return False
+        if p != j:
+            for k in range(j, n):
+                A[j, k], A[p, k] = A[p, k], A[j, k]
+            b[j], b[p] = b[p], b[j]
+        inv = 1.0 / A[j, j]
+        for i in range(j + 1, n):
+            f = A[i, j] * inv
+            for k in range(j + 1, n):
+                A[i, k] -= f * A[j, k]
+            b[i] -= f * b[j]
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for k in range(i + 1, n):
+            s -= A[i, k] * b[k]
+        b[i] = s / A[i, i]
+    return True
+
+
+@njit(cache=True, fastmath=False)
+def allocate_into(B, tau_c, limits, eps, lam_max, n_square, Bs, L, A, vec, ref, sbound, u_cmd, u,
+                  tau):  # pragma: no cover - compiled
     """u_cmd, u = clip(u_cmd) and tau = B u of :func:`uvms.allocation.allocate`, into the outputs.
 
-    As in :func:`task_priority_into`: when the Gram bound shows s_min(B_s) >= eps, the undamped
+    As in :func:`task_priority_into`: when s_min(B_s) >= eps is proven (B_s = B diag(limits);
+    :func:`_smin_sq_lower_bound`, reference in ref[0], bound in sbound[0]), the undamped
     minimum-norm solution B_s^T (B_s B_s^T)^-1 tau_c is taken by a Cholesky solve; otherwise the
-    damped SVD solution. Scratch: Bs (nv x na), L and A (nv x nv), vec (2 nv).
+    damped SVD solution.
+
+    ``n_square`` > 0 says B is square with the block form [[B_1, 0], [B_2, I]]: six thruster
+    columns, then ``n_square`` joint-torque columns that are constant unit vectors (Eelume). Its
+    undamped solution is B^-1 tau_c whatever the weights, so when Weyl's bound on the thruster
+    columns (the only ones that move) proves s_min(B_s) >= eps, u_t = B_1^-1 tau_base by one
+    6 x 6 solve and u_j = tau_joints - B_2 u_t: no Gram matrix, no Cholesky factor of size nv.
+    Scratch: Bs (nv x na), L and A (nv x nv), vec (2 nv).
     """
     nv, na = B.shape
     x = vec[0:nv]
     y = vec[nv:2 * nv]
-    for i in range(nv):
-        for j in range(na):
-            Bs[i, j] = B[i, j] * limits[j]
-    if _gram_factor(Bs, nv, na, L, A, x) >= eps * eps:
-        _cholesky_solve(L, tau_c, y, nv)
-        for j in range(na):
-            s = 0.0
-            for i in range(nv):
-                s += Bs[i, j] * y[i]
-            u_cmd[j] = limits[j] * s
-    else:
-        U, s_, Vt = np.linalg.svd(Bs, full_matrices=False)
-        inv = _damped_svd_inverse(s_, eps, lam_max)
-        yv = U.T @ tau_c
-        for k in range(s_.shape[0]):
-            yv[k] *= inv[k]
-        u_cmd[:] = limits * (Vt.T @ yv)
+    done = False
+    if n_square > 0 and sbound[0] > eps:
+        nt = na - n_square
+        d = 0.0
+        for i in range(nv):
+            si = 0.0
+            for j in range(nt):
+                e = B[i, j] * limits[j] - ref[0, i, j]
+                si += e * e
+            d += si
+        if sbound[0] - np.sqrt(d) >= eps:
+            for i in range(nt):
+                for j in range(nt):
+                    A[i, j] = B[i, j]
+                y[i] = tau_c[i]
+            if _lu_solve(A, y, nt):
+                for j in range(nt):
+                    u_cmd[j] = y[j]
+                for r in range(n_square):
+                    s = tau_c[nt + r]
+                    for j in range(nt):
+                        s -= B[nt + r, j] * y[j]
+                    u_cmd[nt + r] = s
+                done = True
+    if not done:
+        for i in range(nv):
+            for j in range(na):
+                Bs[i, j] = B[i, j] * limits[j]
+        if _gram_cholesky(Bs, nv, na, L, A) and _smin_sq_lower_bound(Bs, nv, na, L, x, ref, sbound, 0,
+                                                                  eps) >= eps * eps:
+            _cholesky_solve(L, tau_c, y, nv)
+            for j in range(na):
+                s = 0.0
+                for i in range(nv):
+                    s += Bs[i, j] * y[i]
+                u_cmd[j] = limits[j] * s
+        else:
+            U, s_, Vt = np.linalg.svd(Bs, full_matrices=False)
+            inv = _damped_svd_inverse(s_, eps, lam_max)
+            yv = U.T @ tau_c
+            for k in range(s_.shape[0]):
+                yv[k] *= inv[k]
+            u_cmd[:] = limits * (Vt.T @ yv)
     for j in range(na):
         u[j] = min(max(u_cmd[j], -limits[j]), limits[j])
     for i in range(nv):
@@ -672,9 +853,11 @@ def _motion_to_child(X, pa, i, l00, l01, l02, l10, l11, l12, l20, l21, l22, px, 
 
 
 @njit(cache=True, fastmath=False)
-def body_kinematics(q, v, parent, kind, S, R0, p0, iq, iv, Rw, pw, A0, V):  # pragma: no cover - compiled
+def body_kinematics(q, v, parent, kind, S, R0, p0, iq, iv, Rw, pw, Rl, pl, A0,
+                    V):  # pragma: no cover - compiled
     """Placements (Rw, pw), velocities (V = J_i zeta) and Jdot zeta (A0) of every body, in the body
-    frames, by Pinocchio's recursion.
+    frames, by Pinocchio's recursion; (Rl[i], pl[i]) is body i's placement in its parent (the
+    tree recursions of :func:`hydro_terms_into` and :func:`thrust_columns` walk with it).
 
     Body 0 is the free-flyer base; body i > 0 hangs from ``parent[i]`` through the constant
     placement (R0[i], p0[i]) and a one-DOF joint of ``kind`` 1 (revolute) or 2 (prismatic) with
@@ -721,6 +904,10 @@ def body_kinematics(q, v, parent, kind, S, R0, p0, iq, iv, Rw, pw, A0, V):  # pr
             px = p0[i, 0] + th * (R[0, 0] * S[i, 0] + R[0, 1] * S[i, 1] + R[0, 2] * S[i, 2])
             py = p0[i, 1] + th * (R[1, 0] * S[i, 0] + R[1, 1] * S[i, 1] + R[1, 2] * S[i, 2])
             pz = p0[i, 2] + th * (R[2, 0] * S[i, 0] + R[2, 1] * S[i, 1] + R[2, 2] * S[i, 2])
+        Rl[i, 0, 0], Rl[i, 0, 1], Rl[i, 0, 2] = l00, l01, l02
+        Rl[i, 1, 0], Rl[i, 1, 1], Rl[i, 1, 2] = l10, l11, l12
+        Rl[i, 2, 0], Rl[i, 2, 1], Rl[i, 2, 2] = l20, l21, l22
+        pl[i, 0], pl[i, 1], pl[i, 2] = px, py, pz
         pa = parent[i]
         for a in range(3):
             r0, r1, r2 = Rw[pa, a, 0], Rw[pa, a, 1], Rw[pa, a, 2]

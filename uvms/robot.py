@@ -206,32 +206,18 @@ class Robot:
                 self._support[j - 1, jm.idx_v:jm.idx_v + jm.nv] = True
         self._has_MA_body = np.array([bool(np.any(m)) for m in self._MA], dtype=np.bool_)
         self._up = -self.rho * self.g * self._h_V
-        # body tree for the compiled recursion (kernels.body_kinematics)
-        self._fk_parent = np.zeros(nb, dtype=np.int64)
-        self._fk_kind = np.zeros(nb, dtype=np.int64)
-        self._fk_S = np.zeros((nb, 6))
-        self._fk_R0 = np.zeros((nb, 3, 3))
-        self._fk_p0 = np.zeros((nb, 3))
-        self._fk_iq = np.zeros(nb, dtype=np.int64)
-        self._fk_iv = np.zeros(nb, dtype=np.int64)
-        d0 = model.createData()
-        q0 = pin.neutral(model)
-        pin.computeJointJacobians(model, d0, q0)
-        for j in range(2, model.njoints):
-            jm = model.joints[j]
-            i = j - 1
-            self._fk_parent[i] = model.parents[j] - 1
-            S = pin.getJointJacobian(model, d0, j, pin.LOCAL)[:, jm.idx_v]
-            self._fk_S[i] = S
-            self._fk_kind[i] = 1 if np.linalg.norm(S[3:]) > 0.5 else 2
-            self._fk_R0[i] = model.jointPlacements[j].rotation
-            self._fk_p0[i] = model.jointPlacements[j].translation
-            self._fk_iq[i], self._fk_iv[i] = jm.idx_q, jm.idx_v
+        # body tree for the compiled recursions (kernels.body_kinematics and the tree sums)
+        tree = kinematic_tree(model)
+        self._fk_parent, self._fk_kind, self._fk_S = tree["parent"], tree["kind"], tree["S"]
+        self._fk_R0, self._fk_p0 = tree["R0"], tree["p0"]
+        self._fk_iq, self._fk_iv = tree["iq"], tree["iv"]
         self._Rw = np.zeros((nb, 3, 3))
         self._pw = np.zeros((nb, 3))
+        self._Rl = np.zeros((nb, 3, 3))
+        self._pl = np.zeros((nb, 3))
         self._A0 = np.zeros((nb, 6))
         self._Vb = np.zeros((nb, 6))
-        self._J = np.zeros((nb, 6, self.nv))
+        self._f6 = np.zeros(6)
         self._th_body_idx = (self._th_body - 1).astype(np.int64)
         self._B = np.zeros((self.nv, self.n_actuators))
         if self._base_act:
@@ -241,16 +227,16 @@ class Robot:
     def compute(self, q: np.ndarray, v: np.ndarray) -> None:
         """One kinematics pass (``computeAllTerms``) and the per-body arrays the kernels read.
 
-        Everything a step needs from Pinocchio (M_RB, nle, body placements, Jacobians and
-        Jdot zeta) is computed here once; :meth:`dynamics_from_data` and
-        :meth:`thrust_matrix_from_data` then use it.
+        Everything a step needs from Pinocchio (M_RB, nle, Jacobians) and the body placements,
+        velocities and Jdot zeta are computed here once; :meth:`dynamics_from_data` and
+        :meth:`thrust_matrix_from_data` then use them.
         """
         d = self.data
         pin.computeAllTerms(self.model, d, q, v)
         # the same placements and Jdot zeta as data.oMi / data.a, without one Python access per body
         kernels.body_kinematics(q, v, self._fk_parent, self._fk_kind, self._fk_S, self._fk_R0,
-                                self._fk_p0, self._fk_iq, self._fk_iv, self._Rw, self._pw, self._A0, self._Vb)
-        kernels.local_jacobians(self._Rw, self._pw, d.J, self._support, self._J)
+                                self._fk_p0, self._fk_iq, self._fk_iv, self._Rw, self._pw, self._Rl, self._pl,
+                                self._A0, self._Vb)
 
     def _check_actuation(self) -> None:
         B = self.thrust_matrix(self.neutral())
@@ -351,7 +337,8 @@ class Robot:
         """
         M = self.data.M.copy()
         h = self.data.nle.copy()
-        kernels.hydro_terms(self._J, self._support, self._Rw, self._A0, self._Vb, np.asarray(vc, float),
+        kernels.hydro_terms(self._fk_parent, self._fk_iv, self._fk_S, self._Rl, self._pl, self._Rw, self._A0,
+                            self._Vb, np.asarray(vc, float),
                             np.asarray(ac, float), self._MA, self._has_MA_body, self._h_body,
                             self._h_X, self._h_DL, self._h_dq, self._up, self._h_cb,
                             self._strips.link, self._strips.x, self._strips.c_y, self._strips.c_z, M, h)
@@ -443,14 +430,43 @@ class Robot:
         return self.thrust_matrix_from_data()
 
     def thrust_matrix_from_data(self) -> np.ndarray:
-        """B(theta) from the Jacobians of the last :meth:`compute` (returns an internal buffer)."""
+        """B(theta) at the placements of the last :meth:`compute` (returns an internal buffer)."""
         c0 = 6 if self._base_act else 0
-        kernels.thrust_columns(self._J, self._th_body_idx, self._th_wrench, self._B, c0)
+        kernels.thrust_columns(self._fk_parent, self._fk_iv, self._fk_S, self._Rl, self._pl,
+                               self._th_body_idx, self._th_wrench, self._B, c0, self._f6)
         return self._B
 
     @property
     def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
         return self.joint_lower, self.joint_upper
+
+
+def kinematic_tree(model: pin.Model) -> dict[str, np.ndarray]:
+    """The body tree of a free-flyer model with one-DOF joints, as the compiled recursions read it.
+
+    Body i is Pinocchio's joint i + 1 (body 0 the free-flyer base). Per body: ``parent`` (body
+    index; 0 for body 0 too), ``kind`` (1 revolute, 2 prismatic), ``S`` (motion subspace
+    [linear; angular] in the body frame), ``R0``, ``p0`` (joint placement in the parent) and
+    ``iq``, ``iv`` (index of its joint in q and in zeta). Parents precede children, as in
+    Pinocchio, which the backward passes rely on.
+    """
+    nb = model.njoints - 1
+    tree = {"parent": np.zeros(nb, dtype=np.int64), "kind": np.zeros(nb, dtype=np.int64),
+            "S": np.zeros((nb, 6)), "R0": np.zeros((nb, 3, 3)), "p0": np.zeros((nb, 3)),
+            "iq": np.zeros(nb, dtype=np.int64), "iv": np.zeros(nb, dtype=np.int64)}
+    d0 = model.createData()
+    pin.computeJointJacobians(model, d0, pin.neutral(model))
+    for j in range(2, model.njoints):
+        jm = model.joints[j]
+        i = j - 1
+        tree["parent"][i] = model.parents[j] - 1
+        S = pin.getJointJacobian(model, d0, j, pin.LOCAL)[:, jm.idx_v]
+        tree["S"][i] = S
+        tree["kind"][i] = 1 if np.linalg.norm(S[3:]) > 0.5 else 2
+        tree["R0"][i] = model.jointPlacements[j].rotation
+        tree["p0"][i] = model.jointPlacements[j].translation
+        tree["iq"][i], tree["iv"][i] = jm.idx_q, jm.idx_v
+    return tree
 
 
 def _current(current: CurrentLike | Current) -> Current:

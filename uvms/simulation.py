@@ -224,9 +224,8 @@ class CompiledRobot:
             "fk_parent": rb._fk_parent, "fk_kind": rb._fk_kind, "fk_S": rb._fk_S, "fk_R0": rb._fk_R0,
             "fk_p0": rb._fk_p0, "fk_iq": rb._fk_iq, "fk_iv": rb._fk_iv, "support": rb._support,
             "M_rb": data.M, "nle": data.nle, "Jw": data.J,
-            "Rw": np.zeros((nb, 3, 3)), "pw": np.zeros((nb, 3)), "A0": np.zeros((nb, 6)),
-            "Vb": np.zeros((nb, 6)),
-            "Jl": np.zeros((nb, 6, nv)),
+            "Rw": np.zeros((nb, 3, 3)), "pw": np.zeros((nb, 3)), "Rl": np.zeros((nb, 3, 3)),
+            "pl": np.zeros((nb, 3)), "A0": np.zeros((nb, 6)), "Vb": np.zeros((nb, 6)),
             "ee_body": np.array([frame.parentJoint - 1], dtype=i64),
             "ee_R0": frame.placement.rotation.copy(), "ee_p0": frame.placement.translation.copy(),
             "ee_pos": np.zeros(3), "ee_R": np.zeros((3, 3)), "ee_quat": kin.ee_quat.copy(),
@@ -274,15 +273,19 @@ class CompiledRobot:
             "zeta_d": np.zeros(nv), "sigma": np.zeros(nv), "tau_c": np.zeros(nv), "u_cmd": np.zeros(na),
             "u": np.zeros(na), "tau": np.zeros(nv), "acc": np.zeros(nv), "xi_err": np.zeros(nv),
             "M": np.zeros((nv, nv)), "h": np.zeros(nv), "diag": np.zeros(1),
-            "hy_Vr": np.zeros((nb, 6)), "hy_F": np.zeros((nb, 6)), "hy_JT": np.zeros((nv, 6)),
-            "hy_T": np.zeros((nv, 6)), "hy_A": np.zeros((nv, nv)), "hy_Vh": np.zeros((n_links, 6)),
-            "hy_fh": np.zeros((n_links, 6)), "hy_v12": np.zeros(12), "hy_cols": np.zeros(nv, dtype=i64),
+            "hy_Vr": np.zeros((nb, 6)), "hy_F": np.zeros((nb, 6)), "hy_Ic": np.zeros((nb, 6, 6)),
+            "hy_Y": np.zeros((6, 9)), "hy_Vh": np.zeros((n_links, 6)), "hy_fh": np.zeros((n_links, 6)),
+            "hy_v12": np.zeros(12),
             "M_L": np.zeros((nv, nv)), "rhs": np.zeros(nv), "q4": np.zeros(4),
             "tp_vec": np.zeros(3 * nv + n_rows), "tp_Qp": np.zeros((n_rows, nv)),
             "tp_Js": np.zeros((n_rows, nv)), "tp_Q": np.zeros((n_rows, nv)),
             "tp_L": np.zeros((n_rows, n_rows)), "tp_A": np.zeros((n_rows, n_rows)),
             "al_Bs": np.zeros((nv, na)), "al_L": np.zeros((nv, nv)), "al_A": np.zeros((nv, nv)),
             "al_vec": np.zeros(2 * nv),
+            "tp_ref": np.zeros((2 * len(setup.solver.levels), n_rows, nv)),
+            "tp_sbound": np.full(2 * len(setup.solver.levels), -1.0),
+            "al_ref": np.zeros((1, nv, na)), "al_sbound": np.full(1, -1.0),
+            "al_square": np.array([_square_block(rb)], dtype=i64),
         }
         for key in ("q", "v", "ee_pos", "ee_pos_d", "ee_quat", "ee_quat_d", "rpy", "tau", "u", "u_cmd",
                     "sigma", "k1", "zeta_d"):
@@ -508,6 +511,17 @@ class Simulation:
         if progress is not None:
             progress(t, wall)
         return SimulationResult(self.log.trimmed(), status, message, wall, t)
+
+
+def _square_block(rb) -> int:
+    """Number of joint columns if B(theta) is square with six thruster columns first and constant
+    unit joint-torque columns last ([[B_1, 0], [B_2, I]]; see kernels.allocate_into), else -1."""
+    nj = rb.n_joints
+    if rb._base_act or rb.n_thrusters != 6 or rb.n_actuators != rb.nv or nj == 0:
+        return -1
+    unit = np.zeros((rb.nv, nj))
+    unit[6:] = np.eye(nj)
+    return nj if np.array_equal(rb._B[:, 6:], unit) else -1
 
 
 def _probe_refs(setup: RobotSetup) -> dict[str, TaskReference]:

@@ -46,8 +46,8 @@ ROBOT_FIELDS = (
     "fk_parent", "fk_kind", "fk_S", "fk_R0", "fk_p0", "fk_iq", "fk_iv", "support",
     # Pinocchio's data.M, data.nle, data.J (views, refreshed by the Pinocchio pass of each step)
     "M_rb", "nle", "Jw",
-    # per-body placements, Jdot zeta, velocities and body Jacobians
-    "Rw", "pw", "A0", "Vb", "Jl",
+    # per-body placements (in the world, in the parent), Jdot zeta and velocities
+    "Rw", "pw", "Rl", "pl", "A0", "Vb",
     # end effector: body, placement in it; pose, attitude (sign continuous), Jacobian; base rpy
     "ee_body", "ee_R0", "ee_p0", "ee_pos", "ee_R", "ee_quat", "ee_J", "rpy", "quat_init",
     # hydrodynamics (kernels.hydro_terms) and the current (NED velocity, acceleration)
@@ -71,8 +71,11 @@ ROBOT_FIELDS = (
     "diag",
     # scratch of the compiled kernels, so that a step allocates nothing: hydro_terms, the M solve,
     # a 4-vector, task priority, allocation
-    "hy_Vr", "hy_F", "hy_JT", "hy_T", "hy_A", "hy_Vh", "hy_fh", "hy_v12", "hy_cols", "M_L", "rhs", "q4",
+    "hy_Vr", "hy_F", "hy_Ic", "hy_Y", "hy_Vh", "hy_fh", "hy_v12", "M_L", "rhs", "q4",
     "tp_vec", "tp_Qp", "tp_Js", "tp_Q", "tp_L", "tp_A", "al_Bs", "al_L", "al_A", "al_vec",
+    # Weyl-tracked s_min bounds (kernels._smin_sq_lower_bound): reference matrices and bounds of
+    # the task-priority levels and of the allocation; B's square block form (joint columns, or -1)
+    "tp_ref", "tp_sbound", "al_ref", "al_sbound", "al_square",
     # log arrays (one row per logged sample)
     "lg_q", "lg_v", "lg_ee_pos", "lg_ee_pos_d", "lg_ee_quat", "lg_ee_quat_d", "lg_rpy", "lg_tau",
     "lg_u", "lg_u_cmd", "lg_sigma", "lg_k1", "lg_zeta_d",
@@ -160,7 +163,7 @@ def make_mission_state(coop: CoopState, robots: list[RobotState]) -> MissionStat
 def placements(st):  # pragma: no cover - compiled
     """Body placements and Jdot zeta at (q, v); end-effector pose and attitude; base rpy."""
     kernels.body_kinematics(st.q, st.v, st.fk_parent, st.fk_kind, st.fk_S, st.fk_R0, st.fk_p0,
-                            st.fk_iq, st.fk_iv, st.Rw, st.pw, st.A0, st.Vb)
+                            st.fk_iq, st.fk_iv, st.Rw, st.pw, st.Rl, st.pl, st.A0, st.Vb)
     b = st.ee_body[0]
     R, p = st.Rw[b], st.pw[b]
     for i in range(3):
@@ -187,8 +190,7 @@ def placements(st):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def jacobians(st):  # pragma: no cover - compiled
-    """Body Jacobians and the end-effector Jacobian (LOCAL_WORLD_ALIGNED) from data.J."""
-    kernels.local_jacobians(st.Rw, st.pw, st.Jw, st.support, st.Jl)
+    """The end-effector Jacobian (LOCAL_WORLD_ALIGNED) from data.J."""
     b = st.ee_body[0]
     px, py, pz = st.ee_pos[0], st.ee_pos[1], st.ee_pos[2]
     Jw, J = st.Jw, st.ee_J
@@ -259,7 +261,7 @@ def tasks(st):  # pragma: no cover - compiled
                                     st.w_prev, st.w_kind[0] == WEIGHT_SARKAR, st.w)
     rule = st.tp_rule
     kernels.task_priority_into(st.J, st.c, st.bounds, st.w, rule[0], rule[1], rule[2], st.tp_vec, st.tp_Qp,
-                               st.tp_Js, st.tp_Q, st.tp_L, st.tp_A, st.zeta_d)
+                               st.tp_Js, st.tp_Q, st.tp_L, st.tp_A, st.tp_ref, st.tp_sbound, st.zeta_d)
 
 
 @njit(cache=True)
@@ -289,9 +291,11 @@ def allocation(st):  # pragma: no cover - compiled
             st.u[i] = min(max(st.tau_c[i], -lim), lim)
             st.tau[i] = st.u[i]
         return
-    kernels.thrust_columns(st.Jl, st.th_body, st.th_wrench, st.B, st.col0[0])
-    kernels.allocate_into(st.B, st.tau_c, st.limits, st.alloc_rule[0], st.alloc_rule[1], st.al_Bs, st.al_L,
-                          st.al_A, st.al_vec, st.u_cmd, st.u, st.tau)
+    kernels.thrust_columns(st.fk_parent, st.fk_iv, st.fk_S, st.Rl, st.pl, st.th_body, st.th_wrench, st.B,
+                           st.col0[0], st.hy_v12)
+    kernels.allocate_into(st.B, st.tau_c, st.limits, st.alloc_rule[0], st.alloc_rule[1], st.al_square[0],
+                          st.al_Bs, st.al_L, st.al_A, st.al_vec, st.al_ref, st.al_sbound, st.u_cmd, st.u,
+                          st.tau)
 
 
 @njit(cache=True)
@@ -327,10 +331,10 @@ def acceleration(st):  # pragma: no cover - compiled
         st.h[i] = st.nle[i]
         for k in range(nv):
             st.M[i, k] = st.M_rb[i, k]
-    kernels.hydro_terms_into(st.Jl, st.support, st.Rw, st.A0, st.Vb, st.vc, st.ac, st.MA, st.has_MA,
-                             st.h_body, st.h_X, st.h_DL, st.h_dq, st.up, st.h_cb, st.s_link, st.s_x,
-                             st.s_cy, st.s_cz, st.M, st.h, st.hy_Vr, st.hy_F, st.hy_JT, st.hy_T, st.hy_A,
-                             st.hy_Vh, st.hy_fh, st.hy_v12, st.hy_cols)
+    kernels.hydro_terms_into(st.fk_parent, st.fk_iv, st.fk_S, st.Rl, st.pl, st.Rw, st.A0, st.Vb, st.vc,
+                             st.ac, st.MA, st.has_MA, st.h_body, st.h_X, st.h_DL, st.h_dq, st.up, st.h_cb,
+                             st.s_link, st.s_x, st.s_cy, st.s_cz, st.M, st.h, st.hy_Vr, st.hy_F, st.hy_Ic,
+                             st.hy_Y, st.hy_Vh, st.hy_fh, st.hy_v12)
     for i in range(nv):
         st.rhs[i] = st.tau[i] - st.h[i]
     kernels.solve_spd_into(st.M, st.rhs, st.M_L, st.acc)
