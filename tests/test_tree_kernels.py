@@ -100,7 +100,7 @@ def test_composite_inertia_recursion_is_the_sum_of_congruences(robot, rng):
             M0 = M0 + M0.T
             M = M0.copy()
             kernels.composite_inertia_matrix(tree["parent"], tree["iv"], tree["S"], Rl, pl, inertia, has, M,
-                                             np.zeros((nb, 6, 6)), np.zeros((6, 9)), np.zeros(6))
+                                             np.zeros((nb, 6, 6)), np.zeros(6))
             want = M0.copy()
             for i in range(nb):
                 if has[i]:

@@ -26,6 +26,17 @@ def _cross(a0, a1, a2, b0, b1, b2):  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False)
+def _matvec6(A, x0, x1, x2, x3, x4, x5):  # pragma: no cover - compiled
+    """A x for a 6 x 6 A and x given as scalars (each sum left to right, as a loop would add)."""
+    return (A[0, 0] * x0 + A[0, 1] * x1 + A[0, 2] * x2 + A[0, 3] * x3 + A[0, 4] * x4 + A[0, 5] * x5,
+            A[1, 0] * x0 + A[1, 1] * x1 + A[1, 2] * x2 + A[1, 3] * x3 + A[1, 4] * x4 + A[1, 5] * x5,
+            A[2, 0] * x0 + A[2, 1] * x1 + A[2, 2] * x2 + A[2, 3] * x3 + A[2, 4] * x4 + A[2, 5] * x5,
+            A[3, 0] * x0 + A[3, 1] * x1 + A[3, 2] * x2 + A[3, 3] * x3 + A[3, 4] * x4 + A[3, 5] * x5,
+            A[4, 0] * x0 + A[4, 1] * x1 + A[4, 2] * x2 + A[4, 3] * x3 + A[4, 4] * x4 + A[4, 5] * x5,
+            A[5, 0] * x0 + A[5, 1] * x1 + A[5, 2] * x2 + A[5, 3] * x3 + A[5, 4] * x4 + A[5, 5] * x5)
+
+
+@njit(cache=True, fastmath=False)
 def _force_to_parent(R, p, f, g):  # pragma: no cover - compiled
     """g = X^T f: the wrench f = [force; moment] on a body, in its frame at its origin, expressed
     in its parent's frame at the parent's origin; (R, p) is the body's placement in the parent
@@ -42,51 +53,81 @@ def _force_to_parent(R, p, f, g):  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False)
-def _rotate_block(R, I, r0, c0, Y):  # pragma: no cover - compiled
-    """Y[r0:r0+3, c0:c0+3] = R I[r0:r0+3, c0:c0+3] R^T (Y[:, 6:9] is scratch)."""
-    for a in range(3):
-        for c in range(3):
-            Y[a, 6 + c] = I[r0 + a, c0] * R[c, 0] + I[r0 + a, c0 + 1] * R[c, 1] + I[r0 + a, c0 + 2] * R[c, 2]
-    for a in range(3):
-        for c in range(3):
-            Y[r0 + a, c0 + c] = R[a, 0] * Y[0, 6 + c] + R[a, 1] * Y[1, 6 + c] + R[a, 2] * Y[2, 6 + c]
+def _sandwich(R, m00, m01, m02, m10, m11, m12, m20, m21, m22):  # pragma: no cover - compiled
+    """R M R^T of a 3 x 3 block given as 9 scalars (row-major), returned as 9 scalars."""
+    t00 = m00 * R[0, 0] + m01 * R[0, 1] + m02 * R[0, 2]
+    t01 = m00 * R[1, 0] + m01 * R[1, 1] + m02 * R[1, 2]
+    t02 = m00 * R[2, 0] + m01 * R[2, 1] + m02 * R[2, 2]
+    t10 = m10 * R[0, 0] + m11 * R[0, 1] + m12 * R[0, 2]
+    t11 = m10 * R[1, 0] + m11 * R[1, 1] + m12 * R[1, 2]
+    t12 = m10 * R[2, 0] + m11 * R[2, 1] + m12 * R[2, 2]
+    t20 = m20 * R[0, 0] + m21 * R[0, 1] + m22 * R[0, 2]
+    t21 = m20 * R[1, 0] + m21 * R[1, 1] + m22 * R[1, 2]
+    t22 = m20 * R[2, 0] + m21 * R[2, 1] + m22 * R[2, 2]
+    n00 = R[0, 0] * t00 + R[0, 1] * t10 + R[0, 2] * t20
+    n01 = R[0, 0] * t01 + R[0, 1] * t11 + R[0, 2] * t21
+    n02 = R[0, 0] * t02 + R[0, 1] * t12 + R[0, 2] * t22
+    n10 = R[1, 0] * t00 + R[1, 1] * t10 + R[1, 2] * t20
+    n11 = R[1, 0] * t01 + R[1, 1] * t11 + R[1, 2] * t21
+    n12 = R[1, 0] * t02 + R[1, 1] * t12 + R[1, 2] * t22
+    n20 = R[2, 0] * t00 + R[2, 1] * t10 + R[2, 2] * t20
+    n21 = R[2, 0] * t01 + R[2, 1] * t11 + R[2, 2] * t21
+    n22 = R[2, 0] * t02 + R[2, 1] * t12 + R[2, 2] * t22
+    return n00, n01, n02, n10, n11, n12, n20, n21, n22
 
 
 @njit(cache=True, fastmath=False)
-def _add_inertia_to_parent(R, p, I, Y, out):  # pragma: no cover - compiled
+def _add_inertia_to_parent(R, p, I, out):  # pragma: no cover - compiled
     """out += X^T I X: a body's symmetric 6 x 6 (added) inertia I, in its frame at its origin,
     expressed in its parent's frame at the parent's origin ((R, p), X as in _force_to_parent).
 
     With the rotated blocks [[A, B], [B^T, C]] = diag(R, R) I diag(R^T, R^T) and P = S(p):
-    X^T I X = [[A, E^T], [E, P B + C - E P]], E = P A + B^T. Only upper triangles are formed and
-    mirrored, so ``out`` stays exactly symmetric. Y (6 x 9) is scratch.
+    X^T I X = [[A, E^T], [E, P B + C - E P]], E = P A + B^T. All in scalars (no scratch array,
+    which the compiler would have to assume aliased); upper triangles are formed and mirrored, so
+    ``out`` stays exactly symmetric.
     """
-    _rotate_block(R, I, 0, 0, Y)
-    _rotate_block(R, I, 0, 3, Y)
-    _rotate_block(R, I, 3, 3, Y)
+    a00, a01, a02, _, a11, a12, _, _, a22 = _sandwich(R, I[0, 0], I[0, 1], I[0, 2], I[1, 0], I[1, 1],
+                                                       I[1, 2], I[2, 0], I[2, 1], I[2, 2])
+    b00, b01, b02, b10, b11, b12, b20, b21, b22 = _sandwich(R, I[0, 3], I[0, 4], I[0, 5], I[1, 3], I[1, 4],
+                                                            I[1, 5], I[2, 3], I[2, 4], I[2, 5])
+    c00, c01, c02, _, c11, c12, _, _, c22 = _sandwich(R, I[3, 3], I[3, 4], I[3, 5], I[4, 3], I[4, 4],
+                                                       I[4, 5], I[5, 3], I[5, 4], I[5, 5])
     px, py, pz = p[0], p[1], p[2]
-    # E = P A + B^T into Y[3:6, 0:3] (column c of P A is p x A[:, c])
-    for c in range(3):
-        e0, e1, e2 = _cross(px, py, pz, Y[0, c], Y[1, c], Y[2, c])
-        Y[3, c] = e0 + Y[c, 3]
-        Y[4, c] = e1 + Y[c, 4]
-        Y[5, c] = e2 + Y[c, 5]
-    for a in range(3):
-        for c in range(a, 3):
-            out[a, c] += Y[a, c]
-        for c in range(3):
-            out[a, 3 + c] += Y[3 + c, a]
-    # P B + C - E P: column c of P B is p x B[:, c]; row a of E P is E[a, :] x p
-    for c in range(3):
-        b0, b1, b2 = _cross(px, py, pz, Y[0, 3 + c], Y[1, 3 + c], Y[2, 3 + c])
-        Y[0, 6 + c], Y[1, 6 + c], Y[2, 6 + c] = b0, b1, b2
-    for a in range(3):
-        q0, q1, q2 = _cross(Y[3 + a, 0], Y[3 + a, 1], Y[3 + a, 2], px, py, pz)
-        if a == 0:
-            out[3, 3] += Y[0, 6] + Y[3, 3] - q0
-        if a <= 1:
-            out[3 + a, 4] += Y[a, 7] + Y[3 + a, 4] - q1
-        out[3 + a, 5] += Y[a, 8] + Y[3 + a, 5] - q2
+    # E = P A + B^T (column k of P A is p x A[:, k]; A symmetric)
+    u0, u1, u2 = _cross(px, py, pz, a00, a01, a02)
+    v0, v1, v2 = _cross(px, py, pz, a01, a11, a12)
+    w0, w1, w2 = _cross(px, py, pz, a02, a12, a22)
+    e00, e01, e02 = u0 + b00, v0 + b10, w0 + b20
+    e10, e11, e12 = u1 + b01, v1 + b11, w1 + b21
+    e20, e21, e22 = u2 + b02, v2 + b12, w2 + b22
+    # P B (column k is p x B[:, k]) and E P (row k is E[k, :] x p)
+    pb00, pb10, pb20 = _cross(px, py, pz, b00, b10, b20)
+    pb01, pb11, pb21 = _cross(px, py, pz, b01, b11, b21)
+    pb02, pb12, pb22 = _cross(px, py, pz, b02, b12, b22)
+    ep00, ep01, ep02 = _cross(e00, e01, e02, px, py, pz)
+    _, ep11, ep12 = _cross(e10, e11, e12, px, py, pz)
+    _, _, ep22 = _cross(e20, e21, e22, px, py, pz)
+    out[0, 0] += a00
+    out[0, 1] += a01
+    out[0, 2] += a02
+    out[1, 1] += a11
+    out[1, 2] += a12
+    out[2, 2] += a22
+    out[0, 3] += e00
+    out[0, 4] += e10
+    out[0, 5] += e20
+    out[1, 3] += e01
+    out[1, 4] += e11
+    out[1, 5] += e21
+    out[2, 3] += e02
+    out[2, 4] += e12
+    out[2, 5] += e22
+    out[3, 3] += pb00 + c00 - ep00
+    out[3, 4] += pb01 + c01 - ep01
+    out[3, 5] += pb02 + c02 - ep02
+    out[4, 4] += pb11 + c11 - ep11
+    out[4, 5] += pb12 + c12 - ep12
+    out[5, 5] += pb22 + c22 - ep22
     for a in range(6):
         for c in range(a + 1, 6):
             out[c, a] = out[a, c]
@@ -110,7 +151,7 @@ def generalized_forces(parent, iv, S, Rl, pl, F, h):  # pragma: no cover - compi
 
 
 @njit(cache=True, fastmath=False)
-def composite_inertia_matrix(parent, iv, S, Rl, pl, I, has_I, M, Ic, Y, f):  # pragma: no cover
+def composite_inertia_matrix(parent, iv, S, Rl, pl, I, has_I, M, Ic, f):  # pragma: no cover
     """M += sum_i J_i^T I_i J_i for symmetric 6 x 6 body inertias I_i (body frames, at the
     origins; body i only if ``has_I[i]``), by the composite-rigid-body algorithm (Featherstone,
     ch. 6), which holds for any symmetric body inertia and so for added mass:
@@ -119,7 +160,7 @@ def composite_inertia_matrix(parent, iv, S, Rl, pl, I, has_I, M, Ic, Y, f):  # p
         M[k(i), k(j)] = S_j^T X^T ... Ic_i S_i for j = i and each ancestor j of i,
 
     the free-flyer base taking the 6 x 6 block Ic_0. O(bodies x depth) instead of O(bodies x
-    dofs^2), and no body Jacobian is formed. Scratch: Ic (nb x 6 x 6), Y (6 x 9), f (6).
+    dofs^2), and no body Jacobian is formed. Scratch: Ic (nb x 6 x 6), f (6).
     """
     nb = parent.shape[0]
     for i in range(nb):
@@ -146,7 +187,7 @@ def composite_inertia_matrix(parent, iv, S, Rl, pl, I, has_I, M, Ic, Y, f):  # p
                    + sj[3] * f[3] + sj[4] * f[4] + sj[5] * f[5])
             M[iv[j], k] += val
             M[k, iv[j]] += val
-        _add_inertia_to_parent(Rl[i], pl[i], C, Y, Ic[parent[i]])
+        _add_inertia_to_parent(Rl[i], pl[i], C, Ic[parent[i]])
     for a in range(6):
         for b in range(6):
             M[a, b] += Ic[0, a, b]
@@ -160,13 +201,12 @@ def hydro_terms(parent, iv, S, Rl, pl, Rw, A0, V, vc, ac, MA, has_MA, h_body, X,
     nl = h_body.shape[0]
     hydro_terms_into(parent, iv, S, Rl, pl, Rw, A0, V, vc, ac, MA, has_MA, h_body, X, DL, dq, up, cb,
                      s_link, s_x, s_cy, s_cz, M, h, np.empty((nb, 6)), np.empty((nb, 6)),
-                     np.empty((nb, 6, 6)), np.empty((6, 9)), np.empty((nl, 6)), np.empty((nl, 6)),
-                     np.empty(12))
+                     np.empty((nb, 6, 6)), np.empty((nl, 6)), np.empty((nl, 6)), np.empty(12))
 
 
 @njit(cache=True, fastmath=False)
 def hydro_terms_into(parent, iv, S, Rl, pl, Rw, A0, V, vc, ac, MA, has_MA, h_body, X, DL, dq, up, cb,
-                     s_link, s_x, s_cy, s_cz, M, h, Vr, F, Ic, Y, Vh, fh,
+                     s_link, s_x, s_cy, s_cz, M, h, Vr, F, Ic, Vh, fh,
                      v12):  # pragma: no cover - compiled
     """Add sum_i J_i^T M_A,i J_i to ``M`` and the generalized hydro forces to ``h``.
 
@@ -174,83 +214,79 @@ def hydro_terms_into(parent, iv, S, Rl, pl, Rw, A0, V, vc, ac, MA, has_MA, h_bod
     Both sums run over the body tree (parent, iv, S and the placements Rl, pl of
     :func:`body_kinematics`) by the recursions Pinocchio uses for the rigid bodies:
     :func:`composite_inertia_matrix` and :func:`generalized_forces`, so no body Jacobian is formed.
-    Scratch: Vr, F (nb x 6), Ic (nb x 6 x 6), Y (6 x 9), Vh, fh (n_links x 6), v12 (12).
+    Scratch: Vr, F (nb x 6), Ic (nb x 6 x 6), Vh, fh (n_links x 6), v12 (>= 6).
     """
     nb = parent.shape[0]
     nl = h_body.shape[0]
-    acc = v12[0:6]
-    hm = v12[6:12]
-    F[:] = 0.0
     for i in range(nb):
-        for a in range(6):
-            Vr[i, a] = V[i, a]
         R = Rw[i]
         # current in the body frame and its rate: [R^T vdot_c - omega x R^T v_c; 0]
         cx = R[0, 0] * vc[0] + R[1, 0] * vc[1] + R[2, 0] * vc[2]
         cy = R[0, 1] * vc[0] + R[1, 1] * vc[1] + R[2, 1] * vc[2]
         cz = R[0, 2] * vc[0] + R[1, 2] * vc[1] + R[2, 2] * vc[2]
-        Vr[i, 0] -= cx
-        Vr[i, 1] -= cy
-        Vr[i, 2] -= cz
-        if has_MA[i]:
-            wx, wy, wz = V[i, 3], V[i, 4], V[i, 5]
-            ox, oy, oz = _cross(wx, wy, wz, cx, cy, cz)
-            acc[0] = A0[i, 0] - (R[0, 0] * ac[0] + R[1, 0] * ac[1] + R[2, 0] * ac[2] - ox)
-            acc[1] = A0[i, 1] - (R[0, 1] * ac[0] + R[1, 1] * ac[1] + R[2, 1] * ac[2] - oy)
-            acc[2] = A0[i, 2] - (R[0, 2] * ac[0] + R[1, 2] * ac[1] + R[2, 2] * ac[2] - oz)
-            acc[3] = A0[i, 3]
-            acc[4] = A0[i, 4]
-            acc[5] = A0[i, 5]
+        vx, vy, vz = V[i, 0] - cx, V[i, 1] - cy, V[i, 2] - cz
+        rx, ry, rz = V[i, 3], V[i, 4], V[i, 5]
+        Vr[i, 0], Vr[i, 1], Vr[i, 2], Vr[i, 3], Vr[i, 4], Vr[i, 5] = vx, vy, vz, rx, ry, rz
+        if not has_MA[i]:
             for a in range(6):
-                s = 0.0
-                t = 0.0
-                for b in range(6):
-                    s += MA[i, a, b] * Vr[i, b]
-                    t += MA[i, a, b] * acc[b]
-                hm[a] = s
-                F[i, a] += t
-            vx, vy, vz = Vr[i, 0], Vr[i, 1], Vr[i, 2]
-            rx, ry, rz = Vr[i, 3], Vr[i, 4], Vr[i, 5]
-            a0, a1, a2 = _cross(rx, ry, rz, hm[0], hm[1], hm[2])
-            b0, b1, b2 = _cross(vx, vy, vz, hm[0], hm[1], hm[2])
-            c0, c1, c2 = _cross(rx, ry, rz, hm[3], hm[4], hm[5])
-            F[i, 0] += a0
-            F[i, 1] += a1
-            F[i, 2] += a2
-            F[i, 3] += b0 + c0
-            F[i, 4] += b1 + c1
-            F[i, 5] += b2 + c2
-    composite_inertia_matrix(parent, iv, S, Rl, pl, MA, has_MA, M, Ic, Y, acc)
+                F[i, a] = 0.0
+            continue
+        ox, oy, oz = _cross(rx, ry, rz, cx, cy, cz)
+        g0 = A0[i, 0] - (R[0, 0] * ac[0] + R[1, 0] * ac[1] + R[2, 0] * ac[2] - ox)
+        g1 = A0[i, 1] - (R[0, 1] * ac[0] + R[1, 1] * ac[1] + R[2, 1] * ac[2] - oy)
+        g2 = A0[i, 2] - (R[0, 2] * ac[0] + R[1, 2] * ac[1] + R[2, 2] * ac[2] - oz)
+        Mi = MA[i]
+        # added mass: M_A (Jdot zeta - current acceleration) + the Kirchhoff bias of M_A nu_r
+        t0, t1, t2, t3, t4, t5 = _matvec6(Mi, g0, g1, g2, A0[i, 3], A0[i, 4], A0[i, 5])
+        h0, h1, h2, h3, h4, h5 = _matvec6(Mi, vx, vy, vz, rx, ry, rz)
+        a0, a1, a2 = _cross(rx, ry, rz, h0, h1, h2)
+        b0, b1, b2 = _cross(vx, vy, vz, h0, h1, h2)
+        c0, c1, c2 = _cross(rx, ry, rz, h3, h4, h5)
+        F[i, 0] = t0 + a0
+        F[i, 1] = t1 + a1
+        F[i, 2] = t2 + a2
+        F[i, 3] = t3 + (b0 + c0)
+        F[i, 4] = t4 + (b1 + c1)
+        F[i, 5] = t5 + (b2 + c2)
+    composite_inertia_matrix(parent, iv, S, Rl, pl, MA, has_MA, M, Ic, v12)
     for l in range(nl):
         j = h_body[l]
+        Xl, Dl = X[l], DL[l]
+        u0, u1, u2, u3, u4, u5 = _matvec6(Xl, Vr[j, 0], Vr[j, 1], Vr[j, 2], Vr[j, 3], Vr[j, 4], Vr[j, 5])
+        Vh[l, 0], Vh[l, 1], Vh[l, 2], Vh[l, 3], Vh[l, 4], Vh[l, 5] = u0, u1, u2, u3, u4, u5
         for a in range(6):
-            s = 0.0
-            for b in range(6):
-                s += X[l, a, b] * Vr[j, b]
-            Vh[l, a] = s
-        for a in range(6):
-            s = dq[l, a] * Vh[l, a] * abs(Vh[l, a])
-            for b in range(6):
-                s += DL[l, a, b] * Vh[l, b]
-            fh[l, a] = s
-    for s in range(s_link.shape[0]):
+            fh[l, a] = (dq[l, a] * Vh[l, a] * abs(Vh[l, a]) + Dl[a, 0] * u0 + Dl[a, 1] * u1 + Dl[a, 2] * u2
+                        + Dl[a, 3] * u3 + Dl[a, 4] * u4 + Dl[a, 5] * u5)
+    # cross-flow strips; a link's strips are consecutive, so their sums are kept in scalars and
+    # written once per link (a read-modify-write of fh per strip would chain them through memory)
+    ns = s_link.shape[0]
+    s = 0
+    while s < ns:
         l = s_link[s]
-        x = s_x[s]
-        vy = Vh[l, 1] + x * Vh[l, 5]
-        vz = Vh[l, 2] - x * Vh[l, 4]
-        fy = s_cy[s] * vy * abs(vy)  # resistance (LHS sense): + c v|v|
-        fz = s_cz[s] * vz * abs(vz)
-        fh[l, 1] += fy
-        fh[l, 2] += fz
-        fh[l, 4] -= x * fz
-        fh[l, 5] += x * fy
+        v1, v2, v4, v5 = Vh[l, 1], Vh[l, 2], Vh[l, 4], Vh[l, 5]
+        sy, sz, sm, sn = 0.0, 0.0, 0.0, 0.0
+        while s < ns and s_link[s] == l:
+            x = s_x[s]
+            vy = v1 + x * v5
+            vz = v2 - x * v4
+            fy = s_cy[s] * vy * abs(vy)  # resistance (LHS sense): + c v|v|
+            fz = s_cz[s] * vz * abs(vz)
+            sy += fy
+            sz += fz
+            sm -= x * fz
+            sn += x * fy
+            s += 1
+        fh[l, 1] += sy
+        fh[l, 2] += sz
+        fh[l, 4] += sm
+        fh[l, 5] += sn
     for l in range(nl):
         j = h_body[l]
+        Xl = X[l]
+        f0, f1, f2, f3, f4, f5 = fh[l, 0], fh[l, 1], fh[l, 2], fh[l, 3], fh[l, 4], fh[l, 5]
         for a in range(6):
-            s = 0.0
-            for b in range(6):
-                s += X[l, b, a] * fh[l, b]
-            F[j, a] += s
+            F[j, a] += (Xl[0, a] * f0 + Xl[1, a] * f1 + Xl[2, a] * f2 + Xl[3, a] * f3 + Xl[4, a] * f4
+                        + Xl[5, a] * f5)
         # buoyancy rho g V upward at the centre of buoyancy: minus its force on the body
         R = Rw[j]
         fx, fy, fz = R[2, 0] * up[l], R[2, 1] * up[l], R[2, 2] * up[l]
@@ -298,11 +334,12 @@ def _cholesky(A, L, n):  # pragma: no cover - compiled
             return False
         d = np.sqrt(s)
         L[j, j] = d
+        r = 1.0 / d  # one division per column: a division costs several multiplications
         for i in range(j + 1, n):
             t = A[i, j]
             for k in range(j):
                 t -= L[i, k] * L[j, k]
-            L[i, j] = t / d
+            L[i, j] = t * r
         for i in range(j):
             L[i, j] = 0.0
     return True
@@ -416,12 +453,13 @@ def _damped_svd_inverse(s, eps, lam_max):  # pragma: no cover - compiled
 def _orthonormal_rows(Js, L, Q, m, n):  # pragma: no cover - compiled
     """Q = L^-1 Js (leading m x n blocks): rows spanning the row space of Js, orthonormal since
     Js Js^T = L L^T."""
-    for k in range(n):
-        for i in range(m):
+    for i in range(m):
+        r = 1.0 / L[i, i]
+        for k in range(n):
             s = Js[i, k]
             for j in range(i):
                 s -= L[i, j] * Q[j, k]
-            Q[i, k] = s / L[i, i]
+            Q[i, k] = s * r
 
 
 @njit(cache=True, fastmath=False)

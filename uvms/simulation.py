@@ -274,7 +274,7 @@ class CompiledRobot:
             "u": np.zeros(na), "tau": np.zeros(nv), "acc": np.zeros(nv), "xi_err": np.zeros(nv),
             "M": np.zeros((nv, nv)), "h": np.zeros(nv), "diag": np.zeros(1),
             "hy_Vr": np.zeros((nb, 6)), "hy_F": np.zeros((nb, 6)), "hy_Ic": np.zeros((nb, 6, 6)),
-            "hy_Y": np.zeros((6, 9)), "hy_Vh": np.zeros((n_links, 6)), "hy_fh": np.zeros((n_links, 6)),
+            "hy_Vh": np.zeros((n_links, 6)), "hy_fh": np.zeros((n_links, 6)),
             "hy_v12": np.zeros(12),
             "M_L": np.zeros((nv, nv)), "rhs": np.zeros(nv), "q4": np.zeros(4),
             "tp_vec": np.zeros(3 * nv + n_rows), "tp_Qp": np.zeros((n_rows, nv)),
@@ -352,6 +352,7 @@ class Simulation:
         self.n_steps = int(round(mission.duration / mission.dt))
         self.n_log = self.n_steps // mission.log_every + 1
         self._mission_state = None  # built by prepare()
+        self._mission_step = step.mission_step  # replaced by its compiled entry point in prepare()
         self.log = Log()
         self._allocate_log()
         lg = self.log.data
@@ -429,7 +430,10 @@ class Simulation:
         if compiled:
             ms = step.make_mission_state(self.cs, [r.st for r in compiled])
             i64, f64 = numba.types.int64, numba.types.float64
-            step.mission_step.compile((numba.typeof(ms), f64, i64, i64))
+            # compile() returns the compiled overload's own entry point: calling it skips the
+            # dispatcher's type resolution, which for a StructRef argument is Python code costing
+            # about 1.2 us per call (measured), a few percent of a whole mission step
+            self._mission_step = step.mission_step.compile((numba.typeof(ms), f64, i64, i64))
             if self.mission.integrator != "euler":
                 step.finish_step.compile((numba.typeof(compiled[0].st), f64))
             self._mission_state = ms
@@ -453,7 +457,7 @@ class Simulation:
         coop_sched = [self.coop_sched] if self.coop is not None else []
         schedules = [r.o_sched for r in loops] + coop_sched
         crba, nle, world, mission_step, cs = pin.crba, pin.nonLinearEffects, pin.Convention.WORLD, \
-            step.mission_step, self.cs
+            self._mission_step, self.cs
         mode = step.EULER_STEP if euler else step.CONTROL_AND_ACCELERATION
         reference = self._reference
         slow = bool(reference) or not euler or not compiled  # anything beyond the two calls per step

@@ -71,7 +71,7 @@ ROBOT_FIELDS = (
     "diag",
     # scratch of the compiled kernels, so that a step allocates nothing: hydro_terms, the M solve,
     # a 4-vector, task priority, allocation
-    "hy_Vr", "hy_F", "hy_Ic", "hy_Y", "hy_Vh", "hy_fh", "hy_v12", "M_L", "rhs", "q4",
+    "hy_Vr", "hy_F", "hy_Ic", "hy_Vh", "hy_fh", "hy_v12", "M_L", "rhs", "q4",
     "tp_vec", "tp_Qp", "tp_Js", "tp_Q", "tp_L", "tp_A", "al_Bs", "al_L", "al_A", "al_vec",
     # Weyl-tracked s_min bounds (kernels._smin_sq_lower_bound): reference matrices and bounds of
     # the task-priority levels and of the allocation; B's square block form (joint columns, or -1)
@@ -334,7 +334,7 @@ def acceleration(st):  # pragma: no cover - compiled
     kernels.hydro_terms_into(st.fk_parent, st.fk_iv, st.fk_S, st.Rl, st.pl, st.Rw, st.A0, st.Vb, st.vc,
                              st.ac, st.MA, st.has_MA, st.h_body, st.h_X, st.h_DL, st.h_dq, st.up, st.h_cb,
                              st.s_link, st.s_x, st.s_cy, st.s_cz, st.M, st.h, st.hy_Vr, st.hy_F, st.hy_Ic,
-                             st.hy_Y, st.hy_Vh, st.hy_fh, st.hy_v12)
+                             st.hy_Vh, st.hy_fh, st.hy_v12)
     for i in range(nv):
         st.rhs[i] = st.tau[i] - st.h[i]
     kernels.solve_spd_into(st.M, st.rhs, st.M_L, st.acc)
