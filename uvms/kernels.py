@@ -53,6 +53,20 @@ def _force_to_parent(R, p, f, g):  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False)
+def _mat3_mul(R, b00, b01, b02, b10, b11, b12, b20, b21, b22):  # pragma: no cover - compiled
+    """R B for a 3 x 3 array R and B given as 9 scalars (row-major), returned as 9 scalars."""
+    return (R[0, 0] * b00 + R[0, 1] * b10 + R[0, 2] * b20,
+            R[0, 0] * b01 + R[0, 1] * b11 + R[0, 2] * b21,
+            R[0, 0] * b02 + R[0, 1] * b12 + R[0, 2] * b22,
+            R[1, 0] * b00 + R[1, 1] * b10 + R[1, 2] * b20,
+            R[1, 0] * b01 + R[1, 1] * b11 + R[1, 2] * b21,
+            R[1, 0] * b02 + R[1, 1] * b12 + R[1, 2] * b22,
+            R[2, 0] * b00 + R[2, 1] * b10 + R[2, 2] * b20,
+            R[2, 0] * b01 + R[2, 1] * b11 + R[2, 2] * b21,
+            R[2, 0] * b02 + R[2, 1] * b12 + R[2, 2] * b22)
+
+
+@njit(cache=True, fastmath=False)
 def _sandwich(R, m00, m01, m02, m10, m11, m12, m20, m21, m22):  # pragma: no cover - compiled
     """R M R^T of a 3 x 3 block given as 9 scalars (row-major), returned as 9 scalars."""
     t00 = m00 * R[0, 0] + m01 * R[0, 1] + m02 * R[0, 2]
@@ -64,16 +78,7 @@ def _sandwich(R, m00, m01, m02, m10, m11, m12, m20, m21, m22):  # pragma: no cov
     t20 = m20 * R[0, 0] + m21 * R[0, 1] + m22 * R[0, 2]
     t21 = m20 * R[1, 0] + m21 * R[1, 1] + m22 * R[1, 2]
     t22 = m20 * R[2, 0] + m21 * R[2, 1] + m22 * R[2, 2]
-    n00 = R[0, 0] * t00 + R[0, 1] * t10 + R[0, 2] * t20
-    n01 = R[0, 0] * t01 + R[0, 1] * t11 + R[0, 2] * t21
-    n02 = R[0, 0] * t02 + R[0, 1] * t12 + R[0, 2] * t22
-    n10 = R[1, 0] * t00 + R[1, 1] * t10 + R[1, 2] * t20
-    n11 = R[1, 0] * t01 + R[1, 1] * t11 + R[1, 2] * t21
-    n12 = R[1, 0] * t02 + R[1, 1] * t12 + R[1, 2] * t22
-    n20 = R[2, 0] * t00 + R[2, 1] * t10 + R[2, 2] * t20
-    n21 = R[2, 0] * t01 + R[2, 1] * t11 + R[2, 2] * t21
-    n22 = R[2, 0] * t02 + R[2, 1] * t12 + R[2, 2] * t22
-    return n00, n01, n02, n10, n11, n12, n20, n21, n22
+    return _mat3_mul(R, t00, t01, t02, t10, t11, t12, t20, t21, t22)
 
 
 @njit(cache=True, fastmath=False)
@@ -925,15 +930,8 @@ def body_kinematics(q, v, parent, kind, S, R0, p0, iq, iv, Rw, pw, Rl, pl, A0,
             j00, j01, j02 = c + ux * ux * t, ux * uy * t - uz * s, ux * uz * t + uy * s
             j10, j11, j12 = uy * ux * t + uz * s, c + uy * uy * t, uy * uz * t - ux * s
             j20, j21, j22 = uz * ux * t - uy * s, uz * uy * t + ux * s, c + uz * uz * t
-            l00 = R[0, 0] * j00 + R[0, 1] * j10 + R[0, 2] * j20
-            l01 = R[0, 0] * j01 + R[0, 1] * j11 + R[0, 2] * j21
-            l02 = R[0, 0] * j02 + R[0, 1] * j12 + R[0, 2] * j22
-            l10 = R[1, 0] * j00 + R[1, 1] * j10 + R[1, 2] * j20
-            l11 = R[1, 0] * j01 + R[1, 1] * j11 + R[1, 2] * j21
-            l12 = R[1, 0] * j02 + R[1, 1] * j12 + R[1, 2] * j22
-            l20 = R[2, 0] * j00 + R[2, 1] * j10 + R[2, 2] * j20
-            l21 = R[2, 0] * j01 + R[2, 1] * j11 + R[2, 2] * j21
-            l22 = R[2, 0] * j02 + R[2, 1] * j12 + R[2, 2] * j22
+            l00, l01, l02, l10, l11, l12, l20, l21, l22 = _mat3_mul(R, j00, j01, j02, j10, j11, j12,
+                                                                   j20, j21, j22)
             px, py, pz = p0[i, 0], p0[i, 1], p0[i, 2]
         else:  # translation th along S[i, :3]
             l00, l01, l02 = R[0, 0], R[0, 1], R[0, 2]

@@ -293,6 +293,8 @@ class CompiledRobot:
         for key, arr in a.items():
             if isinstance(arr, np.ndarray) and arr.ndim > 1 and key not in ("M_rb", "Jw"):
                 a[key] = np.ascontiguousarray(arr)
+        # shared with Pinocchio's data, the cooperative layer and the schedules: not moved
+        _pack(a, exclude={"M_rb", "nle", "Jw", "coop_pos", "coop_vel", "o_set"})
         self.arrays = a
         self.q, self.v, self.tau, self.acc = a["q"], a["v"], a["tau"], a["acc"]
         self.ee_pos = a["ee_pos"]
@@ -515,6 +517,29 @@ class Simulation:
         if progress is not None:
             progress(t, wall)
         return SimulationResult(self.log.trimmed(), status, message, wall, t)
+
+
+def _pack(arrays: dict[str, np.ndarray], exclude: set[str]) -> None:
+    """Replace the arrays (but ``exclude`` and the logs) by copies laid out one after another in
+    one buffer per dtype, each starting on a 64-byte cache line: a step touches most of a
+    robot's 130 small arrays, and packed they share cache lines and pages (measured: 3-4 % off
+    the paper mission, within this machine's noise of about 5 %)."""
+    by_type: dict[np.dtype, list[str]] = {}
+    for key, arr in arrays.items():
+        if key in exclude or key.startswith("lg_"):
+            continue
+        by_type.setdefault(arr.dtype, []).append(key)
+    for dtype, keys in by_type.items():
+        per_line = max(1, 64 // dtype.itemsize)
+        sizes = [-(-max(arrays[k].size, 1) // per_line) * per_line for k in keys]
+        arena = np.zeros(sum(sizes) + per_line, dtype=dtype)
+        start = (-(arena.ctypes.data // dtype.itemsize)) % per_line
+        for key, size in zip(keys, sizes, strict=True):
+            src = arrays[key]
+            view = arena[start:start + src.size].reshape(src.shape)
+            view[...] = src
+            arrays[key] = view
+            start += size
 
 
 def _square_block(rb) -> int:
