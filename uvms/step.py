@@ -6,7 +6,7 @@ nle = C_RB zeta + g, written into ``data`` buffers that the state below holds vi
 all robots together one call of :func:`mission_step`, which runs the cooperative layer and then,
 for each robot, every stage of :func:`robot_step` on that one kinematics pass:
 
-    Jacobians -> tasks (eq. 14-24) -> weights and task priority (eq. 25) -> sliding surface
+    end-effector Jacobian -> tasks (eq. 14-24) -> weights and task priority (eq. 25) -> sliding surface
     (eq. 29-31) -> AGSTA (eq. 26-28, 34) -> B(theta), allocation -> log row -> M, h (eq. 2)
     -> zeta_dot -> explicit Euler on the manifold (eq. 1) -> xi_d from zeta_d (eq. 1)
     -> attitude reference model -> placements at the new state.
