@@ -7,6 +7,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numba
 import pinocchio as pin
 import yaml
 from bench import ROOT, timeit_us
@@ -91,14 +92,15 @@ def _noop(st):
     return 0
 
 
-STAGES = ("kinematics (Jacobians)", "tasks and task priority", "sliding surface and AGSTA", "B and allocation",
+STAGES = ("end-effector Jacobian", "tasks and task priority", "sliding surface and AGSTA", "B and allocation",
           "hydrodynamics and dynamics", "integration and placements", "logging")
 
 
 def bench_step() -> dict:
     """One closed-loop step per robot, stage by stage.
 
-    The Pinocchio pass and the call overhead are timed from Python; every compiled stage of
+    The Pinocchio pass and the call overhead (of a compiled entry point, as the loop calls it) are
+    timed from Python; every compiled stage of
     uvms.step.robot_step is timed inside a compiled loop (no call overhead), on copies of a warm
     state. ``measured_us`` times the real thing from Python: resetting q and v, the Pinocchio pass
     and one robot_step call. All figures are the best of 25 batches, the floor's too.
@@ -109,7 +111,9 @@ def bench_step() -> dict:
     ms = step.make_mission_state(sim.cs, [r.st for r in sim.loops.values()])
     t_coop = timeit_us(lambda: step.cooperation_step(sim.cs, 0.0, -1), **BEST) - timeit_us(
         lambda: _noop(sim.cs), **BEST)
-    t_call = timeit_us(lambda: _noop(ms), **BEST) / n_rob
+    # the loop calls compiled entry points (Simulation.prepare), not the dispatcher: so here too
+    noop = _noop.compile((numba.typeof(ms),))
+    t_call = timeit_us(lambda: noop(ms), **BEST) / n_rob
     rows = {}
     for name, r in sim.loops.items():
         work = Simulation(_paper_short(0.0))  # a fresh state object to spoil, copied from the warm one
@@ -132,11 +136,13 @@ def bench_step() -> dict:
             out[stage] = min(batches) / (10.0 if stage == "logging" else 1.0)
         out["total_us"] = sum(out.values())
         q0, v0 = q.copy(), v.copy()
+        i64, f64 = numba.types.int64, numba.types.float64
+        robot_step = step.robot_step.compile((numba.typeof(w.st), f64, i64, i64))
 
-        def real(w=w, m=m, d=d):
+        def real(w=w, m=m, d=d, robot_step=robot_step):
             q[:], v[:] = q0, v0
             _pinocchio_pass(m, d, q, v)
-            step.robot_step(w.st, 1e-3, -1, step.EULER_STEP)
+            robot_step(w.st, 1e-3, -1, step.EULER_STEP)
 
         out["measured_us"] = timeit_us(real, **BEST)
         out["floor_us"] = floor[name]["floor_us"]
