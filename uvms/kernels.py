@@ -402,13 +402,13 @@ def _gram_cholesky(Js, m, n, L, A):  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False)
-def _distance(X, Y, idx, m, n0, n1):  # pragma: no cover - compiled
-    """Frobenius norm of X - Y[idx] over rows :m and columns n0:n1 (one accumulator per row, so
-    the sums run side by side)."""
+def _distance(X, Y, idx, m, n):  # pragma: no cover - compiled
+    """Frobenius norm of X - Y[idx] over the leading m x n block (one accumulator per row, so the
+    sums run side by side)."""
     total = 0.0
     for i in range(m):
         s = 0.0
-        for k in range(n0, n1):
+        for k in range(n):
             d = X[i, k] - Y[idx, i, k]
             s += d * d
         total += s
@@ -428,7 +428,7 @@ def _smin_sq_lower_bound(Js, m, n, L, x, ref, sbound, idx, eps):  # pragma: no c
     ``sbound[idx] < 0`` forces the exact evaluation.
     """
     if sbound[idx] > eps:
-        lb = sbound[idx] - _distance(Js, ref, idx, m, 0, n)
+        lb = sbound[idx] - _distance(Js, ref, idx, m, n)
         if lb >= eps:
             return lb * lb
     lam = _lambda_min_lower_bound(L, x, m)
