@@ -318,3 +318,31 @@ def test_existing_html_is_replaced_only_with_force(results, mission_html, capsys
     assert mission_html.stat().st_mtime_ns != before
     assert main(["view", str(results), "--force", "--fps", "0"]) == 2
     assert "--fps" in _one_line_error(capsys)
+
+
+def test_live_view_gets_each_instant_as_logged(tmp_path, monkeypatch):
+    """The live view shows every robot at the logged instant t, not a compiled robot's live state,
+    which the step has already moved to t + dt."""
+    from uvms.runner import run_mission
+
+    shown = []
+
+    class Recorder:
+        url = "http://127.0.0.1:0"
+
+        def __init__(self, robots, **kw):
+            pass
+
+        def update(self, t, qs, *rho):
+            shown.append((t, {n: q.copy() for n, q in qs.items()}))
+            return True
+
+    monkeypatch.setattr(viewer, "LiveView", Recorder)
+    out, _ = run_mission(ROOT / "config/missions/paper.yaml", out=tmp_path / "r", duration=0.05,
+                         plots=False, live=True, quiet=True)
+    log = np.load(out / "log.npz")
+    assert len(shown) == log["t"].size > 2
+    for i, (t, qs) in enumerate(shown):
+        assert t == pytest.approx(log["t"][i])
+        for name, q in qs.items():
+            np.testing.assert_array_equal(q, log[f"{name}.q"][i])

@@ -83,7 +83,9 @@ def run_mission(mission_path: Path, out: Path | None = None, duration: float | N
             print(f"live view: {view.url}", file=sys.stderr)
 
         def on_sample(t, s, view=view):
-            view.update(t, {n: r.q for n, r in s.loops.items()}, *_rho(s))
+            # the logged row of instant t: a compiled robot's live q has already moved to t + dt
+            i = s.log.n - 1
+            view.update(t, {n: s.log.data[f"{n}.q"][i] for n in s.loops}, *_rho(s))
     compile_time = sim.prepare()
     if compile_time > 2.0 and not quiet:
         print(f"compiled the simulation kernels in {compile_time:.0f} s (first run after installation or "

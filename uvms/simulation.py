@@ -445,7 +445,12 @@ class Simulation:
 
     def run(self, progress: Callable[[float, float], None] | None = None,
             on_sample: Callable[[float, Simulation], None] | None = None) -> SimulationResult:
-        """Run to the end, or until divergence or Ctrl-C; the log up to then is kept."""
+        """Run to the end, or until divergence or Ctrl-C; the log up to then is kept.
+
+        ``on_sample(t, sim)`` runs after each logged instant t; it should read that instant from
+        the log's last row (``sim.log.data[key][sim.log.n - 1]``): a compiled robot's live arrays
+        (``sim.loops[name].q``) have by then already advanced to t + dt.
+        """
         m = self.mission
         dt, log_every, n_steps = self.dt, m.log_every, self.n_steps
         vc, ac = np.asarray(m.current, dtype=float), np.zeros(3)
