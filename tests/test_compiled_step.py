@@ -20,16 +20,19 @@ from uvms import kernels
 from uvms.conventions import matrix_to_quat, matrix_to_rpy
 from uvms.mission import load_mission
 from uvms.simulation import CompiledRobot, ReferenceRobot, Simulation
-from uvms.solver import DampingRule
+from uvms.solver import DampingRule, task_priority_reference
 from uvms.tasks import register_task
 from uvms.tasks.base import TASK_TYPES
 from uvms.tasks.joint_posture import JointPosture
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "config/missions/paper.yaml"
-# per robot: (configuration [m, rad], velocity, actuator [N, Nm]) tolerances, from the measured
-# amplification above with a margin of about 30
-TOL = {"phoenix": (5e-7, 5e-5, 1.0), "eelume": (1e-11, 1e-10, 1e-7)}
+# per robot: (configuration [m, rad], velocity, actuator [N, Nm]) tolerances. Over 2 s, from the
+# measured amplification above with a margin of about 30 (Phoenix q 1.7e-8, v 1.8e-6, u 0.03;
+# Eelume q 2.8e-14, v 1.4e-13, u 3.8e-10). Runs of under a second, before Phoenix's base loop has
+# amplified anything, agree to about 1e-14 (u 2e-10) and get SHORT.
+TOL = {"phoenix": (5e-7, 5e-5, 1.0), "eelume": (1e-12, 5e-12, 1e-8)}
+SHORT = {"phoenix": (1e-12, 1e-12, 1e-8), "eelume": (1e-12, 1e-12, 1e-8)}
 
 
 def _mission(duration: float, **changes):
@@ -40,9 +43,9 @@ def _mission(duration: float, **changes):
     return m
 
 
-def _compare(a: dict, b: dict, robots=("phoenix", "eelume")) -> None:
+def _compare(a: dict, b: dict, robots=("phoenix", "eelume"), tol=TOL) -> None:
     for name in robots:
-        tq, tv, tu = TOL[name]
+        tq, tv, tu = tol[name]
         np.testing.assert_allclose(a[f"{name}.q"], b[f"{name}.q"], rtol=0, atol=tq, err_msg=name)
         np.testing.assert_allclose(a[f"{name}.v"], b[f"{name}.v"], rtol=0, atol=tv, err_msg=name)
         np.testing.assert_allclose(a[f"{name}.u"], b[f"{name}.u"], rtol=0, atol=tu, err_msg=name)
@@ -86,7 +89,7 @@ def test_rk4_compiled_equals_reference():
     fast = Simulation(_mission(0.3, integrator="rk4")).run()
     ref = Simulation(_mission(0.3, integrator="rk4"), compiled=False).run()
     assert fast.status == ref.status == "completed"
-    _compare(fast.log, ref.log)
+    _compare(fast.log, ref.log, tol=SHORT)
     euler = Simulation(_mission(0.3)).run()
     # and rk4 is not Euler in disguise: the integrators differ at the size of the Euler error
     assert np.abs(euler.log["eelume.v"] - fast.log["eelume.v"]).max() > 1e-9
@@ -177,20 +180,6 @@ def test_rotation_conversions_match_conventions(rng):
             np.testing.assert_allclose(rpy, matrix_to_rpy(R), rtol=0, atol=1e-13)
 
 
-def _numpy_task_priority(J, c, bounds, w, rule):
-    from uvms.solver import weighted_pinv
-
-    zeta, N, last = np.zeros(J.shape[1]), None, len(bounds) - 2
-    for i in range(len(bounds) - 1):
-        a, b = bounds[i], bounds[i + 1]
-        J_pinv, N_own = weighted_pinv(J[a:b], w, rule, projector=(i == 0 and i < last))
-        s = J_pinv @ c[a:b]
-        zeta += s if N is None else N @ s
-        if i < last:
-            N = N_own if i == 0 else weighted_pinv(J[:b], w, rule)[1]
-    return zeta
-
-
 @pytest.mark.parametrize("case", ["regular", "near_singular", "rank_deficient_augmented", "four_levels"])
 def test_task_priority_fast_path_and_fallback_match_the_svd_reference(rng, case):
     """The Cholesky path (well-conditioned levels) and the SVD fallback (damping active, or an
@@ -210,22 +199,23 @@ def test_task_priority_fast_path_and_fallback_match_the_svd_reference(rng, case)
             bounds = np.array([0, 3, 5, 6, 9])
         c = rng.normal(size=J.shape[0])
         got = kernels.task_priority(J, c, bounds, w, rule.epsilon, rule.lambda_max, rule.rank_tol)
-        want = _numpy_task_priority(J, c, bounds, w, rule)
+        want = task_priority_reference(J, c, bounds, w, rule)
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-10 * max(1.0, np.abs(want).max()))
 
 
 @pytest.mark.parametrize("damped", [False, True])
 def test_allocation_fast_path_and_fallback_match_the_svd_reference(rng, damped):
-    from uvms.allocation import allocate_reference
+    from uvms.allocation import AllocationRule, allocate_reference
 
+    rule = AllocationRule()
     for _ in range(20):
         B = rng.normal(size=(10, 12))
         if damped:
             B[9] = B[8] * (1 + 1e-6)  # two rows almost equal: s_min < epsilon
         lim = 1.0 + 10.0 * rng.random(12)
         tau = rng.normal(scale=5.0, size=10)
-        for got, want in zip(kernels.allocate(B, tau, lim, 0.1, 0.1), allocate_reference(B, tau, lim),
-                             strict=True):
+        for got, want in zip(kernels.allocate(B, tau, lim, rule.epsilon, rule.lambda_max),
+                             allocate_reference(B, tau, lim, rule), strict=True):
             np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * max(1.0, np.abs(want).max()))
 
 
@@ -276,7 +266,7 @@ def test_three_robot_mission_with_a_thruster_rov_and_a_wide_allocation(tmp_path)
 
     fast, ref = run(True), run(False)
     assert fast.status == ref.status == "completed"
-    _compare(fast.log, ref.log)
+    _compare(fast.log, ref.log, tol=SHORT)
     for key in ("q", "v", "u", "zeta_d"):
         np.testing.assert_allclose(fast.log[f"rov.{key}"], ref.log[f"rov.{key}"], rtol=0, atol=1e-9)
     assert np.abs(fast.log["rov.u"][-1, :8]).max() > 0.1  # the thrusters are working

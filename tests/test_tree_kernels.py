@@ -154,7 +154,7 @@ def test_weyl_tracked_bound_is_proven_and_spares_the_exact_one(rng):
             exact += 1
             np.testing.assert_array_equal(ref[0], J)  # the new reference
             assert lb == pytest.approx(1.0 / np.trace(np.linalg.inv(J @ J.T)), rel=1e-12)
-    assert 4 <= exact <= 80, exact  # the four jumps at least; most steps by the distance alone
+    assert 4 <= exact <= 10, exact  # the four jumps (measured: exactly those); else the distance
 
     J = rng.normal(size=(m, n))
     J[5] = J[4] + 1e-4 * rng.normal(size=n)  # s_min < eps: never proven, exact every time
@@ -166,11 +166,12 @@ def test_weyl_tracked_bound_is_proven_and_spares_the_exact_one(rng):
         np.testing.assert_array_equal(ref[0], J)
 
 
-def _allocate(B, tau, lim, n_square, ref, sbound):
+def _allocate(B, tau, lim, n_square, ref, sbound, Bs):
+    """allocate_into with scratch Bs, which only the general (Gram or SVD) path writes."""
     rule = AllocationRule()
     nv, na = B.shape
     out = np.zeros(na), np.zeros(na), np.zeros(nv)
-    kernels.allocate_into(B, tau, lim, rule.epsilon, rule.lambda_max, n_square, np.zeros((nv, na)),
+    kernels.allocate_into(B, tau, lim, rule.epsilon, rule.lambda_max, n_square, Bs,
                           np.zeros((nv, nv)), np.zeros((nv, nv)), np.zeros(2 * nv), ref, sbound, *out)
     return out
 
@@ -181,30 +182,29 @@ def test_square_allocation_is_b_inverse_and_keeps_the_damping_rule(eelume, rng):
     assert n_square == robot.n_joints == 4
     nv, na = robot.nv, robot.n_actuators
     lim = robot.actuator_limits
-    ref, sbound = np.zeros((1, nv, na)), np.full(1, -1.0)
+    ref, sbound, Bs = np.zeros((1, nv, na)), np.full(1, -1.0), np.zeros((nv, na))
     q = random_configuration(robot, rng)
     used_block = 0
-    for k in range(30):
+    for _ in range(30):
         q = pin.integrate(robot.model, q, 1e-3 * rng.normal(size=nv))  # 1 kHz-like motion
         B = robot.thrust_matrix(q).copy()
         tau = rng.normal(scale=50.0, size=nv)
-        before = sbound[0]
-        got = _allocate(B, tau, lim, n_square, ref, sbound)
-        used_block += k > 0 and sbound[0] == before
+        Bs[:] = np.nan
+        got = _allocate(B, tau, lim, n_square, ref, sbound, Bs)
+        used_block += bool(np.isnan(Bs).all())  # the general path would have written B L into Bs
         want = allocate_reference(B, tau, lim)
         for g, w in zip(got, want, strict=True):
             np.testing.assert_allclose(g, w, rtol=0, atol=1e-9 * max(1.0, np.abs(w).max()))
         np.testing.assert_allclose(B @ got[0], tau, rtol=0, atol=1e-9 * np.abs(tau).max())
-    assert used_block >= 25  # the block solve, not the Gram path, did nearly every step
+    assert used_block == 29  # the block solve did every step but the first (no reference yet)
     # near a singularity the damped SVD answer, as without the block form
     B = robot.thrust_matrix(q).copy()
     B[:, 1] = B[:, 0] * (1.0 + 1e-9)  # two thrusters alike: s_min(B L) ~ 0
     tau = rng.normal(scale=50.0, size=nv)
-    for g, w in zip(_allocate(B, tau, lim, n_square, ref, sbound), allocate_reference(B, tau, lim),
+    for g, w in zip(_allocate(B, tau, lim, n_square, ref, sbound, Bs), allocate_reference(B, tau, lim),
                     strict=True):
-        np.testing.assert_allclose(g, w, rtol=0, atol=1e-7 * max(1.0, np.abs(w).max()))
+        np.testing.assert_allclose(g, w, rtol=0, atol=1e-9 * max(1.0, np.abs(w).max()))
 
 
-def test_only_eelume_like_actuation_takes_the_square_block(phoenix, eelume):
-    assert _square_block(eelume) == 4
+def test_base_actuation_does_not_take_the_square_block(phoenix):
     assert _square_block(phoenix) == -1  # base actuation and joint torques: B = I, its own path

@@ -110,15 +110,21 @@ class TaskPrioritySolver:
     def solve_reference(self, k: Kinematics, refs: dict[str, TaskReference]) -> np.ndarray:
         """The same zeta_d with numpy (the compiled kernel is tested against this)."""
         J_all, c_all, bounds = self._stack(k, refs)
-        w = self.weights(k)
-        zeta = np.zeros(k.robot.nv)
-        N = None
-        last = len(self.levels) - 1
-        for i in range(len(self.levels)):
-            a, b = bounds[i], bounds[i + 1]
-            J_pinv, N_own = weighted_pinv(J_all[a:b], w, self.rule, projector=(i == 0 and i < last))
-            step = J_pinv @ c_all[a:b]
-            zeta += step if N is None else N @ step
-            if i < last:
-                N = N_own if i == 0 else weighted_pinv(J_all[:b], w, self.rule)[1]
-        return zeta
+        return task_priority_reference(J_all, c_all, bounds, self.weights(k), self.rule)
+
+
+def task_priority_reference(J: np.ndarray, c: np.ndarray, bounds: np.ndarray, w: np.ndarray,
+                            rule: DampingRule) -> np.ndarray:
+    """zeta_d of eq. (25) in numpy, SVD by SVD: the reference :func:`uvms.kernels.task_priority`
+    is tested against. Level i occupies rows bounds[i]:bounds[i+1] of the stacked J and c."""
+    zeta = np.zeros(J.shape[1])
+    N = None
+    last = len(bounds) - 2
+    for i in range(len(bounds) - 1):
+        a, b = bounds[i], bounds[i + 1]
+        J_pinv, N_own = weighted_pinv(J[a:b], w, rule, projector=(i == 0 and i < last))
+        step = J_pinv @ c[a:b]
+        zeta += step if N is None else N @ step
+        if i < last:
+            N = N_own if i == 0 else weighted_pinv(J[:b], w, rule)[1]
+    return zeta
