@@ -440,18 +440,19 @@ def _smin_sq_lower_bound(Js, m, n, L, x, ref, sbound, idx, eps):  # pragma: no c
 
 
 @njit(cache=True, fastmath=False)
-def _damped_svd_inverse(s, eps, lam_max):  # pragma: no cover - compiled
-    """s / (s^2 + lambda^2) with the damping rule of uvms.solver (lambda = 0 for s_min >= eps)."""
-    inv = np.empty_like(s)
+def _damped_svd_solve(U, s, Vt, b, eps, lam_max):  # pragma: no cover - compiled
+    """V diag(s / (s^2 + lambda^2)) U^T b, the damped least-squares solution from an SVD, with the
+    damping rule of uvms.solver (lambda = 0 for s_min >= eps)."""
+    y = U.T @ b
     s_min = s[-1]
     if s_min < eps:
         lam2 = (1.0 - (s_min / eps) ** 2) * lam_max * lam_max
         for k in range(s.shape[0]):
-            inv[k] = s[k] / (s[k] * s[k] + lam2)
+            y[k] *= s[k] / (s[k] * s[k] + lam2)
     else:
         for k in range(s.shape[0]):
-            inv[k] = 1.0 / s[k]
-    return inv
+            y[k] *= 1.0 / s[k]
+    return Vt.T @ y
 
 
 @njit(cache=True, fastmath=False)
@@ -559,11 +560,7 @@ def task_priority_into(J, c, bounds, w, eps, lam_max, rank_tol, vec, Qp, Js, Q, 
                 step[k] = s * sih[k]
         else:
             U, s_, Vt = np.linalg.svd(np.ascontiguousarray(Js[:m]), full_matrices=False)
-            inv = _damped_svd_inverse(s_, eps, lam_max)
-            yv = U.T @ c[a:b]
-            for k in range(s_.shape[0]):
-                yv[k] *= inv[k]
-            step[:] = (Vt.T @ yv) * sih
+            step[:] = _damped_svd_solve(U, s_, Vt, c[a:b], eps, lam_max) * sih
             rq = _rank_rows(s_, Vt, rank_tol, Q)
         if i > 0:
             _project(Qp, rp, sih, sq, step)
@@ -687,11 +684,7 @@ def allocate_into(B, tau_c, limits, eps, lam_max, n_square, Bs, L, A, vec, ref, 
                 u_cmd[j] = limits[j] * s
         else:
             U, s_, Vt = np.linalg.svd(Bs, full_matrices=False)
-            inv = _damped_svd_inverse(s_, eps, lam_max)
-            yv = U.T @ tau_c
-            for k in range(s_.shape[0]):
-                yv[k] *= inv[k]
-            u_cmd[:] = limits * (Vt.T @ yv)
+            u_cmd[:] = limits * _damped_svd_solve(U, s_, Vt, tau_c, eps, lam_max)
     for j in range(na):
         u[j] = min(max(u_cmd[j], -limits[j]), limits[j])
     for i in range(nv):
