@@ -83,14 +83,14 @@ class Agsta:
         self.k1_rate = gains.omega1 * np.sqrt(gains.gamma1 / 2.0)
         self.z = np.zeros_like(gains.beta)
         self.k1 = gains.k1_initial.astype(float).copy()
-        self._lambda = np.concatenate((gains.K_p, gains.K_o, gains.K_theta))
+        self.Lambda = np.concatenate((gains.K_p, gains.K_o, gains.K_theta))  # of eq. (31)
 
     def sliding_surface(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray,
                         zeta_d: np.ndarray) -> np.ndarray:
         """sigma = zeta - zeta_r, zeta_r = zeta_d - Lambda xi_tilde (eq. 31)."""
         e = np.empty(v.size)
         sgn = kernels.configuration_error(q, q_d, e)
-        lam_e = self._lambda * e
+        lam_e = self.Lambda * e
         lam_e[3:6] *= sgn
         return v - (zeta_d - lam_e)
 

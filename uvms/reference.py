@@ -39,11 +39,12 @@ class PositionReferenceModel:
         self.xdd = np.zeros_like(self.x)
 
     def step(self, r: np.ndarray, dt: float) -> None:
+        """One Euler step, in place: the compiled cooperative layer holds views of x, xd, xdd."""
         w, z = self.p.natural_frequency, self.p.damping
         xddd = w**3 * (r - self.x) - (2 * z + 1) * w * self.xdd - (2 * z + 1) * w * w * self.xd
-        self.x = self.x + dt * self.xd
-        self.xd = self.xd + dt * self.xdd
-        self.xdd = self.xdd + dt * xddd
+        self.x += dt * self.xd
+        self.xd += dt * self.xdd
+        self.xdd += dt * xddd
 
 
 class QuaternionReferenceModel:

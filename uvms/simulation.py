@@ -96,6 +96,7 @@ class ReferenceRobot:
         self.u_cmd = np.zeros(self.robot.n_actuators)
         self.u = np.zeros(self.robot.n_actuators)
         self.tau = np.zeros(self.robot.nv)
+        self._diag = np.zeros(1)  # step.state_status's offending value
 
     def begin(self) -> None:
         """Kinematics at (q, v), before the cooperative layer reads the end effector."""
@@ -143,22 +144,9 @@ class ReferenceRobot:
                                         lambda q, v: rb.acceleration(q, v, tau, vc, ac), dt, method, a0=a0)
         self.q_d = pin.integrate(rb.model, self.q_d, self.zeta_d * dt)
         self.o_model.step(self.o_set, dt)
-        status, value = _check_state(self.q, self.v)
+        status = step.state_status(self.q, self.v, self._diag)
         if status:
-            raise SimulationDiverged(t + dt, self.name, _divergence(status, value))
-
-
-def _check_state(q: np.ndarray, v: np.ndarray) -> tuple[int, float]:
-    """:func:`uvms.step.check` for the reference loop: (0 or a status code, offending value)."""
-    if not np.isfinite(q.sum() + v.sum()):
-        return step.NON_FINITE, float("nan")
-    lin = float(np.linalg.norm(v[:3]))
-    if lin > MAX_LINEAR_SPEED:
-        return step.LINEAR_SPEED, lin
-    ang = float(np.abs(v[3:]).max())
-    if ang > MAX_ANGULAR_SPEED:
-        return step.ANGULAR_SPEED, ang
-    return 0, 0.0
+            raise SimulationDiverged(t + dt, self.name, _divergence(status, float(self._diag[0])))
 
 
 def orientation_schedule(setup: RobotSetup, q_init: np.ndarray) -> Schedule:
@@ -190,16 +178,17 @@ class CompiledRobot:
     compiled = True
 
     def __init__(self, setup: RobotSetup, log: dict[str, np.ndarray], current: np.ndarray,
-                 coop: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+                 coop: tuple[np.ndarray, np.ndarray] | None = None,
+                 probe: tuple[Kinematics, dict[str, TaskReference], list] | None = None) -> None:
+        """``probe``: (kinematics at the initial state, default references, compiled task forms)
+        as :func:`probe_compiled` returns them, if the caller has them already."""
         self.setup = setup
         self.name = name = setup.name
         rb = self.robot = setup.robot
-        kin = Kinematics(rb)
-        kin.update(setup.q0, setup.v0)
-        refs = {t.name: t.default_reference(kin) for t in setup.solver.tasks}
-        forms = compiled_tasks(setup, refs)
+        kin, refs, forms = probe if probe is not None else probe_compiled(setup)
         if forms is None:
             raise TypeError(f"{name}: a task or the weight has no compiled form")
+        self.finish_step = step.finish_step  # Simulation.prepare puts the compiled entry point here
         model, data = rb.model, rb.data
         nv, nb, na = rb.nv, model.njoints - 1, rb.n_actuators
         tasks = setup.solver.tasks
@@ -209,6 +198,8 @@ class CompiledRobot:
         i64 = np.int64
         self.o_sched = orientation_schedule(setup, kin.ee_quat)
         g = setup.gains
+        ag = Agsta(g)  # its states z, k1 and gains, which the compiled step advances
+        om = QuaternionReferenceModel(setup.orientation_model, self.o_sched.values[0])
         w = setup.solver.weight
         ee_index = next((i for i, t in enumerate(tasks) if t.name == setup.ee_task), -1)
         t_pos, t_vel = np.zeros((len(tasks), 3)), np.zeros((len(tasks), 3))
@@ -229,7 +220,7 @@ class CompiledRobot:
             "ee_body": np.array([frame.parentJoint - 1], dtype=i64),
             "ee_R0": frame.placement.rotation.copy(), "ee_p0": frame.placement.translation.copy(),
             "ee_pos": np.zeros(3), "ee_R": np.zeros((3, 3)), "ee_quat": kin.ee_quat.copy(),
-            "ee_J": np.zeros((6, nv)), "rpy": np.zeros(3), "quat_init": np.ones(1, dtype=i64),
+            "ee_J": np.zeros((6, nv)), "rpy": np.zeros(3),
             "MA": rb._MA, "has_MA": rb._has_MA_body, "h_body": rb._h_body.astype(i64), "h_X": rb._h_X,
             "h_DL": rb._h_DL, "h_dq": rb._h_dq, "up": rb._up, "h_cb": rb._h_cb,
             "s_link": rb._strips.link.astype(i64), "s_x": rb._strips.x.astype(float),
@@ -262,11 +253,9 @@ class CompiledRobot:
             "w_base": np.ones(6) if w is None else w.base_weight.astype(float),
             "w_prev": np.full(rb.n_joints, -1.0),
             "beta": g.beta.astype(float), "lam": g.lam.astype(float), "eps": g.epsilon.astype(float),
-            "k1_rate": (g.omega1 * np.sqrt(g.gamma1 / 2.0)).astype(float),
-            "alpha_m": g.alpha_m.astype(float), "z": np.zeros(nv), "k1": g.k1_initial.astype(float).copy(),
-            "Lambda": np.concatenate((g.K_p, g.K_o, g.K_theta)).astype(float),
-            "o_q": QuaternionReferenceModel(setup.orientation_model, self.o_sched.values[0]).q,
-            "o_omega": np.zeros(3), "o_alpha": np.zeros(3), "o_set": self.o_sched.out,
+            "k1_rate": ag.k1_rate.astype(float), "alpha_m": g.alpha_m.astype(float),
+            "z": ag.z.astype(float), "k1": ag.k1, "Lambda": ag.Lambda.astype(float),
+            "o_q": om.q, "o_omega": om.omega, "o_alpha": om.alpha, "o_set": self.o_sched.out,
             "o_params": np.array([setup.orientation_model.natural_frequency,
                                   setup.orientation_model.damping]),
             "q": setup.q0.copy(), "v": setup.v0.copy(), "q_d": setup.q0.copy(),
@@ -311,7 +300,7 @@ class CompiledRobot:
                               dt, "rk4", a0=self.acc.copy())
         self.q[:] = q
         self.v[:] = v
-        status = step.finish_step(self.st, dt)
+        status = self.finish_step(self.st, dt)
         if status:
             raise self.diverged(status, t + dt)
 
@@ -354,7 +343,7 @@ class Simulation:
         self.n_steps = int(round(mission.duration / mission.dt))
         self.n_log = self.n_steps // mission.log_every + 1
         self._mission_state = None  # built by prepare()
-        self._mission_step = step.mission_step  # replaced by its compiled entry point in prepare()
+        self._mission_step = None  # the compiled entry point of step.mission_step, from prepare()
         self.log = Log()
         self._allocate_log()
         lg = self.log.data
@@ -370,9 +359,9 @@ class Simulation:
         self.loops: dict[str, ReferenceRobot | CompiledRobot] = {}
         for name, s in mission.robots.items():
             c = (coop_out[0][pair[name]], coop_out[1][pair[name]]) if name in pair else None
-            use_compiled = compiled and compiled_tasks(s, _probe_refs(s)) is not None
-            self.loops[name] = (CompiledRobot(s, lg, mission.current, c) if use_compiled
-                                else ReferenceRobot(s, c))
+            probe = probe_compiled(s) if compiled else None
+            self.loops[name] = (CompiledRobot(s, lg, mission.current, c, probe)
+                                if probe is not None and probe[2] is not None else ReferenceRobot(s, c))
         if self.coop is not None:
             lay, rm = self.coop.layer, self.rho_model
             sched = self.coop.schedule
@@ -437,7 +426,9 @@ class Simulation:
             # about 1.2 us per call (measured), a few percent of a whole mission step
             self._mission_step = step.mission_step.compile((numba.typeof(ms), f64, i64, i64))
             if self.mission.integrator != "euler":
-                step.finish_step.compile((numba.typeof(compiled[0].st), f64))
+                finish = step.finish_step.compile((numba.typeof(compiled[0].st), f64))
+                for r in compiled:
+                    r.finish_step = finish
             self._mission_state = ms
         else:
             self._mission_state = False
@@ -558,11 +549,14 @@ def _square_block(rb) -> int:
     return nj if np.array_equal(rb._B[:, 6:], unit) else -1
 
 
-def _probe_refs(setup: RobotSetup) -> dict[str, TaskReference]:
-    """Default references at the initial state (only to ask each task for its compiled form)."""
+def probe_compiled(setup: RobotSetup) -> tuple[Kinematics, dict[str, TaskReference], list | None]:
+    """Kinematics at the initial state, every task's default reference there, and the compiled
+    forms of the stack (None if a task or the weight has none: the robot runs the reference
+    loop)."""
     kin = Kinematics(setup.robot)
     kin.update(setup.q0, setup.v0)
-    return {t.name: t.default_reference(kin) for t in setup.solver.tasks}
+    refs = {t.name: t.default_reference(kin) for t in setup.solver.tasks}
+    return kin, refs, compiled_tasks(setup, refs)
 
 
 def ee_attitude_error_deg(quat: np.ndarray, quat_d: np.ndarray) -> np.ndarray:

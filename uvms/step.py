@@ -49,7 +49,7 @@ ROBOT_FIELDS = (
     # per-body placements (in the world, in the parent), Jdot zeta and velocities
     "Rw", "pw", "Rl", "pl", "A0", "Vb",
     # end effector: body, placement in it; pose, attitude (sign continuous), Jacobian; base rpy
-    "ee_body", "ee_R0", "ee_p0", "ee_pos", "ee_R", "ee_quat", "ee_J", "rpy", "quat_init",
+    "ee_body", "ee_R0", "ee_p0", "ee_pos", "ee_R", "ee_quat", "ee_J", "rpy",
     # hydrodynamics (kernels.hydro_terms) and the current (NED velocity, acceleration)
     "MA", "has_MA", "h_body", "h_X", "h_DL", "h_dq", "up", "h_cb", "s_link", "s_x", "s_cy", "s_cz",
     "vc", "ac",
@@ -179,10 +179,9 @@ def placements(st):  # pragma: no cover - compiled
     kernels.rotation_to_quat(st.ee_R, qn)
     # q and -q are the same attitude: keep the sign continuous so eps_e is a smooth task value
     qe = st.ee_quat
-    if st.quat_init[0] != 0 and qn[0] * qe[0] + qn[1] * qe[1] + qn[2] * qe[2] + qn[3] * qe[3] < 0.0:
+    if qn[0] * qe[0] + qn[1] * qe[1] + qn[2] * qe[2] + qn[3] * qe[3] < 0.0:
         for i in range(4):
             qn[i] = -qn[i]
-    st.quat_init[0] = 1
     for i in range(4):
         qe[i] = qn[i]
     kernels.rotation_to_rpy(st.Rw[0], st.rpy)
@@ -341,11 +340,10 @@ def acceleration(st):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def check(st):  # pragma: no cover - compiled
-    """0 if the state is physical, else a status code with the offending value in diag[0]."""
-    v = st.v
+def state_status(q, v, diag):  # pragma: no cover - compiled
+    """0 if (q, v) is physical, else a status code with the offending value in diag[0]."""
     s = 0.0
-    for x in st.q:
+    for x in q:
         s += x
     for x in v:
         s += x
@@ -353,15 +351,21 @@ def check(st):  # pragma: no cover - compiled
         return NON_FINITE
     lin = np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
     if lin > MAX_LINEAR_SPEED:
-        st.diag[0] = lin
+        diag[0] = lin
         return LINEAR_SPEED
     ang = 0.0
     for i in range(3, v.shape[0]):
         ang = max(ang, abs(v[i]))
     if ang > MAX_ANGULAR_SPEED:
-        st.diag[0] = ang
+        diag[0] = ang
         return ANGULAR_SPEED
     return 0
+
+
+@njit(cache=True)
+def check(st):  # pragma: no cover - compiled
+    """:func:`state_status` of a robot's state."""
+    return state_status(st.q, st.v, st.diag)
 
 
 @njit(cache=True)

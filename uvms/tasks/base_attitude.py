@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..config import Section
@@ -39,19 +37,6 @@ class BaseAttitude(Task):
         J = np.zeros((self.dim, self.robot.nv))
         J[:, 3:6] = T_nb(k.rpy)[self.axes]
         return J
-
-    def fill(self, k: Kinematics, ref: TaskReference, J: np.ndarray, c: np.ndarray) -> None:
-        """Rows of T_nb and the command with scalar math (the solver's per-step path)."""
-        phi, theta, _ = k.rpy
-        sphi, cphi = math.sin(phi), math.cos(phi)
-        cth = math.cos(theta)
-        tth = math.tan(theta)
-        rows = ((1.0, sphi * tth, cphi * tth), (0.0, cphi, -sphi), (0.0, sphi / cth, cphi / cth))
-        J[:] = 0.0
-        for r, axis in enumerate(self.axes):
-            J[r, 3], J[r, 4], J[r, 5] = rows[axis]
-            e = (ref.values[r] - k.rpy[axis] + math.pi) % (2.0 * math.pi) - math.pi
-            c[r] = ref.rates[r] + self.gain[r] * e
 
     def error(self, k: Kinematics, ref: TaskReference) -> np.ndarray:
         e = ref.values - self.value(k)
