@@ -59,16 +59,18 @@ robots:
       rpy_deg: [0.0, 0.0, 90.0]
       joints_deg: [30.0, -60.0, 30.0]
       end_effector_position: [0.857107, 0.15, 0.857107]
-    # End-effector attitude set-points (roll, pitch, yaw of the end-effector frame).
-    # Phoenix's arm has y-joints only: its end-effector roll is its base roll (section 6.4).
-    ee_orientation:
-      reference_model: {natural_frequency: 0.2, damping: 1.0}
-      schedule:
-        - {t: 0.0, rpy_deg: [0.0, 0.0, 90.0]}
-        - {t: 60.0, rpy_deg: [5.0, -20.0, 100.0]}
     tasks:                    # priority order, highest first (section 4.3)
-      - - {type: end_effector_configuration, gain: [0.5, 0.5, 0.5, 0.2, 0.2, 0.2]}
-      - - {type: base_attitude, axes: [roll, pitch], gain: 3.0}
+      - - type: end_effector_configuration
+          gain: [0.5, 0.5, 0.5, 0.2, 0.2, 0.2]
+          # the position reference comes from the cooperation scheme; the attitude set-points
+          # (roll, pitch, yaw of the end-effector frame) go through a reference model. Phoenix's
+          # arm has y-joints only: its end-effector roll is its base roll (section 6.4).
+          orientation:
+            reference_model: {natural_frequency: 0.2, damping: 1.0}
+            schedule:
+              - {t: 0.0, rpy_deg: [0.0, 0.0, 90.0]}
+              - {t: 60.0, rpy_deg: [5.0, -20.0, 100.0]}
+      - - {type: base_attitude, axes: [roll, pitch], gain: 3.0}   # level: target 0 (eq. 19-24)
     weight: {type: joint_limits, rule: sarkar}
     controller:
       <<: *agsta_phoenix
@@ -82,14 +84,15 @@ robots:
       rpy_deg: [0.0, 0.0, 0.0]
       joints_deg: [10.0, 10.0, -10.0, -10.0]
       end_effector_position: [-0.857107, -0.15, -0.857107]
-    ee_orientation:
-      reference_model: {natural_frequency: 0.2, damping: 1.0}
-      schedule:
-        - {t: 0.0, initial: true}           # hold the initial end-effector attitude
-        - {t: 60.0, rpy_deg: [0.0, 10.0, 10.0]}
-        - {t: 120.0, rpy_deg: [0.0, -10.0, -5.0]}
     tasks:
-      - - {type: end_effector_configuration, gain: [0.5, 0.5, 0.5, 0.2, 0.2, 0.2]}
+      - - type: end_effector_configuration
+          gain: [0.5, 0.5, 0.5, 0.2, 0.2, 0.2]
+          orientation:
+            reference_model: {natural_frequency: 0.2, damping: 1.0}
+            schedule:
+              - {t: 0.0, initial: true}           # hold the initial end-effector attitude
+              - {t: 60.0, rpy_deg: [0.0, 10.0, 10.0]}
+              - {t: 120.0, rpy_deg: [0.0, -10.0, -5.0]}
       - - {type: base_attitude, axes: [pitch], gain: 0.3}
     weight: {type: joint_limits, rule: sarkar}
     controller:

@@ -1,0 +1,159 @@
+"""Results folder: ``log.npz``, ``summary.json``, ``mission.yaml`` and the figures.
+
+Files are written to a temporary name in the folder and renamed into place, so an interrupted
+write never leaves a truncated file where a good one stood.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ..exceptions import ConfigError, OutputExistsError
+from ..sim.simulation import Simulation, SimulationResult, ee_attitude_error_deg
+
+TRANSIENT = 10.0  # [s] the paper's "after the initial transient"
+
+
+def prepare_output(out: Path, force: bool) -> Path:
+    """Create the results folder; refuse an existing non-empty one without ``force``."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise OutputExistsError(f"{out}: exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not force:
+        raise OutputExistsError(f"{out}: output folder exists; use --force to overwrite it "
+                                "(or --out to write elsewhere)")
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def atomic_write(path: Path, write) -> None:
+    """Call ``write(tmp_path)`` then rename onto ``path``."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; results are ordinary files
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _stats(x: np.ndarray) -> dict:
+    if x.size == 0:
+        return {"max": None, "rms": None}
+    return {"max": float(np.max(x)), "rms": float(np.sqrt(np.mean(x**2)))}
+
+
+def _robot_summary(log: dict, sr, t: np.ndarray, after: np.ndarray, span: float, events: list[float]) -> dict:
+    """Figures of merit of one robot; what its tasks and controller have, and nothing else."""
+    name, rb = sr.name, sr.robot
+    out: dict = {"tasks": [{"name": tk.name, "type": tk.type_name} for tk in sr.tasks],
+                 "controller": sr.controller.type_name}
+    if f"{name}.ee_pos_d" in log:
+        e = np.linalg.norm(log[f"{name}.ee_pos"] - log[f"{name}.ee_pos_d"], axis=1)
+        out["ee_position_error"] = _stats(e[after])
+    if f"{name}.ee_quat_d" in log:
+        ang = ee_attitude_error_deg(log[f"{name}.ee_quat"], log[f"{name}.ee_quat_d"])
+        out["ee_orientation_error_deg"] = _stats(ang[after])
+    u = log[f"{name}.u"]
+    lim = rb.actuator_limits
+    is_joint = rb.actuators.is_joint
+    thr = ~is_joint
+    peak = np.abs(u).max(axis=0) if u.size else np.zeros(lim.size)
+    peak_after = np.abs(u[after]).max(axis=0) if after.any() else np.zeros(lim.size)
+    theta = log[f"{name}.q"][:, 7:]
+    margin = np.minimum(theta - rb.joint_lower, rb.joint_upper - theta) if theta.size else theta
+    du = np.abs(np.diff(u[after], axis=0)).sum(axis=0) / span if span > 0 else np.zeros(lim.size)
+    rms = np.sqrt(np.mean(u[after] ** 2, axis=0)) if after.any() else np.zeros(lim.size)
+    rpy = log[f"{name}.rpy"]
+    rpy_at = {}
+    for te in events + [float(t[-1]) if t.size else 0.0]:
+        idx = np.searchsorted(t, te - 1e-9) - 1 if te > 0 else 0
+        if 0 <= idx < t.size:
+            rpy_at[f"{t[idx]:.2f}"] = np.rad2deg(rpy[idx]).tolist()
+    out.update({
+        "peak_thrust": float(peak[thr].max()) if thr.any() else 0.0,
+        "peak_thrust_fraction": float((peak / lim)[thr].max()) if thr.any() else 0.0,
+        "peak_torque": float(peak[is_joint].max()) if is_joint.any() else 0.0,
+        "peak_torque_fraction": float((peak / lim)[is_joint].max()) if is_joint.any() else 0.0,
+        "peak_thrust_after_transient": float(peak_after[thr].max()) if thr.any() else 0.0,
+        "peak_torque_after_transient": float(peak_after[is_joint].max()) if is_joint.any() else 0.0,
+        "peak_actuator": dict(zip(rb.actuator_names, peak.tolist(), strict=True)),
+        "rms_actuator_after_transient": dict(zip(rb.actuator_names, rms.tolist(), strict=True)),
+        "saturated_fraction": float(np.mean(np.any(np.abs(log[f"{name}.u_cmd"]) > lim + 1e-9, axis=1)))
+        if u.size else 0.0,
+        "min_joint_limit_distance_deg": float(np.rad2deg(margin.min())) if margin.size else None,
+        "input_total_variation_per_s": {
+            "per_actuator": dict(zip(rb.actuator_names, du.tolist(), strict=True)),
+            "max_relative_to_limit": float((du / lim).max()) if du.size else None,
+        },
+        "base_rpy_deg_before_events": rpy_at,
+    })
+    out.update(sr.controller.summary(log, name, after))
+    out.update({
+        "controller_figure": sr.controller.figure(),
+        "dof_names": list(rb.dof_names),
+        "actuator_names": list(rb.actuator_names),
+        "actuator_limits": dict(zip(rb.actuator_names, lim.tolist(), strict=True)),
+        "joint_limits_deg": {n: [float(np.rad2deg(lo)), float(np.rad2deg(hi))] for n, lo, hi
+                             in zip(rb.joint_names, rb.joint_lower, rb.joint_upper, strict=True)},
+    })
+    return out
+
+
+def summarize(result: SimulationResult, sim: Simulation) -> dict:
+    """The figures of merit of a run (see the README, "Results")."""
+    log, mission = result.log, sim.mission
+    t = log["t"]
+    after = t > TRANSIENT
+    span = float(t[after][-1] - t[after][0]) if after.sum() > 1 else 0.0
+    out: dict = {"mission": mission.name, "status": result.status, "message": result.message,
+                 "simulated_time": float(t[-1]) if t.size else 0.0, "samples": int(t.size),
+                 "wall_time": result.wall_time,
+                 "real_time_factor": (float(t[-1]) / result.wall_time) if result.wall_time > 0 and t.size
+                 else None,
+                 "dt": mission.dt, "integrator": mission.integrator,
+                 "transient": TRANSIENT, "cooperation": [], "robots": {}}
+    for s in sim.schemes:
+        out["cooperation"].append({"type": s.type_name, "robots": s.robots, "figure": s.figure()})
+        out.update(s.summary(log, after))
+    events = sim.event_times()
+    for name, sr in sim.robots.items():
+        out["robots"][name] = _robot_summary(log, sr, t, after, span, events)
+    return out
+
+
+def write_results(out: Path, result: SimulationResult, sim: Simulation) -> dict:
+    """Write log.npz, summary.json and mission.yaml into ``out``; returns the summary."""
+    out = Path(out)
+    log = dict(result.log)
+    log["status"] = np.array(result.status)
+    def write_log(p: Path) -> None:
+        with open(p, "wb") as f:
+            np.savez_compressed(f, **log)
+
+    atomic_write(out / "log.npz", write_log)
+    summary = summarize(result, sim)
+    atomic_write(out / "summary.json", lambda p: p.write_text(json.dumps(summary, indent=2)))
+    atomic_write(out / "mission.yaml", lambda p: p.write_text(
+        yaml.safe_dump(sim.mission.data, sort_keys=False, default_flow_style=None)))
+    return summary
+
+
+def read_log(folder: Path) -> dict[str, np.ndarray]:
+    """log.npz of a results folder, with a clear error when it is missing."""
+    path = Path(folder) / "log.npz"
+    if not path.is_file():
+        raise ConfigError(folder, "", "no log.npz in this folder (is it a uvms results folder?)")
+    with np.load(path) as f:
+        return {k: f[k] for k in f.files}

@@ -1,0 +1,157 @@
+"""``uvms run MISSION.yaml`` and ``uvms plot DIR``."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+from ..exceptions import ConfigError, MissionError, OutputExistsError, UvmsError
+from ..sim.simulation import Simulation
+from .mission import load_mission
+from .results import prepare_output, write_results
+
+
+class Progress:
+    """One status line on stderr: simulated time, wall time, real-time factor."""
+
+    def __init__(self, duration: float, stream=None, every: float = 0.5) -> None:
+        self.duration = duration
+        self.stream = stream if stream is not None else sys.stderr
+        self.every = every
+        self._last = -1e9
+        self.tty = self.stream.isatty()
+
+    def __call__(self, t: float, wall: float) -> None:
+        now = time.perf_counter()
+        final = t >= self.duration - 1e-9
+        if now - self._last < self.every and not final:
+            return
+        self._last = now
+        frac = min(1.0, t / self.duration) if self.duration > 0 else 1.0
+        bar = "#" * int(30 * frac)
+        rtf = t / wall if wall > 0 else 0.0
+        line = (f"[{bar:<30}] t = {t:7.2f} / {self.duration:.1f} s  wall {wall:6.1f} s  "
+                f"real-time factor {rtf:5.2f}x")
+        if self.tty:
+            self.stream.write("\r" + line + ("\n" if final else ""))
+        elif final or int(now) % 10 == 0:
+            self.stream.write(line + "\n")
+        self.stream.flush()
+
+
+def run_mission(mission_path: Path, out: Path | None = None, duration: float | None = None,
+                dt: float | None = None, plots: bool = True, force: bool = False,
+                html: bool = False, live: bool = False, quiet: bool = False) -> tuple[Path, dict]:
+    """Load, run and write a mission; returns (results folder, summary)."""
+    mission = load_mission(mission_path)
+    if duration is not None:
+        if not math.isfinite(duration) or duration <= 0:
+            raise MissionError(mission_path, "--duration", f"expected a duration > 0 s, found {duration}")
+        mission.duration = duration
+        mission.data.setdefault("simulation", {})["duration"] = duration
+    if dt is not None:
+        if not math.isfinite(dt) or dt <= 0:
+            raise MissionError(mission_path, "--dt", f"expected a step > 0 s, found {dt}")
+        mission.dt = dt
+        mission.data.setdefault("simulation", {})["dt"] = dt
+    if mission.dt > mission.duration:
+        raise MissionError(mission_path, "--dt", f"dt = {mission.dt} s exceeds the duration "
+                           f"{mission.duration} s")
+    out = Path(out) if out is not None else Path("results") / mission.name
+    if html and (out / "mission.html").exists() and not force:
+        raise OutputExistsError(f"{out / 'mission.html'}: exists; use --force to replace it")
+    out = prepare_output(out, force)
+    sim = Simulation(mission)
+    on_sample = None
+    if live:
+        from .viewer import LiveView
+        view = LiveView({n: s.robot for n, s in mission.robots.items()})
+        if not quiet:
+            print(f"live view: {view.url}", file=sys.stderr)
+
+        def on_sample(t, s, view=view):
+            # the logged row of instant t: a compiled robot's live q has already moved to t + dt
+            i = s.log.n - 1
+            view.update(t, {n: s.log.data[f"{n}.q"][i] for n in s.robots}, *_rho(s))
+    if not quiet:
+        for line in sim.slow_path:
+            print(f"uvms: {line}", file=sys.stderr)
+    compile_time = sim.prepare()
+    if compile_time > 2.0 and not quiet:
+        print(f"compiled the simulation kernels in {compile_time:.0f} s (first run after installation or "
+              "after a change to them; numba caches them for the next runs)", file=sys.stderr)
+    result = sim.run(progress=None if quiet else Progress(mission.duration), on_sample=on_sample)
+    summary = write_results(out, result, sim)
+    if plots and result.log["t"].size > 1:
+        from .plots import make_figures
+        make_figures(out)
+    if html:
+        from .viewer import write_html
+        write_html(out, force=True)
+    if result.status != "completed":
+        raise SimulationStopped(result.status, result.message, out)
+    return out, summary
+
+
+def _rho(sim: Simulation):
+    import numpy as np
+
+    lg = sim.log.data
+    i = sim.log.n - 1
+    if "P" in lg:
+        return lg["P"][i], lg["L"][i], lg["P_d"][i], lg["L_d"][i]
+    z = np.zeros(3)
+    return z, z, z, z
+
+
+class SimulationStopped(UvmsError):
+    """The run ended early (diverged or interrupted); partial results were written."""
+
+    def __init__(self, status: str, message: str, out: Path) -> None:
+        self.status = status
+        self.out = out
+        super().__init__(f"{message}; partial log and summary (status '{status}') written to {out}")
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    try:
+        out, summary = run_mission(Path(args.mission), args.out, args.duration, args.dt,
+                                   plots=not args.no_plots, force=args.force, html=args.html,
+                                   live=args.live)
+    except SimulationStopped as exc:
+        print(f"uvms: {exc}", file=sys.stderr)
+        return 130 if exc.status == "interrupted" else 1
+    rtf = summary.get("real_time_factor")
+    print(f"results written to {out.resolve()}  (simulated {summary['simulated_time']:.1f} s in "
+          f"{summary['wall_time']:.1f} s, real-time factor {rtf:.2f}x)")
+    return 0
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from .plots import make_figures
+
+    folder = Path(args.dir)
+    if not (folder / "summary.json").is_file():
+        raise ConfigError(folder, "", "no summary.json in this folder (is it a uvms results folder?)")
+    for p in make_figures(folder):
+        print(p)
+    return 0
+
+
+def register_cli(sub) -> None:
+    run = sub.add_parser("run", help="run a mission YAML and write a results folder")
+    run.add_argument("mission", help="mission YAML, e.g. config/missions/paper.yaml")
+    run.add_argument("--out", type=Path, default=None, help="results folder (default results/<name>)")
+    run.add_argument("--duration", type=float, default=None, help="override the duration [s]")
+    run.add_argument("--dt", type=float, default=None, help="override the step [s]")
+    run.add_argument("--no-plots", action="store_true", help="do not draw the figures")
+    run.add_argument("--force", action="store_true", help="overwrite an existing results folder")
+    run.add_argument("--html", action="store_true", help="also write a 3-D recording mission.html")
+    run.add_argument("--live", action="store_true", help="stream the run to a local meshcat viewer")
+    run.set_defaults(func=_cmd_run)
+    plot = sub.add_parser("plot", help="redraw the figures of a results folder")
+    plot.add_argument("dir", help="results folder")
+    plot.set_defaults(func=_cmd_plot)

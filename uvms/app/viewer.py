@@ -1,0 +1,807 @@
+"""3-D view of a mission: a meshcat live view and a self-contained HTML recording.
+
+The scene (both robots from their URDF visual geometry, end-effector traces, the operation point
+P and virtual line L, their references P_d and L_d, a sea-floor grid and a time caption) is built
+by one class, :class:`_Scene`, and drawn either into a live meshcat server (:class:`LiveView`) or
+into a recording that becomes one HTML page (:func:`write_html`).
+
+Frames: everything uvms draws sits under one meshcat node, ``/meshcat/uvms``, whose transform
+(:func:`scene_root_transform`) is the rotation :data:`NED_TO_MESHCAT` (pi about the north axis:
+north stays, east -> -y, down -> -z) that turns uvms' NED world into meshcat's z-up world, followed
+by a shift that puts the mission's centre at meshcat's origin (meshcat 0.3.2's orbit camera can
+only turn about the origin). That node is the only place where the conversion happens: below it
+every position, rotation and URDF placement is plain NED/FRD, as everywhere else in uvms.
+
+The HTML page embeds meshcat's viewer (three.js included) and the scene as msgpack commands that
+are decoded in the page itself: no network, no server. Playback uses meshcat's own animation
+controls ("Open Controls" -> Animations -> play / pause / time slider); one second of animation is
+one second of simulated time, and a small overlay reads meshcat's animation clock to show the
+simulated time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import atexit
+import base64
+import importlib.metadata
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import meshcat
+import meshcat.geometry as mg
+import numpy as np
+import pinocchio as pin
+import umsgpack
+from meshcat.animation import Animation, AnimationClip
+from meshcat.servers.tree import SceneTree, find_node, walk
+
+from ..config import load_yaml
+from ..exceptions import ConfigError, OutputExistsError, UrdfError
+
+# The one NED -> meshcat (z-up) conversion: rotation of pi about x (north stays north, east -> -y,
+# down -> -z, i.e. up is +z). Proper rotation, so nothing is mirrored.
+NED_TO_MESHCAT = np.diag([1.0, -1.0, -1.0, 1.0])
+ROOT = "uvms"  # meshcat node that carries NED_TO_MESHCAT; the whole scene lives below it
+
+DEFAULT_FPS = 25.0
+BACKGROUND_TOP = [58, 110, 165]  # the HTML page's background gradient, RGB 0-255 (water)
+BACKGROUND_BOTTOM = [8, 22, 45]
+TRACE_COLORS = [0x40E0FF, 0xE040FB, 0x9EFF6E, 0xFFFFFF]  # one per robot, in mission order
+P_COLOR = 0xFFFFFF
+REF_COLOR = 0x5CFF5C
+FLOOR_COLOR = 0x7D9BB3
+_MAX_TRACE_PIECES = 300  # per robot in the HTML: pieces last 1 frame to 1 s of simulated time
+_LIVE_TRACE_CHUNK = 100  # points per live trace segment (older segments are never resent)
+_LIVE_CAPTION_PERIOD = 0.25  # [s wall] between live time-caption updates
+_CYL_Y_TO_Z = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0],
+                        [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])  # meshcat cylinder y -> URDF z
+_E_Y = np.array([0.0, 1.0, 0.0])
+
+
+def scene_root_transform(centre=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """Transform of the scene's root node: NED -> meshcat z-up, with ``centre`` (NED) at the origin."""
+    T = NED_TO_MESHCAT.copy()
+    T[:3, 3] = -T[:3, :3] @ np.asarray(centre, dtype=float)
+    return T
+
+
+def ned_to_meshcat(p: np.ndarray, centre=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """Points (..., 3) from NED to meshcat's world, as the root node places them on screen."""
+    T = scene_root_transform(centre)
+    return np.asarray(p, dtype=float) @ T[:3, :3].T + T[:3, 3]
+
+
+# -- robot geometry ---------------------------------------------------------------------------------
+def example_robot_data_share() -> Path | None:
+    """The ``share`` folder that holds ``example-robot-data/`` (for ``package://`` URIs), if any."""
+    candidates = []
+    try:
+        dist = importlib.metadata.distribution("example-robot-data")
+        candidates.append(Path(str(dist.locate_file("cmeel.prefix/share"))))
+    except importlib.metadata.PackageNotFoundError:
+        pass
+    # pinocchio lives in <prefix>/lib/pythonX.Y/site-packages/pinocchio with cmeel wheels
+    candidates.append(Path(pin.__file__).resolve().parents[4] / "share")
+    for c in candidates:
+        if (c / "example-robot-data").is_dir():
+            return c
+    return None
+
+
+def package_dirs(urdf_path: str | Path) -> list[str]:
+    """Folders in which ``package://NAME/...`` mesh URIs of a URDF are looked up."""
+    urdf = Path(urdf_path).resolve()
+    dirs = [urdf.parent, urdf.parent.parent]
+    share = example_robot_data_share()
+    if share is not None:
+        dirs.append(share)
+    return [str(d) for d in dirs]
+
+
+def visual_geometry(model: pin.Model, urdf_path: str | Path) -> pin.GeometryModel:
+    """The URDF's visual geometry for ``model`` (built from the same URDF).
+
+    Raises:
+        UrdfError: Pinocchio cannot build it (e.g. a mesh file that cannot be found).
+    """
+    try:
+        return pin.buildGeomFromUrdf(model, str(urdf_path), pin.GeometryType.VISUAL,
+                                     package_dirs=package_dirs(urdf_path))
+    except (ValueError, RuntimeError) as exc:
+        raise UrdfError(urdf_path, "visual", "cannot load the visual geometry: "
+                        f"{str(exc).strip().splitlines()[0] if str(exc).strip() else exc}") from None
+
+
+def _rgb_int(rgba) -> int:
+    r, g, b = (int(round(255 * float(np.clip(c, 0.0, 1.0)))) for c in rgba[:3])
+    return (r << 16) + (g << 8) + b
+
+
+def meshcat_shape(go: pin.GeometryObject):
+    """Meshcat geometry for one pinocchio visual and the matrix from its frame to the shape's.
+
+    Primitives map to meshcat primitives (a URDF cylinder runs along z, meshcat's along y);
+    STL, OBJ and DAE files are embedded as they are, once per visual. Returns ``(None, None)``
+    for what meshcat cannot show.
+    """
+    import coal
+
+    g = go.geometry
+    fix = np.eye(4)
+    if go.meshPath and Path(go.meshPath).suffix.lower() in (".stl", ".obj", ".dae") \
+            and Path(go.meshPath).is_file():
+        ext = Path(go.meshPath).suffix.lower()
+        loader = {".stl": mg.StlMeshGeometry, ".obj": mg.ObjMeshGeometry, ".dae": mg.DaeMeshGeometry}[ext]
+        shape = loader.from_file(go.meshPath)
+        fix = np.diag(np.append(np.asarray(go.meshScale, dtype=float), 1.0))
+    elif isinstance(g, coal.Cylinder):
+        shape, fix = mg.Cylinder(2.0 * g.halfLength, g.radius), _CYL_Y_TO_Z
+    elif isinstance(g, coal.Capsule):
+        shape, fix = mg.Cylinder(2.0 * (g.halfLength + g.radius), g.radius), _CYL_Y_TO_Z
+    elif isinstance(g, coal.Box):
+        shape = mg.Box([float(v) for v in 2.0 * g.halfSide])
+    elif isinstance(g, coal.Sphere):
+        shape = mg.Sphere(g.radius)
+    elif isinstance(g, coal.Ellipsoid):
+        shape = mg.Ellipsoid([float(v) for v in g.radii])
+    else:
+        return None, None
+    return shape, fix
+
+
+def _material(go: pin.GeometryObject) -> mg.MeshPhongMaterial:
+    rgba = np.asarray(go.meshColor, dtype=float)
+    opacity = float(rgba[3]) if len(rgba) > 3 else 1.0
+    return mg.MeshPhongMaterial(color=_rgb_int(rgba), opacity=opacity, transparent=opacity < 1.0)
+
+
+class _Text(mg.Texture):
+    """meshcat's ``_text`` canvas texture (drawn by the viewer itself)."""
+
+    def __init__(self, text: str, font_size: int = 48, font_face: str = "sans-serif") -> None:
+        super().__init__()
+        self.text, self.font_size, self.font_face = text, font_size, font_face
+
+    def lower(self, object_data):
+        return {"uuid": self.uuid, "type": "_text", "text": self.text,
+                "font_size": self.font_size, "font_face": self.font_face}
+
+
+class _SpriteMaterial(mg.GenericMaterial):
+    _type = "SpriteMaterial"
+
+
+class _Sprite(mg.Object):
+    _type = "Sprite"
+
+
+# -- drawing targets --------------------------------------------------------------------------------
+def _quat_xyzw(R: np.ndarray) -> list[float]:
+    return [float(c) for c in pin.Quaternion(np.asarray(R)).normalized().coeffs()]  # x y z w
+
+
+class _LiveTarget:
+    """Pose writer that sends transforms to a meshcat visualizer now."""
+
+    def __init__(self, vis: meshcat.Visualizer) -> None:
+        self.vis = vis
+
+    def put(self, path: str, R: np.ndarray, p: np.ndarray, scale=None) -> None:
+        T = np.eye(4)
+        T[:3, :3] = R if scale is None else R @ np.diag(scale)
+        T[:3, 3] = p
+        self.vis[path].set_transform(T)
+
+
+class _AnimationTarget:
+    """Pose writer that records keys of one animation frame (time in frames, may be fractional)."""
+
+    def __init__(self, anim: Animation, fps: float) -> None:
+        self.anim, self.fps, self.frame = anim, fps, 0.0
+        self.base = meshcat.path.Path(("meshcat",))
+
+    def clip(self, path: str) -> AnimationClip:
+        key = self.base.append(path)
+        if key not in self.anim.clips:
+            self.anim.clips[key] = AnimationClip(fps=self.fps)
+        return self.anim.clips[key]
+
+    def put(self, path: str, R: np.ndarray, p: np.ndarray, scale=None) -> None:
+        clip = self.clip(path)
+        clip.set_property(self.frame, "position", "vector3", [float(v) for v in p])
+        clip.set_property(self.frame, "quaternion", "quaternion", _quat_xyzw(R))
+        if scale is not None:
+            clip.set_property(self.frame, "scale", "vector3", [float(v) for v in scale])
+
+
+# -- the scene --------------------------------------------------------------------------------------
+class _Scene:
+    """Objects and per-frame poses of a mission scene, the same for the live view and the HTML.
+
+    Args:
+        robots: Name -> robot (anything with ``.model`` and ``.description.urdf_path``), in the
+            mission's order (which picks the trace colours).
+    """
+
+    def __init__(self, robots: dict) -> None:
+        self.robots = dict(robots)
+        self.geom, self.data, self.bodies = {}, {}, {}
+        for name, robot in self.robots.items():
+            geom = visual_geometry(robot.model, robot.description.urdf_path)
+            self.geom[name] = geom
+            self.data[name] = robot.model.createData()
+            self.bodies[name] = sorted({go.parentJoint for go in geom.geometryObjects})
+
+    def body_path(self, name: str, joint: int) -> str:
+        return f"{ROOT}/robots/{name}/{self.robots[name].model.names[joint]}"
+
+    # static objects
+    def load(self, vis: meshcat.Visualizer, lo: np.ndarray, hi: np.ndarray, floor_depth: float) -> None:
+        """Create every object; ``lo``/``hi`` (NED) bound what should be in view."""
+        self.centre = 0.5 * (np.asarray(lo, dtype=float) + np.asarray(hi, dtype=float))
+        vis[ROOT].set_transform(scene_root_transform(self.centre))
+        vis["/Grid"].set_property("visible", False)
+        vis["/Axes"].set_property("visible", False)
+        self._camera(vis, lo, hi)
+        for name in self.robots:
+            geom = self.geom[name]
+            for go in geom.geometryObjects:
+                shape, fix = meshcat_shape(go)
+                if shape is None:
+                    continue
+                node = vis[f"{self.body_path(name, go.parentJoint)}/{go.name}"]
+                node.set_object(shape, _material(go))
+                node.set_transform(go.placement.homogeneous @ fix)
+        self._floor(vis, lo, hi, floor_depth)
+        vis[f"{ROOT}/ned_axes"].set_object(mg.triad(1.0))
+        # L and L_d: cylinders of unit length along y, stretched to |L| by their node's scale
+        vis[f"{ROOT}/P"].set_object(mg.Sphere(0.07), mg.MeshPhongMaterial(color=P_COLOR))
+        vis[f"{ROOT}/L"].set_object(mg.Cylinder(1.0, 0.025), mg.MeshPhongMaterial(color=P_COLOR))
+        vis[f"{ROOT}/P_d"].set_object(mg.Sphere(0.11), mg.MeshPhongMaterial(
+            color=REF_COLOR, opacity=0.45, transparent=True))
+        vis[f"{ROOT}/L_d"].set_object(mg.Cylinder(1.0, 0.045), mg.MeshPhongMaterial(
+            color=REF_COLOR, opacity=0.35, transparent=True))
+        for key in ("P", "L", "P_d", "L_d"):  # hidden until the caller shows those it has
+            vis[f"{ROOT}/{key}"].set_property("visible", False)
+
+    def _camera(self, vis, lo: np.ndarray, hi: np.ndarray) -> None:
+        """Orbit camera about the mission's centre (the origin), from the south-east, above."""
+        extent = float(max(np.max(hi - lo), 2.0))
+        offset_ned = (1.1 * extent + 3.0) * np.array([-0.62, 0.55, -0.56])
+        offset = NED_TO_MESHCAT[:3, :3] @ offset_ned
+        cam = mg.PerspectiveCamera(fov=50, near=0.05, far=max(500.0, 20.0 * extent))
+        vis["/Cameras/default/rotated"].set_object(cam)
+        # the camera sits in meshcat's y-up "rotated" frame: world (x, y, z) = rotated (x, -z, y)
+        vis["/Cameras/default/rotated/<object>"].set_property(
+            "position", [float(offset[0]), float(offset[2]), float(-offset[1])])
+
+    def _floor(self, vis, lo: np.ndarray, hi: np.ndarray, depth: float) -> None:
+        span = float(np.max(hi[:2] - lo[:2]))
+        step = 1.0 if span < 60.0 else 5.0
+        x0, y0 = np.floor(lo[:2] / step - 4) * step
+        x1, y1 = np.ceil(hi[:2] / step + 4) * step
+        seg = []
+        for x in np.arange(x0, x1 + 0.5 * step, step):
+            seg += [[x, y0, depth], [x, y1, depth]]
+        for y in np.arange(y0, y1 + 0.5 * step, step):
+            seg += [[x0, y, depth], [x1, y, depth]]
+        pts = np.array(seg, dtype=np.float32).T
+        vis[f"{ROOT}/sea_floor"].set_object(mg.LineSegments(
+            mg.PointsGeometry(pts), mg.LineBasicMaterial(color=FLOOR_COLOR)))
+        self.floor_step = step
+
+    # per frame
+    def extent_points(self, name: str, q: np.ndarray) -> np.ndarray:
+        """Corners (NED) of boxes around each of the robot's visuals at q, for framing the view."""
+        model, data = self.robots[name].model, self.data[name]
+        pin.forwardKinematics(model, data, np.asarray(q, dtype=float))
+        pts = [data.oMi[1].translation] if model.njoints > 1 else [np.zeros(3)]
+        for go in self.geom[name].geometryObjects:
+            g = go.geometry
+            g.computeLocalAABB()
+            scale = np.asarray(go.meshScale, dtype=float)
+            oMg = data.oMi[go.parentJoint] * go.placement
+            c = oMg.act(np.asarray(g.aabb_center, dtype=float) * scale)
+            r = float(g.aabb_radius) * float(np.max(np.abs(scale)))
+            pts += [c - r, c + r]
+        return np.array(pts).reshape(-1, 3)
+
+    def pose(self, target, qs: dict, P=None, L=None, P_d=None, L_d=None) -> None:
+        """Place robots (configurations in Pinocchio layout) and the P/L markers."""
+        for name, q in qs.items():
+            model, data = self.robots[name].model, self.data[name]
+            pin.forwardKinematics(model, data, np.asarray(q, dtype=float))
+            for j in self.bodies[name]:
+                M = data.oMi[j]
+                target.put(self.body_path(name, j), M.rotation, M.translation)
+        for key, p, line in (("", P, L), ("_d", P_d, L_d)):
+            if p is not None and np.all(np.isfinite(p)):
+                target.put(f"{ROOT}/P{key}", np.eye(3), p)
+                if line is not None and np.all(np.isfinite(line)):
+                    length = float(np.linalg.norm(line))
+                    R = (pin.Quaternion.FromTwoVectors(_E_Y, line / length).toRotationMatrix()
+                         if length > 1e-9 else np.eye(3))
+                    target.put(f"{ROOT}/L{key}", R, p, scale=[1.0, max(length, 1e-6), 1.0])
+
+
+def _trace_object(points: np.ndarray, color: int) -> mg.Line:
+    return mg.Line(mg.PointsGeometry(np.asarray(points, dtype=np.float32).T),
+                   mg.LineBasicMaterial(color=color))
+
+
+# -- recording to HTML ------------------------------------------------------------------------------
+class _RecordingWindow:
+    """A stand-in for meshcat's ViewerWindow that keeps the scene instead of sending it.
+
+    It keeps the same tree the meshcat server keeps (:mod:`meshcat.servers.tree`), so that the
+    page replays exactly what a server would have replayed; floats are packed in single precision.
+    """
+
+    def __init__(self) -> None:
+        self.tree = SceneTree()
+        self.animation: bytes | None = None
+
+    def send(self, command) -> None:
+        data = command.lower()
+        packed = umsgpack.packb(data, force_float_precision="single")
+        path = [p for p in data.get("path", "").split("/") if p]
+        kind = data["type"]
+        if kind == "set_animation":
+            self.animation = packed
+            return
+        node = find_node(self.tree, path)
+        if kind == "set_object":
+            node.object, node.properties = packed, []
+        elif kind == "set_transform":
+            node.transform = packed
+        elif kind == "set_property":
+            node.properties.append(packed)
+        elif kind == "delete":
+            if path:
+                find_node(self.tree, path[:-1]).pop(path[-1], None)
+            else:
+                self.tree = SceneTree()
+
+    def commands(self) -> list[bytes]:
+        out = []
+        for node in walk(self.tree):
+            if node.object is not None:
+                out.append(node.object)
+            out.extend(node.properties)
+            if node.transform is not None:
+                out.append(node.transform)
+        if self.animation is not None:
+            out.append(self.animation)  # last: its targets exist by then
+        return out
+
+
+def _meshcat_js() -> str:
+    dist = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
+    return dist.read_text(encoding="utf-8")
+
+
+_PAGE = """<!DOCTYPE html>
+<html>
+<head><meta charset="utf-8"><title>{title}</title>
+<style>
+body {{ margin: 0; background: linear-gradient({bg_top}, {bg_bottom}); }}
+#meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
+#uvms-caption {{ position: absolute; left: 10px; top: 10px; padding: 6px 10px; color: #fff;
+  background: rgba(0, 0, 0, 0.4); font: 14px sans-serif; pointer-events: none; }}
+#uvms-time {{ font: bold 20px monospace; }}
+#uvms-caption span.sw {{ display: inline-block; width: 12px; height: 12px; margin-right: 5px;
+  vertical-align: middle; border: 1px solid #000; }}
+</style></head>
+<body>
+<div id="meshcat-pane"></div>
+<div id="uvms-caption"><div id="uvms-time">t = 0.00 s</div>{legend}</div>
+<script>
+{meshcat_js}
+</script>
+<script>
+var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+(function () {{
+  var commands = {commands};
+  for (var k = 0; k < commands.length; k++) {{
+    var s = atob(commands[k]);
+    var bytes = new Uint8Array(s.length);
+    for (var i = 0; i < s.length; i++) {{ bytes[i] = s.charCodeAt(i); }}
+    viewer.handle_command_bytearray(bytes);
+  }}
+  var t0 = {t0}, t1 = {t1};
+  var label = document.getElementById("uvms-time");
+  function tick() {{
+    var a = viewer.animator;
+    var t = t0 + ((a && a.time) ? a.time : 0);
+    label.textContent = "t = " + t.toFixed(2) + " s / " + t1.toFixed(1) + " s";
+    requestAnimationFrame(tick);
+  }}
+  tick();
+}})();
+</script>
+</body>
+</html>
+"""
+
+
+def _legend(names: list[str], floor_depth: float, floor_step: float) -> str:
+    def swatch(c: int) -> str:
+        return f'<span class="sw" style="background:#{c:06x}"></span>'
+
+    rows = [f"{swatch(TRACE_COLORS[i % len(TRACE_COLORS)])}{name}: end-effector trace"
+            for i, name in enumerate(names)]
+    rows.append(f"{swatch(P_COLOR)}P and L (from end effector to end effector)")
+    rows.append(f"{swatch(REF_COLOR)}references P_d and L_d")
+    rows.append(f"sea-floor grid: {floor_step:g} m squares at {floor_depth:g} m depth; "
+                "axes at the NED origin (red N, green E, blue down)")
+    rows.append("before playback the traces show the whole mission; "
+                "play: Open Controls &rarr; Animations &rarr; default &rarr; play")
+    return "".join(f"<div>{r}</div>" for r in rows)
+
+
+def _html_page(window: _RecordingWindow, title: str, legend: str, t0: float, t1: float) -> str:
+    cmds = [base64.b64encode(c).decode("ascii") for c in window.commands()]
+    return _PAGE.format(title=title, legend=legend, meshcat_js=_meshcat_js(),
+                        bg_top="rgb({}, {}, {})".format(*BACKGROUND_TOP),
+                        bg_bottom="rgb({}, {}, {})".format(*BACKGROUND_BOTTOM),
+                        commands="[\n" + ",\n".join(json.dumps(c) for c in cmds) + "]",
+                        t0=json.dumps(float(t0)), t1=json.dumps(float(t1)))
+
+
+# -- results folder ---------------------------------------------------------------------------------
+def _mission_robots(results_dir: Path) -> dict:
+    """Robots named by ``results_dir/mission.yaml``, loaded, in the mission's order."""
+    from ..model.robot import load_robot
+
+    mission = results_dir / "mission.yaml"
+    if not mission.is_file():
+        raise ConfigError(mission, "", "missing: the results folder has no mission.yaml naming its robots")
+    robots = load_yaml(mission).get("robots")
+    if not isinstance(robots, dict) or not robots:
+        raise ConfigError(mission, "robots", "expected a mapping robot name -> {path: robot directory}")
+    out = {}
+    for name, entry in robots.items():
+        path = entry.get("path") if isinstance(entry, dict) else None
+        if not isinstance(path, str) or not path:
+            raise ConfigError(mission, f"robots.{name}.path", "expected the robot's directory")
+        p = Path(path).expanduser()
+        if not p.is_absolute():
+            p = mission.parent / p
+        if not p.exists():
+            raise ConfigError(mission, f"robots.{name}.path", f"robot directory not found: {p}")
+        out[str(name)] = load_robot(p)
+    return out
+
+
+def _log_array(log, log_path: Path, key: str, shape_tail: tuple, n: int | None) -> np.ndarray:
+    if key not in log.files:
+        raise ConfigError(log_path, key, "missing array in the simulation log")
+    a = np.asarray(log[key], dtype=float)
+    if a.shape[1:] != shape_tail or (n is not None and a.shape[0] != n):
+        want = ("N" if n is None else str(n),) + tuple(str(s) for s in shape_tail)
+        raise ConfigError(log_path, key, f"expected shape ({', '.join(want)}), found {a.shape}")
+    return a
+
+
+def _fill_nan(a: np.ndarray) -> np.ndarray | None:
+    """Rows with NaN take the nearest finite row; None when no row is finite."""
+    ok = np.all(np.isfinite(a), axis=1)
+    if not ok.any():
+        return None
+    if ok.all():
+        return a
+    idx = np.where(ok)[0]
+    nearest = idx[np.clip(np.searchsorted(idx, np.arange(len(a))), 0, len(idx) - 1)]
+    return a[nearest]
+
+
+def frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
+    """Log samples nearest to a grid of ``fps`` frames per simulated second (unique, sorted)."""
+    t = np.asarray(t, dtype=float)
+    n = int(np.floor((t[-1] - t[0]) * fps + 1e-9)) + 1
+    grid = t[0] + np.arange(n) / fps
+    i = np.clip(np.searchsorted(t, grid), 1, len(t) - 1) if len(t) > 1 else np.zeros(n, int)
+    if len(t) > 1:
+        i = np.where(np.abs(t[i - 1] - grid) <= np.abs(t[i] - grid), i - 1, i)
+    return np.unique(np.append(i, len(t) - 1))
+
+
+def _read_results(results_dir: Path):
+    """Robots, times, P/L/P_d/L_d (None where absent: a mission without the paper's cooperation
+    scheme), configurations and end-effector positions."""
+    log_path = results_dir / "log.npz"
+    robots = _mission_robots(results_dir)
+    with np.load(log_path) as log:
+        t = _log_array(log, log_path, "t", (), None)
+        n = len(t)
+        if n == 0:
+            raise ConfigError(log_path, "t", "expected at least one sample")
+        refs = [_log_array(log, log_path, k, (3,), n) if k in log.files else None
+                for k in ("P", "L", "P_d", "L_d")]
+        qs = {name: _log_array(log, log_path, f"{name}.q", (r.nq,), n) for name, r in robots.items()}
+        ee = {name: (_log_array(log, log_path, f"{name}.ee_pos", (3,), n)
+                     if f"{name}.ee_pos" in log.files else None) for name in robots}
+    for name, r in robots.items():
+        if ee[name] is None:
+            ee[name] = np.array([r.end_effector_pose(q)[0] if np.all(np.isfinite(q)) else np.full(3, np.nan)
+                                 for q in qs[name]])
+    return robots, t, [None if a is None else _fill_nan(a) for a in refs], qs, ee
+
+
+def write_html(results_dir: str | Path, out: str | Path | None = None, fps: float = DEFAULT_FPS,
+               force: bool = False) -> Path:
+    """Write the mission of a results folder as one self-contained, animated HTML page.
+
+    Args:
+        results_dir: Folder with ``log.npz`` and ``mission.yaml`` (see the module docstring).
+        out: Output file; default ``results_dir/mission.html``.
+        fps: Animation frames per simulated second (the log is sampled at its nearest samples).
+        force: Replace an existing output file.
+
+    Returns:
+        The path written.
+
+    Raises:
+        ConfigError: The log or mission is missing, or names robots or arrays that are not there.
+        OutputExistsError: ``out`` exists and ``force`` is false.
+    """
+    results_dir = Path(results_dir)
+    if not (isinstance(fps, (int, float)) and np.isfinite(fps) and fps > 0):
+        raise ConfigError("--fps", "", f"expected a positive frame rate, found {fps}")
+    if not results_dir.is_dir():
+        raise ConfigError(results_dir, "", "missing: no such results folder")
+    if not (results_dir / "log.npz").is_file():
+        raise ConfigError(results_dir / "log.npz", "", "missing: the results folder has no simulation "
+                          "log (`uvms run` writes it)")
+    out = Path(out) if out is not None else results_dir / "mission.html"
+    if out.exists() and not force:
+        raise OutputExistsError(f"{out} exists; use --force to replace it")
+    robots, t, refs, qs, ee = _read_results(results_dir)
+
+    # frames: the samples nearest to the frame grid, where every robot's state is finite (a run
+    # that diverged ends in NaN)
+    idx = frame_indices(t, fps)
+    idx = idx[np.all([np.all(np.isfinite(q[idx]), axis=1) for q in qs.values()], axis=0)]
+    if idx.size == 0:
+        raise ConfigError(results_dir / "log.npz", "", "no sample with finite robot configurations")
+    frames = (t[idx] - t[0]) * fps
+
+    def state(i: int):
+        return {name: q[i] for name, q in qs.items()}, [None if a is None else a[i] for a in refs]
+
+    # what must be in view: the robots' visuals over the mission, end effectors, P and P_d
+    scene = _Scene(robots)
+    pts = [ee[name][idx] for name in robots] + [a[idx] for a in (refs[0], refs[2]) if a is not None]
+    for name in robots:
+        pts += [scene.extent_points(name, qs[name][i]) for i in idx[:: max(1, len(idx) // 200)]]
+    pts = np.vstack(pts)
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    floor_depth = float(np.ceil(hi[2] + 1.0 + max(0.05 * float(np.max(hi - lo)), 1.0)))
+
+    window = _RecordingWindow()
+    vis = meshcat.Visualizer(window=window)
+    scene.load(vis, lo, hi, floor_depth)
+    vis["/Background"].set_property("visible", False)  # the page's own gradient shows through
+    anim = Animation(default_framerate=fps)
+    target = _AnimationTarget(anim, fps)
+    for i, frame in zip(idx, frames, strict=True):
+        target.frame = float(frame)
+        q, r = state(i)
+        scene.pose(target, q, *r)
+    q, r = state(idx[0])
+    scene.pose(_LiveTarget(vis), q, *r)  # the static scene, shown before playback: the first frame
+    for key, a in zip(("P", "L", "P_d", "L_d"), refs, strict=True):
+        vis[f"{ROOT}/{key}"].set_property("visible", a is not None)  # what this log has
+    # traces: pieces that appear when playback reaches their end (three.js cannot animate a line's
+    # length); before playback every piece shows, i.e. the whole mission
+    piece = int(np.clip(round(frames[-1] / _MAX_TRACE_PIECES), 1, round(fps)))
+    for k, name in enumerate(robots):
+        color = TRACE_COLORS[k % len(TRACE_COLORS)]
+        for c, start in enumerate(range(0, len(idx) - 1, piece)):
+            stop = min(start + piece, len(idx) - 1)
+            path = f"{ROOT}/traces/{name}/{c}"
+            vis[path].set_object(_trace_object(ee[name][idx[start:stop + 1]], color))
+            clip = target.clip(path)
+            if frames[stop] > 0:
+                clip.set_property(0.0, "visible", "boolean", False)
+            clip.set_property(float(frames[stop]), "visible", "boolean", True)
+    vis.set_animation(anim, play=False, repetitions=1)
+
+    page = _html_page(window, f"uvms mission: {results_dir.resolve().name}",
+                      _legend(list(robots), floor_depth, scene.floor_step), t[0], t[idx[-1]])
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.tmp")
+    try:
+        tmp.write_text(page, encoding="utf-8")
+        os.replace(tmp, out)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return out
+
+
+# -- live view --------------------------------------------------------------------------------------
+def _serve_local() -> None:
+    """Run meshcat's zmq/websocket bridge with its web server bound to 127.0.0.1 only.
+
+    meshcat's own server binds its zmq socket to 127.0.0.1 but lets tornado listen on every
+    interface; this one listens on the loopback interface alone.
+    """
+    import tornado.web
+    from meshcat.servers import zmqserver as zs
+
+    class LocalApp(tornado.web.Application):
+        def listen(self, port, address="127.0.0.1", **kwargs):
+            return super().listen(port, address="127.0.0.1", **kwargs)
+
+    class LocalBridge(zs.ZMQWebSocketBridge):
+        def make_app(self):  # meshcat's routes, on a loopback-only application
+            return LocalApp([
+                (r"/static/(.*)", zs.StaticFileHandlerNoCache,
+                 {"path": zs.VIEWER_ROOT, "default_filename": zs.VIEWER_HTML}),
+                (r"/", zs.WebSocketHandler, {"bridge": self})])
+
+    bridge = LocalBridge(host="127.0.0.1")
+    print(f"zmq_url={bridge.zmq_url}", flush=True)
+    print(f"web_url={bridge.web_url}", flush=True)
+    try:
+        bridge.run()
+    except KeyboardInterrupt:
+        pass
+
+
+class LiveView:
+    """Stream a running simulation to a local meshcat server (127.0.0.1 only).
+
+    The server is started as a child process and stopped by :meth:`close` (or at exit). Calls to
+    :meth:`update` faster than ``fps`` per wall-clock second are dropped, so the simulation can
+    call it every step.
+
+    Args:
+        robots: Name -> :class:`~uvms.robot.Robot`, in the mission's order.
+        fps: Most frames drawn per wall-clock second.
+        open_browser: Open the viewer's page in the default browser.
+    """
+
+    def __init__(self, robots: dict, fps: float = DEFAULT_FPS, open_browser: bool = False) -> None:
+        if not (fps > 0):
+            raise ConfigError("--fps", "", f"expected a positive frame rate, found {fps}")
+        self.fps = float(fps)
+        self.scene = _Scene(robots)
+        env = dict(os.environ)  # the child imports this very package, installed or not
+        paths = [str(Path(__file__).resolve().parents[1]), env.get("PYTHONPATH", "")]
+        env["PYTHONPATH"] = os.pathsep.join(p for p in paths if p)
+        self._server = subprocess.Popen(
+            [sys.executable, "-u", "-m", "uvms.viewer", "--serve"], env=env,
+            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, start_new_session=True)
+        atexit.register(self.close)
+        zmq_url = self._read_url("zmq_url=")
+        self.url = self._read_url("web_url=")
+        self.vis = meshcat.Visualizer(zmq_url=zmq_url)
+        self._target = _LiveTarget(self.vis)
+        self._loaded = False
+        self._last_draw = -np.inf
+        self._last_caption = -np.inf
+        self._traces = {name: [] for name in self.scene.robots}
+        self._chunks = {name: 0 for name in self.scene.robots}
+        self.frames_drawn = 0
+        if open_browser:
+            self.vis.open()
+
+    def _read_url(self, prefix: str) -> str:
+        while True:
+            line = self._server.stdout.readline().decode("utf-8", "replace").strip()
+            if line.startswith(prefix):
+                return line[len(prefix):]
+            if not line and self._server.poll() is not None:
+                raise RuntimeError("the meshcat server exited before it started")
+
+    def update(self, t: float, qs: dict, P=None, L=None, P_d=None, L_d=None) -> bool:
+        """Draw the state at simulated time ``t`` unless the last frame is too recent.
+
+        Args:
+            t: Simulated time [s].
+            qs: Robot name -> configuration (Pinocchio layout).
+            P, L, P_d, L_d: Operation point, virtual line and their references (NED) or None.
+
+        Returns:
+            Whether a frame was drawn.
+        """
+        now = time.monotonic()
+        if self._server.poll() is not None or now - self._last_draw < 1.0 / self.fps:
+            return False  # closed, or too soon after the last frame
+        self._last_draw = now
+        qs = {name: np.asarray(q, dtype=float) for name, q in qs.items()}
+        if not self._loaded:
+            self._load(qs, (P, L, P_d, L_d))
+        self.scene.pose(self._target, qs, P, L, P_d, L_d)
+        self._update_traces(qs)
+        if now - self._last_caption >= _LIVE_CAPTION_PERIOD:
+            self._last_caption = now
+            self._caption(t)
+        self.frames_drawn += 1
+        return True
+
+    def _load(self, qs: dict, refs: tuple) -> None:
+        pts = [self.scene.extent_points(name, q) for name, q in qs.items()]
+        pts += [np.reshape(p, (1, 3)) for p in (refs[0], refs[2]) if p is not None]
+        pts = np.vstack(pts)
+        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        if pts.size == 0:
+            pts = np.zeros((1, 3))
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        centre = 0.5 * (lo + hi)
+        self._caption_at = np.array([centre[0], centre[1], lo[2] - 1.5])  # above the robots
+        # the mission's extent is unknown yet: a view and floor with room around the start
+        self.scene.load(self.vis, lo - 2.0, hi + 2.0, float(np.ceil(hi[2] + 3.0)))
+        for key, a in zip(("P", "L", "P_d", "L_d"), refs, strict=True):
+            self.vis[f"{ROOT}/{key}"].set_property("visible", a is not None)
+        self._loaded = True
+
+    def _update_traces(self, qs: dict) -> None:
+        for k, (name, q) in enumerate(qs.items()):
+            r = self.scene.robots[name]
+            trace = self._traces[name]
+            if not np.all(np.isfinite(q)):
+                continue
+            trace.append(r.end_effector_pose(q)[0])
+            chunk = self._chunks[name]
+            start = chunk * _LIVE_TRACE_CHUNK
+            pts = np.array(trace[max(start - 1, 0):])
+            if len(pts) >= 2:
+                self.vis[f"{ROOT}/traces/{name}/{chunk}"].set_object(
+                    _trace_object(pts, TRACE_COLORS[k % len(TRACE_COLORS)]))
+            if len(trace) - start >= _LIVE_TRACE_CHUNK:
+                self._chunks[name] += 1
+
+    def _caption(self, t: float) -> None:
+        sprite = _Sprite(mg.Box([1.0, 1.0, 1.0]),  # a sprite ignores its geometry
+                         _SpriteMaterial(map=_Text(f"t = {t:.1f} s"), transparent=True))
+        node = self.vis[f"{ROOT}/caption"]
+        node.set_object(sprite)
+        T = np.diag([3.0, 3.0, 3.0, 1.0])
+        T[:3, 3] = self._caption_at
+        node.set_transform(T)
+
+    def close(self) -> None:
+        """Stop the meshcat server this view started."""
+        if self._server.poll() is None:
+            self._server.terminate()
+            try:
+                self._server.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self._server.kill()
+                self._server.wait()
+
+    def __enter__(self) -> LiveView:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+# -- command line -----------------------------------------------------------------------------------
+def _view(args: argparse.Namespace) -> int:
+    path = write_html(args.dir, out=args.out, fps=args.fps, force=args.force)
+    print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
+    return 0
+
+
+def register_cli(subparsers) -> None:
+    """Add ``uvms view DIR [--force] [--fps F] [--out FILE]``."""
+    p = subparsers.add_parser("view", help="write a results folder's mission as one HTML animation")
+    p.add_argument("dir", help="results folder (log.npz and mission.yaml)")
+    p.add_argument("--out", default=None, help="output file (default DIR/mission.html)")
+    p.add_argument("--fps", type=float, default=DEFAULT_FPS,
+                   help=f"animation frames per simulated second (default {DEFAULT_FPS:g})")
+    p.add_argument("--force", action="store_true", help="replace an existing output file")
+    p.set_defaults(func=_view)
+
+
+if __name__ == "__main__" and sys.argv[1:] == ["--serve"]:
+    _serve_local()

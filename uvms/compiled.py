@@ -1,0 +1,207 @@
+"""Compiled state shared with Python: dataclasses that are also numba StructRefs.
+
+Why: at 1 kHz a robot-step has a budget of a few microseconds per stage, and each Python call of
+a compiled function costs about a microsecond before it does any work. So the closed loop runs
+as one compiled call whose one argument carries everything (a StructRef), while Python keeps
+readable objects whose numpy arrays are the very memory the compiled code reads and writes.
+
+* :func:`struct` turns a dataclass into such a pair: ``obj.ref`` is a StructRef with the same
+  field names. Fields hold contiguous numpy arrays (shared, never copied), numbers (constants
+  once built), other structs or tuples of structs; fields declared with :func:`python_field`
+  (a Pinocchio model, names) stay on the Python side.
+* :func:`generic` makes a compiled function that dispatches on the struct type of its first
+  argument, resolved at compile time: a task's ``fill``, a controller's ``control``, a
+  cooperation scheme's ``step``. Each implementation is an ``@njit`` function registered with
+  ``fn.register(StructClass, impl)`` in the module that defines the struct, so a new task,
+  controller or scheme is one module, and the loop that calls ``fn`` never names it.
+
+numba's on-disk cache is kept in a folder named after a hash of uvms' sources
+(:func:`cache_dir`): numba checks only the timestamp of a function's own file, so a changed
+kernel in another module would otherwise leave its (inlined) callers stale.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import hashlib
+import os
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+_PACKAGE = Path(__file__).resolve().parent
+
+
+def cache_dir() -> Path:
+    """``$XDG_CACHE_HOME/uvms/numba/<hash>`` (``~/.cache`` by default), the hash of every uvms
+    source with compiled code (all but :mod:`uvms.app`, which has none)."""
+    h = hashlib.sha256()
+    for path in sorted(p for p in _PACKAGE.rglob("*.py") if p.relative_to(_PACKAGE).parts[0] != "app"):
+        h.update(str(path.relative_to(_PACKAGE)).encode())
+        h.update(path.read_bytes())
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "uvms" / "numba"
+    return base / h.hexdigest()[:16]
+
+
+def _prune(base: Path, keep: Path, days: float = 30.0) -> None:
+    """Remove cache folders of other uvms versions unused for ``days``."""
+    limit = time.time() - days * 86400.0
+    for d in base.iterdir():
+        if d != keep and d.is_dir() and d.stat().st_mtime < limit:
+            for f in d.rglob("*"):
+                if f.is_file():
+                    f.unlink(missing_ok=True)
+            for sub in sorted(d.rglob("*"), reverse=True):
+                sub.rmdir()
+            d.rmdir()
+
+
+def _set_cache_dir() -> None:
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return  # the user's choice
+    try:
+        d = cache_dir()
+        d.mkdir(parents=True, exist_ok=True)
+        os.utime(d)
+        _prune(d.parent, d)
+    except OSError:
+        return  # not writable: numba's default (__pycache__ next to the sources)
+    os.environ["NUMBA_CACHE_DIR"] = str(d)
+    if "numba" in sys.modules:
+        sys.modules["numba"].config.CACHE_DIR = str(d)
+
+
+_set_cache_dir()
+
+from numba import njit, types  # noqa: E402  (after the cache folder is chosen)
+from numba.experimental import structref  # noqa: E402
+from numba.extending import overload  # noqa: E402
+
+
+def _numba_value(value, owner: str, name: str):
+    """A field value as the StructRef holds it."""
+    import numpy as np
+
+    if hasattr(value, "_struct_type"):
+        return value.ref
+    if isinstance(value, tuple):
+        return tuple(_numba_value(v, owner, name) for v in value)
+    if isinstance(value, np.ndarray):
+        # Pinocchio's (Eigen's) matrices are column-major views: F-contiguous is fine too
+        if not (value.flags.c_contiguous or value.flags.f_contiguous):
+            raise TypeError(f"{owner}.{name}: compiled state needs a contiguous array")
+        return value
+    if isinstance(value, (bool, int, float, np.bool_, np.integer, np.floating)):
+        return value
+    raise TypeError(f"{owner}.{name}: {type(value).__name__} cannot be compiled state")
+
+
+def python_field(**kwargs):
+    """A dataclass field that the compiled side does not see (``dataclasses.field`` arguments)."""
+    return dataclasses.field(metadata={"python": True}, **kwargs)
+
+
+def struct(cls: type) -> type:
+    """Class decorator: ``cls`` (a dataclass) gains ``.ref``, its StructRef with the same fields.
+
+    The StructRef is built on first access and kept; its arrays are the dataclass' arrays.
+    The constructor is compiled once and cached by numba (a StructRefProxy's own constructor
+    would be compiled anew in every process).
+    """
+    if not dataclasses.is_dataclass(cls):
+        cls = dataclasses.dataclass(cls)
+    names = [f.name for f in dataclasses.fields(cls) if not f.metadata.get("python")]
+    if "ref" in names:
+        raise TypeError(f"{cls.__name__}: a struct field cannot be called 'ref' (the StructRef's name)")
+    module = sys.modules[cls.__module__]
+    g = module.__dict__
+
+    class StructType(types.StructRef):
+        def preprocess_fields(self, fields):
+            return tuple((n, types.unliteral(t)) for n, t in fields)
+
+    StructType.__name__ = StructType.__qualname__ = f"{cls.__name__}Type"
+    StructType.__module__ = cls.__module__
+    structref.register(StructType)
+
+    class Proxy(structref.StructRefProxy):
+        pass
+
+    Proxy.__name__ = Proxy.__qualname__ = f"{cls.__name__}Ref"
+    Proxy.__module__ = cls.__module__
+    structref.define_proxy(Proxy, StructType, names)
+    # module globals, so that numba's cache can find them again by name
+    g[StructType.__name__] = StructType
+    g[Proxy.__name__] = Proxy
+    args = ", ".join(names)
+    fname = f"_new_{cls.__name__}"
+    src = f"def {fname}({args}):\n    return {Proxy.__name__}({args})\n"
+    exec(compile(src, module.__file__, "exec"), g)
+    ctor = njit(cache=True)(g[fname])
+    g[fname] = ctor
+
+    def ref(self):
+        values = [_numba_value(getattr(self, n), cls.__name__, n) for n in names]
+        return ctor(*values)
+
+    cls.ref = functools.cached_property(ref)
+    cls.ref.__set_name__(cls, "ref")
+    cls._struct_type = StructType
+    return cls
+
+
+def _as_ref(a):
+    return a.ref if hasattr(a, "_struct_type") else a
+
+
+def generic(name: str, arity: int) -> Callable:
+    """A compiled function ``name(obj, ...)`` of ``arity`` arguments, dispatched at compile time
+    on the struct type of ``obj``.
+
+    In compiled code, ``name(obj.ref-typed value, ...)`` is resolved by numba's typing to the
+    implementation registered for that type. From Python, ``name(obj, ...)`` calls the same
+    implementation, with every struct argument replaced by its ``.ref``. The returned function
+    carries ``register(cls, impl)`` (make the ``@njit`` function ``impl`` the implementation for
+    instances of ``cls``) and ``impl(obj)`` (the implementation for a struct class or instance).
+    """
+    registry: dict[type, Callable] = {}
+    params = ", ".join(f"a{i}" for i in range(arity))
+
+    def impl_of(obj) -> Callable:
+        t = getattr(obj, "_struct_type", None)
+        if t not in registry:
+            what = getattr(obj, "__name__", type(obj).__name__)
+            raise TypeError(f"{name}: no compiled implementation for {what}")
+        return registry[t]
+
+    ns: dict = {"impl_of": impl_of, "r": _as_ref}
+    refs = ", ".join(f"r(a{i})" for i in range(arity))
+    exec(f"def {name}({params}):\n    return impl_of(a0)({refs})\n", ns)
+    stub = ns[name]
+
+    def typer(a0):
+        impl = registry.get(type(a0))
+        if impl is None:
+            return None
+        ns2 = {"impl": impl}
+        exec(f"def call({params}):\n    return impl({params})\n", ns2)
+        return ns2["call"]
+
+    # numba matches the typing function's signature with the implementation's: same parameters
+    ns3: dict = {"typer": typer}
+    exec(f"def _typer({params}):\n    return typer(a0)\n", ns3)
+    overload(stub)(ns3["_typer"])
+
+    def register(cls: type, impl: Callable) -> Callable:
+        registry[cls._struct_type] = impl
+        return impl
+
+    stub.register = register
+    stub.impl = impl_of
+    stub.registry = registry
+    return stub
+
+
+__all__ = ["cache_dir", "generic", "njit", "python_field", "struct"]

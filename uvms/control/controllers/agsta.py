@@ -1,0 +1,153 @@
+"""Adaptive generalized super-twisting algorithm (AGSTA), eq. (26)-(34), Borlaug et al. (2020).
+
+Per degree of freedom i (element-wise on vectors of size 6 + n):
+
+    u = -k1 phi1(sigma) + z,          z_dot = -k2 phi2(sigma)                     (eq. 26)
+    phi1 = |sigma|^1/2 sgn(sigma) + beta sigma                                     (eq. 27)
+    phi2 = 1/2 sgn(sigma) + 3/2 beta |sigma|^1/2 sgn(sigma) + beta^2 sigma         (eq. 28)
+    k1_dot = omega1 sqrt(gamma1 / 2) if |sigma| > alpha_m else 0                   (eq. 34a)
+    k2 = 2 epsilon k1 + lambda + 4 epsilon^2,  epsilon = omega2/(2 omega1) sqrt(gamma2/gamma1)  (34b)
+
+The sliding surface (eq. 31) is sigma = zeta - zeta_r with zeta_r = zeta_d - Lambda xi_tilde, the
+reference configuration xi_d obtained by integrating zeta_d through eq. (1). All of zeta is in
+the base frame, so every term of Lambda xi_tilde is too:
+
+    position:  K_p R_nb^T (p_nb - p_nb,d)        NED error rotated into the base frame
+    attitude:  K_o sgn(eta_tilde) eps_tilde,     q_tilde = q_d^* (x) q (the actual attitude
+               relative to the desired one; its axis is the same in both frames)
+    joints:    K_theta (theta - theta_d)
+
+Sign note: eq. (30) prints eps_tilde = eta eps_d - eta_d eps + eps_d x eps, the vector part of
+q^* (x) q_d, i.e. the rotation from the actual to the desired attitude, while the position and
+joint errors are actual minus desired. Used as printed it would push the attitude away from its
+reference; uvms uses q_d^* (x) q (= minus the printed vector) so every component of Lambda xi_tilde
+has the same sense, and a test checks that a displaced robot is pushed back. The paper gives no
+numbers for K_p, K_theta (and uses K_o = I); they are mission parameters.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...compiled import njit, struct
+from ...config import Section
+from ...model.robot import Robot
+from .base import DynamicController, control, dof_vector, register_controller
+
+
+@dataclass(frozen=True)
+class AgstaGains:
+    """Table 1 gains, every one a vector of size 6 + n, and Lambda of eq. (31)."""
+
+    beta: np.ndarray
+    lam: np.ndarray
+    gamma1: np.ndarray
+    omega1: np.ndarray
+    gamma2: np.ndarray
+    omega2: np.ndarray
+    alpha_m: np.ndarray
+    k1_initial: np.ndarray
+    K_p: np.ndarray  # (3,)
+    K_o: np.ndarray  # (3,)
+    K_theta: np.ndarray  # (n,)
+
+    @property
+    def epsilon(self) -> np.ndarray:
+        return self.omega2 / (2.0 * self.omega1) * np.sqrt(self.gamma2 / self.gamma1)
+
+
+@struct
+@dataclass(frozen=True)
+class AgstaState:
+    """Gains and states of one robot's AGSTA (vectors of size 6 + n)."""
+
+    beta: np.ndarray
+    lam: np.ndarray
+    eps: np.ndarray  # epsilon of eq. (34b)
+    k1_rate: np.ndarray  # omega1 sqrt(gamma1 / 2), eq. (34a)
+    alpha_m: np.ndarray
+    Lambda: np.ndarray  # [K_p, K_o, K_theta] of eq. (31)
+    z: np.ndarray  # integral state of eq. (26)
+    k1: np.ndarray  # adaptive gain
+    sigma: np.ndarray  # the sliding surface of this step (eq. 31)
+
+    @classmethod
+    def build(cls, g: AgstaGains) -> AgstaState:
+        f = lambda a: np.array(a, dtype=float)  # noqa: E731
+        return cls(f(g.beta), f(g.lam), f(g.epsilon), f(g.omega1 * np.sqrt(g.gamma1 / 2.0)), f(g.alpha_m),
+                   np.concatenate((g.K_p, g.K_o, g.K_theta)).astype(float), np.zeros_like(f(g.beta)),
+                   f(g.k1_initial), np.zeros_like(f(g.beta)))
+
+
+@njit(cache=True, fastmath=False)
+def agsta_step(a, sigma, dt, u):  # pragma: no cover - compiled
+    """u of eq. (26)-(28) for the sliding surface sigma; advances z and k1 (eq. 34)."""
+    beta, lam, eps, k1_rate, alpha_m, k1, z = a.beta, a.lam, a.eps, a.k1_rate, a.alpha_m, a.k1, a.z
+    for i in range(sigma.shape[0]):
+        s = sigma[i]
+        root = np.sqrt(abs(s))
+        sg = 1.0 if s > 0 else (-1.0 if s < 0 else 0.0)
+        phi1 = root * sg + beta[i] * s
+        phi2 = 0.5 * sg + 1.5 * beta[i] * root * sg + beta[i] * beta[i] * s
+        k2 = 2.0 * eps[i] * k1[i] + lam[i] + 4.0 * eps[i] * eps[i]
+        u[i] = -k1[i] * phi1 + z[i]
+        z[i] -= dt * k2 * phi2
+        if abs(s) > alpha_m[i]:
+            k1[i] += dt * k1_rate[i]
+
+
+@njit(cache=True, fastmath=False)
+def _control(a, sig, dt):  # pragma: no cover - compiled
+    """sigma = zeta - zeta_r, zeta_r = zeta_d - Lambda xi_tilde (eq. 29-31), then eq. (26)."""
+    for i in range(sig.v.shape[0]):
+        a.sigma[i] = sig.v[i] - (sig.zeta_d[i] - a.Lambda[i] * sig.xi_err[i])
+    agsta_step(a, a.sigma, dt, sig.tau_c)
+
+
+control.register(AgstaState, _control)
+
+
+@register_controller("agsta")
+class Agsta(DynamicController):
+    """AGSTA dynamic controller of one robot (eq. 26-34); logs ``sigma`` and ``k1``."""
+
+    def __init__(self, gains: AgstaGains) -> None:
+        self.gains = gains
+        self.state = AgstaState.build(gains)
+
+    def signals(self) -> dict[str, np.ndarray]:
+        return {"sigma": self.state.sigma, "k1": self.state.k1}
+
+    def summary(self, log: dict[str, np.ndarray], name: str, after: np.ndarray) -> dict:
+        sigma = np.abs(log[f"{name}.sigma"][after])
+        inside = sigma <= self.gains.alpha_m
+        t = log["t"]
+        return {
+            "sigma_inside_alpha_fraction": {
+                "all": float(np.mean(np.all(inside, axis=1))) if inside.size else None,
+                "base": float(np.mean(np.all(inside[:, :6], axis=1))) if inside.size else None,
+                "joints": float(np.mean(np.all(inside[:, 6:], axis=1))) if inside.size else None,
+                "per_dof": inside.mean(axis=0).tolist() if inside.size else None,
+            },
+            "k1_final": log[f"{name}.k1"][-1].tolist() if t.size else None,
+            "alpha_m": self.gains.alpha_m.tolist(),
+        }
+
+    def figure(self) -> dict:
+        return {"signal": "sigma", "label": "sliding surface sigma (eq. 31)",
+                "units": ["m/s, rad/s", "rad/s"], "bands": self.gains.alpha_m.tolist(),
+                "band_label": "alpha_m"}
+
+    @classmethod
+    def from_yaml(cls, sec: Section, robot: Robot) -> Agsta:
+        n = robot.n_joints
+
+        def vec(key: str, size: int | None = None, default=None) -> np.ndarray:
+            return dof_vector(sec, key, robot, default, size=size)
+
+        return cls(AgstaGains(beta=vec("beta"), lam=vec("lambda"), gamma1=vec("gamma1"), omega1=vec("omega1"),
+                              gamma2=vec("gamma2"), omega2=vec("omega2"), alpha_m=vec("alpha_m"),
+                              k1_initial=vec("k1_initial"), K_p=vec("K_p", 3, 1.0), K_o=vec("K_o", 3, 1.0),
+                              K_theta=vec("K_theta", n, 1.0)))

@@ -1,0 +1,175 @@
+"""The dynamic-controller interface, its registry, and the tracking errors every controller reads.
+
+The kinematic layer (task priority, eq. 25) gives the velocity reference zeta_d; integrating it
+through eq. (1) gives the reference configuration xi_d. A dynamic controller turns the tracking
+errors into generalized forces tau_c (eq. 26-34 for AGSTA), which the allocation maps to the
+actuators. :class:`ControlSignals` holds what every controller reads and writes:
+
+    xi_tilde = [R_nb^T (p - p_d); sgn(eta_tilde) eps_tilde; theta - theta_d]   (eq. 30, base frame)
+
+with q_tilde = q_d^* (x) q (the actual attitude relative to the desired one; its axis is the same
+in both frames, and sgn(eta_tilde) picks the shorter way round). Every component is actual minus
+desired: see :mod:`uvms.control.controllers.agsta` for the sign note on eq. (30).
+
+Two kinds of controller, as for tasks:
+
+* **compiled** (``agsta``, ``pid``): parameters and states in a struct (``self.state``) with
+  :func:`control` registered for it; the loop calls it inside its one compiled step.
+* **Python** (a plugin): implements :meth:`DynamicController.control` in numpy; its robot runs
+  the loop stage by stage from Python.
+
+A new controller is one module with a class decorated ``@register_controller("name")``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from ...compiled import generic, njit, struct
+from ...config import Section, closest
+from ...model.conventions import base_quat, qmul, quat_rotation
+from ...model.kinematics import integrate_configuration
+from ...model.robot import Robot
+
+CONTROLLER_TYPES: dict[str, type[DynamicController]] = {}
+
+# control(controller, signals, dt): tau_c from the tracking errors, advancing the controller's states
+control = generic("control", 3)
+
+
+@struct
+@dataclass(frozen=True)
+class ControlSignals:
+    """What the dynamic layer reads and writes, per robot (arrays shared with the loop).
+
+    Attributes:
+        q, v: the robot's state (configuration, zeta).
+        q_d: xi_d, integrated from zeta_d through eq. (1) (:func:`advance_reference`).
+        zeta_d: the kinematic layer's velocity reference (eq. 25).
+        xi_err: xi_tilde of eq. (30) in the base frame, attitude with sgn(eta_tilde) applied.
+        tau_c: the controller's output, generalized forces [N, Nm].
+        tau: the generalized forces actually applied (tau = B u after saturation) in the last
+            step, for anti-windup.
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    q_d: np.ndarray
+    zeta_d: np.ndarray
+    xi_err: np.ndarray
+    tau_c: np.ndarray
+    tau: np.ndarray
+
+    @classmethod
+    def build(cls, q: np.ndarray, v: np.ndarray, zeta_d: np.ndarray, tau: np.ndarray) -> ControlSignals:
+        """For the state (q, v), starting with xi_d = q; ``zeta_d`` and ``tau`` are kept."""
+        nv = v.size
+        return cls(q, v, q.copy(), zeta_d, np.zeros(nv), np.zeros(nv), tau)
+
+
+@njit(cache=True, fastmath=False)
+def tracking_errors(sig):  # pragma: no cover - compiled
+    """xi_tilde of eq. (30) into ``sig.xi_err``: [R^T (p - p_d); sgn(eta_tilde) eps_tilde;
+    theta - theta_d], q_tilde = q_d^* (x) q."""
+    q, q_d, e = sig.q, sig.q_d, sig.xi_err
+    w, x, y, z = base_quat(q)
+    wd, xd, yd, zd = base_quat(q_d)
+    t0, t1, t2, t3 = qmul(wd, -xd, -yd, -zd, w, x, y, z)
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = quat_rotation(w, x, y, z)
+    dx, dy, dz = q[0] - q_d[0], q[1] - q_d[1], q[2] - q_d[2]
+    e[0] = r00 * dx + r10 * dy + r20 * dz
+    e[1] = r01 * dx + r11 * dy + r21 * dz
+    e[2] = r02 * dx + r12 * dy + r22 * dz
+    sgn = 1.0 if t0 >= 0.0 else -1.0
+    e[3], e[4], e[5] = sgn * t1, sgn * t2, sgn * t3
+    for i in range(7, q.shape[0]):
+        e[i - 1] = q[i] - q_d[i]
+
+
+@njit(cache=True, fastmath=False)
+def advance_reference(sig, dt):  # pragma: no cover - compiled
+    """xi_d <- xi_d (+) zeta_d dt (eq. 1 with zeta_d held over the step)."""
+    integrate_configuration(sig.q_d, sig.zeta_d, dt, sig.q_d)
+
+
+def register_controller(name: str) -> Callable[[type[DynamicController]], type[DynamicController]]:
+    """Class decorator: make a :class:`DynamicController` subclass the YAML controller ``type``."""
+    def deco(cls: type[DynamicController]) -> type[DynamicController]:
+        cls.type_name = name
+        CONTROLLER_TYPES[name] = cls
+        return cls
+
+    return deco
+
+
+class DynamicController:
+    """A robot's dynamic controller: tracking errors -> generalized forces tau_c.
+
+    Attributes:
+        state: the compiled struct of a built-in controller, or None for a Python controller.
+    """
+
+    type_name: ClassVar[str] = "controller"
+    state = None
+
+    @property
+    def compiled(self) -> bool:
+        return self.state is not None
+
+    def control(self, sig: ControlSignals, dt: float) -> None:
+        """Write tau_c into ``sig.tau_c`` from the errors of this step, advancing the states by
+        dt [s]. A Python controller implements this; a compiled one runs its compiled form."""
+        control(self.state, sig, dt)
+
+    def signals(self) -> dict[str, np.ndarray]:
+        """Arrays logged every logged step, by log key suffix (1-D float arrays, read in place)."""
+        return {}
+
+    def summary(self, log: dict[str, np.ndarray], name: str, after: np.ndarray) -> dict:
+        """Controller-specific figures of merit of robot ``name`` from the log (``after``: the
+        samples after the initial transient), merged into that robot's summary."""
+        return {}
+
+    def figure(self) -> dict | None:
+        """What the results figure of this controller shows (stored in summary.json, so that
+        ``uvms plot`` can redraw it): ``signal`` (a log key suffix of :meth:`signals`, one value
+        per degree of freedom), ``label``, ``units`` (base, joints) and optionally ``bands``
+        (per DOF, drawn as +-band in the zoom after the transient) with ``band_label``."""
+        return None
+
+    @classmethod
+    def from_yaml(cls, sec: Section, robot: Robot) -> DynamicController:
+        raise NotImplementedError(f"controller type '{cls.type_name}' cannot be built from YAML")
+
+
+def dof_vector(sec: Section, key: str, robot: Robot, default=None, positive: bool = True,
+               size: int | None = None) -> np.ndarray:
+    """A gain per degree of freedom: one number for all, or a list of ``size`` (default 6 + n)."""
+    size = robot.nv if size is None else size
+    if default is not None and key not in sec:
+        return np.full(size, float(default))
+    raw = sec.raw(key)
+    if isinstance(raw, list) and len(raw) != size:
+        raise sec.fail(key, f"expected {size} numbers (one per degree of freedom of {robot.name}), "
+                       f"found {len(raw)}")
+    v = sec.vector(key, size, broadcast=True)
+    if positive and np.any(v <= 0):
+        raise sec.fail(key, f"expected positive values, found {v.tolist()}")
+    if not positive and np.any(v < 0):
+        raise sec.fail(key, f"expected values >= 0, found {v.tolist()}")
+    return v
+
+
+def build_controller(sec: Section, robot: Robot) -> DynamicController:
+    """The controller of a YAML ``controller`` section, by its ``type``."""
+    kind = sec.string("type")
+    if kind not in CONTROLLER_TYPES:
+        raise sec.fail("type", f"unknown controller type '{kind}'{closest(kind, CONTROLLER_TYPES)}; "
+                       f"valid types: {sorted(CONTROLLER_TYPES)}")
+    ctrl = CONTROLLER_TYPES[kind].from_yaml(sec, robot)
+    sec.finish()
+    return ctrl

@@ -1,0 +1,93 @@
+"""PID dynamic controller (Fossen 2011, sec. 12.2): a baseline to compare AGSTA against.
+
+On the same tracking errors as AGSTA (xi_tilde of eq. 30 in the base frame, zeta - zeta_d),
+per degree of freedom i:
+
+    tau_c,i = -K_p,i xi_tilde_i - K_d,i (zeta_i - zeta_d,i) - K_i,i I_i,   I_dot_i = xi_tilde_i
+
+the body-frame form of Fossen's PID (the configuration error is already in the base frame, so
+no J(eta)^T appears). Anti-windup by conditional integration at the actuator limits: when the
+generalized force applied in the last step (tau = B u, after the actuators saturated) fell short
+of the command in direction i, I_i is frozen while integrating would drive the command further
+that way (Astrom and Hagglund 2006, sec. 3.5). Optionally ``integral_limit`` bounds |K_i I|
+per degree of freedom [N, Nm].
+
+YAML: ``{type: pid, K_p: .., K_i: .., K_d: .., integral_limit: ..}``, each one number for all
+degrees of freedom or 6 + n numbers; K_p, K_d > 0, K_i >= 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...compiled import njit, struct
+from ...config import Section
+from ...model.robot import Robot
+from .base import DynamicController, control, dof_vector, register_controller
+
+
+@struct
+@dataclass(frozen=True)
+class PidState:
+    K_p: np.ndarray
+    K_i: np.ndarray
+    K_d: np.ndarray
+    limit: np.ndarray  # bound of |K_i I| [N, Nm] (inf: none)
+    integral: np.ndarray  # I = int xi_tilde dt
+    frozen: np.ndarray  # 1.0 where the integrator was held in this step (logged)
+
+
+@njit(cache=True, fastmath=False)
+def _control(p, sig, dt):  # pragma: no cover - compiled
+    e, v, zd, tau_c, tau = sig.xi_err, sig.v, sig.zeta_d, sig.tau_c, sig.tau
+    for i in range(e.shape[0]):
+        # the last step's command (still in tau_c) against what the actuators delivered
+        short = tau_c[i] - tau[i]
+        saturated = abs(short) > 1e-6 * (1.0 + abs(tau_c[i]))
+        winding = saturated and (-p.K_i[i] * e[i]) * short > 0.0
+        if winding:
+            p.frozen[i] = 1.0
+        else:
+            p.frozen[i] = 0.0
+            p.integral[i] += dt * e[i]
+            if p.K_i[i] > 0.0:
+                bound = p.limit[i] / p.K_i[i]
+                p.integral[i] = min(max(p.integral[i], -bound), bound)
+        tau_c[i] = -p.K_p[i] * e[i] - p.K_d[i] * (v[i] - zd[i]) - p.K_i[i] * p.integral[i]
+
+
+control.register(PidState, _control)
+
+
+@register_controller("pid")
+class Pid(DynamicController):
+    """PID on xi_tilde and zeta - zeta_d with conditional-integration anti-windup; logs
+    ``integral`` (I) and ``frozen`` (1 where the integrator was held)."""
+
+    def __init__(self, K_p: np.ndarray, K_i: np.ndarray, K_d: np.ndarray, limit: np.ndarray) -> None:
+        n = K_p.size
+        self.state = PidState(np.asarray(K_p, float), np.asarray(K_i, float), np.asarray(K_d, float),
+                              np.asarray(limit, float), np.zeros(n), np.zeros(n))
+
+    def signals(self) -> dict[str, np.ndarray]:
+        return {"integral": self.state.integral, "frozen": self.state.frozen}
+
+    def summary(self, log: dict[str, np.ndarray], name: str, after: np.ndarray) -> dict:
+        frozen = log[f"{name}.frozen"][after]
+        return {"integrator_frozen_fraction": frozen.mean(axis=0).tolist() if frozen.size else None,
+                "gains": {"K_p": self.state.K_p.tolist(), "K_i": self.state.K_i.tolist(),
+                          "K_d": self.state.K_d.tolist()}}
+
+    def figure(self) -> dict:
+        return {"signal": "xi_err", "label": "configuration error xi_tilde (eq. 30)",
+                "units": ["m, -", "rad"]}
+
+    @classmethod
+    def from_yaml(cls, sec: Section, robot: Robot) -> Pid:
+        K_p = dof_vector(sec, "K_p", robot)
+        K_d = dof_vector(sec, "K_d", robot)
+        K_i = dof_vector(sec, "K_i", robot, 0.0, positive=False)
+        limit = dof_vector(sec, "integral_limit", robot, np.inf)
+        return cls(K_p, K_i, K_d, limit)

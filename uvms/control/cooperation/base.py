@@ -1,0 +1,123 @@
+"""The cooperation-scheme interface and its registry.
+
+A cooperation scheme couples the robots of a team through their end effectors: from the actual
+end-effector positions of its robots and its own set-points (through a reference model) it gives
+each robot's end-effector position reference p_d and velocity command v_d, the velocity with
+the scheme's position feedback included (eq. 7-9 for the paper's scheme). The robots'
+end-effector tasks take these as their position reference (they must have one).
+
+As for tasks and controllers, a compiled scheme keeps its state in a struct (``self.state``,
+built by :meth:`CooperationScheme.attach`) with :func:`references` and :func:`advance`
+registered; a Python scheme implements :meth:`CooperationScheme.references` and
+:meth:`CooperationScheme.step` in numpy. A new scheme is one module with a class decorated
+``@register_cooperation("name")``.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from typing import ClassVar
+
+import numpy as np
+
+from ...compiled import generic
+from ...config import Section, closest
+from ..references import Schedule
+
+COOPERATION_TYPES: dict[str, type[CooperationScheme]] = {}
+
+references = generic("references", 1)  # references(scheme): p_d, v_d of every robot of the scheme
+advance = generic("advance", 2)  # advance(scheme, dt): one step of the scheme's reference model
+
+
+def register_cooperation(name: str) -> Callable[[type[CooperationScheme]], type[CooperationScheme]]:
+    """Class decorator: make a :class:`CooperationScheme` subclass the YAML ``type`` ``name``."""
+    def deco(cls: type[CooperationScheme]) -> type[CooperationScheme]:
+        cls.type_name = name
+        COOPERATION_TYPES[name] = cls
+        return cls
+
+    return deco
+
+
+class CooperationScheme(ABC):
+    """A cooperation scheme over ``robots`` (names, in the scheme's order).
+
+    Attributes:
+        state: the compiled struct (after :meth:`attach`), or None for a Python scheme.
+    """
+
+    type_name: ClassVar[str] = "cooperation"
+    state = None
+
+    def __init__(self, robots: list[str]) -> None:
+        self.robots = list(robots)
+
+    @property
+    def compiled(self) -> bool:
+        return self.state is not None
+
+    @abstractmethod
+    def attach(self, ee_pos: list[np.ndarray], targets: list[tuple[np.ndarray, np.ndarray]]) -> None:
+        """Bind the scheme to its robots, in order: each one's end-effector position array
+        (NED, updated by the loop) and the (p_d, v_d) arrays of its end-effector task, which
+        :meth:`references` writes."""
+
+    def references(self) -> None:
+        """Write every robot's p_d and v_d for this instant (a compiled scheme runs its
+        compiled form)."""
+        references(self.state)
+
+    def step(self, dt: float) -> None:
+        """Advance the scheme's reference by dt [s], after the step's control."""
+        advance(self.state, dt)
+
+    def schedules(self) -> list[Schedule]:
+        return []
+
+    def signals(self) -> dict[str, np.ndarray]:
+        """Mission-level arrays logged every logged step, by log key (1-D float arrays)."""
+        return {}
+
+    def summary(self, log: dict[str, np.ndarray], after: np.ndarray) -> dict:
+        """Figures of merit from the log (``after``: samples after the transient)."""
+        return {}
+
+    def figure(self) -> dict | None:
+        """What the scheme's results figure shows (stored in summary.json): ``title`` and
+        ``pairs``, a list of [actual key, desired key] of 3-vector signals."""
+        return None
+
+    @classmethod
+    def from_yaml(cls, sec: Section, ee_tasks: dict) -> CooperationScheme:
+        """Build from the mission's ``cooperation`` section; ``ee_tasks`` maps every robot name
+        to its end-effector task (or None if it has none)."""
+        raise NotImplementedError(f"cooperation type '{cls.type_name}' cannot be built from YAML")
+
+
+def check_robots(sec: Section, names: list, ee_tasks: dict, minimum: int = 2) -> list[str]:
+    """The scheme's ``robots``: distinct, defined, each with an end-effector task."""
+    if len(names) < minimum or len(set(map(str, names))) != len(names):
+        raise sec.fail("robots", f"expected at least {minimum} different robot names, found {names}")
+    for r in names:
+        if r not in ee_tasks:
+            raise sec.fail("robots", f"robot '{r}' is not defined under 'robots'{closest(str(r), ee_tasks)}; "
+                           f"defined: {sorted(ee_tasks)}")
+        if ee_tasks[r] is None:
+            raise sec.fail("robots", f"robot '{r}' has no end_effector_configuration task to receive "
+                           "the cooperative references")
+        if ee_tasks[r].position_given:
+            raise sec.fail("robots", f"robot '{r}': its end-effector task has a 'position' reference, but "
+                           "a cooperating robot's position reference comes from the cooperation scheme")
+    return [str(r) for r in names]
+
+
+def build_cooperation(sec: Section, ee_tasks: dict) -> CooperationScheme:
+    kind = sec.string("type")
+    if kind not in COOPERATION_TYPES:
+        raise sec.fail("type", f"unknown cooperation type '{kind}'{closest(kind, COOPERATION_TYPES)}; "
+                       f"valid types: {sorted(COOPERATION_TYPES)}")
+    scheme = COOPERATION_TYPES[kind].from_yaml(sec, ee_tasks)
+    sec.finish()
+    return scheme

@@ -1,0 +1,82 @@
+"""Base position task: the vehicle's position in NED, any subset of north, east and down."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...compiled import njit, struct
+from ...config import Section
+from ...model.kinematics import Kinematics
+from ...model.robot import Robot
+from ..references import Schedule, VectorReference, read_vector_reference, vector_reference_step
+from .base import CompiledTask, advance, fill, read_gain, register_task, task_error
+
+AXES = ("north", "east", "down")
+
+
+@struct
+@dataclass(frozen=True)
+class BasePositionState:
+    axes: np.ndarray  # (d,) int64: 0 north, 1 east, 2 down
+    gain: np.ndarray  # (d,)
+    reference: VectorReference  # p_d of the selected axes [m]
+
+
+@njit(cache=True, fastmath=False)
+def _error(t, kin, e):  # pragma: no cover - compiled
+    for r in range(t.axes.shape[0]):
+        e[r] = t.reference.out[r] - kin.q[t.axes[r]]
+
+
+@njit(cache=True, fastmath=False)
+def _fill(t, kin, J, c):  # pragma: no cover - compiled
+    """p_dot = R_nb v (eq. 1): J = the selected rows of [R_nb, 0, 0]; c = p_d_dot + K (p_d - p)."""
+    R = kin.Rw[0]
+    for r in range(t.axes.shape[0]):
+        a = t.axes[r]
+        for k in range(J.shape[1]):
+            J[r, k] = 0.0
+        J[r, 0], J[r, 1], J[r, 2] = R[a, 0], R[a, 1], R[a, 2]
+        c[r] = t.reference.xd[r] + t.gain[r] * (t.reference.out[r] - kin.q[a])
+
+
+@njit(cache=True, fastmath=False)
+def _advance(t, dt):  # pragma: no cover - compiled
+    vector_reference_step(t.reference, dt)
+
+
+fill.register(BasePositionState, _fill)
+task_error.register(BasePositionState, _error)
+advance.register(BasePositionState, _advance)
+
+
+@register_task("base_position")
+class BasePosition(CompiledTask):
+    """x = S p_nb^n, the base origin's position in NED (``axes`` among north, east, down; all
+    by default); p_dot = R_nb v, so J = S [R_nb, 0, 0]. The reference (``target`` or a schedule,
+    [m]) defaults to the initial position: station keeping."""
+
+    def __init__(self, name: str, gain: np.ndarray, axes: list[str], reference: VectorReference) -> None:
+        super().__init__(name, len(axes), gain)
+        self.axes = [AXES.index(a) for a in axes]
+        self.state = BasePositionState(np.array(self.axes, dtype=np.int64), self.gain, reference)
+
+    def schedules(self) -> list[Schedule]:
+        return [self.state.reference.schedule]
+
+    def signals(self) -> dict[str, np.ndarray]:
+        return {f"{self.name}.x_d": self.state.reference.out}
+
+    @classmethod
+    def from_yaml(cls, sec: Section, robot: Robot, kin: Kinematics) -> BasePosition:
+        axes = sec.list("axes", list(AXES))
+        for a in axes:
+            if a not in AXES:
+                raise sec.fail("axes", f"'{a}' is not one of {list(AXES)}")
+        if not axes or len(set(axes)) != len(axes):
+            raise sec.fail("axes", f"expected distinct axes among {list(AXES)}, found {axes}")
+        idx = [AXES.index(a) for a in axes]
+        ref = read_vector_reference(sec, len(idx), kin.q[idx], False, "a base position")
+        return cls(sec.string("name", "base_position"), read_gain(sec, len(idx)), axes, ref)

@@ -1,0 +1,182 @@
+"""End-effector configuration task, eq. (14)-(18)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...compiled import njit, struct
+from ...config import Section
+from ...model.kinematics import Kinematics
+from ...model.robot import Robot
+from ..references import (
+    QuaternionReference,
+    Schedule,
+    VectorReference,
+    quaternion_reference_step,
+    read_quaternion_reference,
+    read_vector_reference,
+    vector_reference_step,
+)
+from .base import CompiledTask, advance, fill, read_gain, register_task, task_error
+
+
+@struct
+@dataclass(frozen=True)
+class EndEffectorState:
+    """Gains, references and outputs of the end-effector task.
+
+    ``external[0] = 1``: the position reference ``p_d`` and the velocity ``v_d`` come from a
+    cooperation scheme, whose velocity command already contains the position feedback (eq. 9);
+    else they are the ``position`` reference model's output.
+    """
+
+    gain: np.ndarray  # (6,)
+    position: VectorReference
+    attitude: QuaternionReference
+    external: np.ndarray  # (1,) int64
+    p_d: np.ndarray  # (3,)
+    v_d: np.ndarray  # (3,)
+    q_e: np.ndarray  # (4,) end-effector attitude with q_e . q_d >= 0
+    log_q: np.ndarray  # (4,) logged attitude (eta >= 0) and reference (same hemisphere)
+    log_qd: np.ndarray
+
+
+@njit(cache=True, fastmath=False)
+def _attitude_error(q_e, q_d):  # pragma: no cover - compiled
+    """Eq. (14): eta eps_d - eta_d eps + eps x eps_d, the vector part of q_d (x) q_e^* (the
+    rotation still to go, in world axes)."""
+    eta, e1, e2, e3 = q_e[0], q_e[1], q_e[2], q_e[3]
+    d0, d1, d2, d3 = q_d[0], q_d[1], q_d[2], q_d[3]
+    return (eta * d1 - d0 * e1 + e2 * d3 - e3 * d2,
+            eta * d2 - d0 * e2 + e3 * d1 - e1 * d3,
+            eta * d3 - d0 * e3 + e1 * d2 - e2 * d1)
+
+
+@njit(cache=True, fastmath=False)
+def _prepare(t, kin):  # pragma: no cover - compiled
+    """References of this instant into p_d, v_d; q_e with the sign of q_d; the logged pair."""
+    if t.external[0] == 0:
+        pos = t.position
+        for a in range(3):
+            t.p_d[a] = pos.out[a]
+            t.v_d[a] = pos.xd[a]
+    qd, qa = t.attitude.out, kin.ee_quat
+    sg = -1.0 if qa[0] * qd[0] + qa[1] * qd[1] + qa[2] * qd[2] + qa[3] * qd[3] < 0.0 else 1.0
+    sl = 1.0 if qa[0] >= 0.0 else -1.0
+    sd = 1.0 if sl * (qd[0] * qa[0] + qd[1] * qa[1] + qd[2] * qa[2] + qd[3] * qa[3]) >= 0.0 else -1.0
+    for a in range(4):
+        t.q_e[a] = sg * qa[a]
+        t.log_q[a] = sl * qa[a]
+        t.log_qd[a] = sd * qd[a]
+
+
+@njit(cache=True, fastmath=False)
+def _fill(t, kin, J, c):  # pragma: no cover - compiled
+    """J_a = [J_lin (world axes); T_eps(q_e) J_ang (end-effector axes)] (eq. 16-18) and
+    c = [v_d + K_p (p_d - p); T_eps(q_d) w_d + K_o eps_err] (eq. 13-14), into J and c."""
+    _prepare(t, kin)
+    q_e, q_d, w_d, gain, J_world, R_e = t.q_e, t.attitude.out, t.attitude.omega, t.gain, kin.ee_J, kin.ee_R
+    nv = J_world.shape[1]
+    eta, e1, e2, e3 = q_e[0], q_e[1], q_e[2], q_e[3]
+    # T_eps(q_e) = 1/2 (eta I + S(eps)), in scalars (no temporary array in the loop)
+    t00, t01, t02 = 0.5 * eta, -0.5 * e3, 0.5 * e2
+    t10, t11, t12 = 0.5 * e3, 0.5 * eta, -0.5 * e1
+    t20, t21, t22 = -0.5 * e2, 0.5 * e1, 0.5 * eta
+    for k in range(nv):
+        J[0, k] = J_world[0, k]
+        J[1, k] = J_world[1, k]
+        J[2, k] = J_world[2, k]
+        # angular velocity in end-effector axes: R_e^T J_ang
+        a0 = R_e[0, 0] * J_world[3, k] + R_e[1, 0] * J_world[4, k] + R_e[2, 0] * J_world[5, k]
+        a1 = R_e[0, 1] * J_world[3, k] + R_e[1, 1] * J_world[4, k] + R_e[2, 1] * J_world[5, k]
+        a2 = R_e[0, 2] * J_world[3, k] + R_e[1, 2] * J_world[4, k] + R_e[2, 2] * J_world[5, k]
+        J[3, k] = t00 * a0 + t01 * a1 + t02 * a2
+        J[4, k] = t10 * a0 + t11 * a1 + t12 * a2
+        J[5, k] = t20 * a0 + t21 * a1 + t22 * a2
+    feedback_included = t.external[0] != 0
+    for i in range(3):
+        c[i] = t.v_d[i] if feedback_included else t.v_d[i] + gain[i] * (t.p_d[i] - kin.ee_pos[i])
+    err0, err1, err2 = _attitude_error(q_e, q_d)
+    d0, d1, d2, d3 = q_d[0], q_d[1], q_d[2], q_d[3]
+    # T_eps(q_d) w_d
+    f0 = 0.5 * (d0 * w_d[0] - d3 * w_d[1] + d2 * w_d[2])
+    f1 = 0.5 * (d3 * w_d[0] + d0 * w_d[1] - d1 * w_d[2])
+    f2 = 0.5 * (-d2 * w_d[0] + d1 * w_d[1] + d0 * w_d[2])
+    c[3] = f0 + gain[3] * err0
+    c[4] = f1 + gain[4] * err1
+    c[5] = f2 + gain[5] * err2
+
+
+@njit(cache=True, fastmath=False)
+def _error(t, kin, e):  # pragma: no cover - compiled
+    _prepare(t, kin)
+    for i in range(3):
+        e[i] = t.p_d[i] - kin.ee_pos[i]
+    e[3], e[4], e[5] = _attitude_error(t.q_e, t.attitude.out)
+
+
+@njit(cache=True, fastmath=False)
+def _advance(t, dt):  # pragma: no cover - compiled
+    if t.external[0] == 0:
+        vector_reference_step(t.position, dt)
+    quaternion_reference_step(t.attitude, dt)
+
+
+fill.register(EndEffectorState, _fill)
+task_error.register(EndEffectorState, _error)
+advance.register(EndEffectorState, _advance)
+
+
+@register_task("end_effector_configuration")
+class EndEffectorConfiguration(CompiledTask):
+    """x_a = [p_ne^n; eps_e] (eq. 15), x_a_dot = J_a zeta (eq. 16-17).
+
+    J_a = [J_lin (world axes); T_eps(q_e) J_ang (end-effector axes)], with T_eps of eq. (18):
+    eps_e_dot = T_eps(q_e) omega_e expressed in the end-effector frame. The attitude error is the
+    vector part of q_d (x) q_e^* (eq. 14). T_eps is singular where eta_e = 0 (a half-turn from
+    the world axes): keep end-effector set-points away from it.
+
+    Gains: K_a = diag(gain) (6 numbers; the first three act on position unless a cooperation
+    scheme provides the position reference with its own feedback, eq. 9). References: the
+    ``position`` and ``orientation`` sections (set-point schedules with reference models,
+    :mod:`uvms.control.references`); without one, the initial value is held.
+    """
+
+    def __init__(self, name: str, gain: np.ndarray, position: VectorReference,
+                 attitude: QuaternionReference, position_given: bool = False) -> None:
+        super().__init__(name, 6, gain)
+        self.position_given = position_given
+        self.state = EndEffectorState(self.gain, position, attitude, np.zeros(1, dtype=np.int64),
+                                      np.zeros(3), np.zeros(3), np.zeros(4), np.zeros(4), np.zeros(4))
+
+    def attach_cooperation(self) -> tuple[np.ndarray, np.ndarray]:
+        """Let a cooperation scheme provide the position reference: returns the (p_d, v_d)
+        arrays it writes (v_d with the position feedback included)."""
+        self.state.external[0] = 1
+        return self.state.p_d, self.state.v_d
+
+    @property
+    def cooperating(self) -> bool:
+        return bool(self.state.external[0])
+
+    def schedules(self) -> list[Schedule]:
+        s = self.state
+        return [r.schedule for r in ((s.position,) if not self.cooperating else ()) + (s.attitude,)]
+
+    def signals(self) -> dict[str, np.ndarray]:
+        s = self.state
+        return {"ee_pos_d": s.p_d, "ee_quat": s.log_q, "ee_quat_d": s.log_qd}
+
+    @classmethod
+    def from_yaml(cls, sec: Section, robot: Robot, kin: Kinematics) -> EndEffectorConfiguration:
+        gain = read_gain(sec, 6)
+        pos_given = "position" in sec
+        ps = sec.section("position", {})
+        position = read_vector_reference(ps, 3, kin.ee_pos, False, "an end-effector position")
+        ps.finish()
+        os_ = sec.section("orientation", {})
+        attitude = read_quaternion_reference(os_, kin.ee_quat, "an end-effector attitude")
+        os_.finish()
+        return cls(sec.string("name", "end_effector"), gain, position, attitude, pos_given)

@@ -1,0 +1,79 @@
+"""Joint posture task: hold the joints at a preferred configuration (a low-priority task)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...compiled import njit, struct
+from ...config import Section
+from ...model.kinematics import Kinematics
+from ...model.robot import Robot
+from ..references import Schedule, VectorReference, read_vector_reference, vector_reference_step
+from .base import CompiledTask, advance, fill, read_gain, register_task, task_error
+
+
+@struct
+@dataclass(frozen=True)
+class JointPostureState:
+    joints: np.ndarray  # (d,) int64: index of each row's joint
+    gain: np.ndarray  # (d,)
+    reference: VectorReference  # theta_d [rad or m]
+
+
+@njit(cache=True, fastmath=False)
+def _error(t, kin, e):  # pragma: no cover - compiled
+    for r in range(t.joints.shape[0]):
+        e[r] = t.reference.out[r] - kin.q[7 + t.joints[r]]
+
+
+@njit(cache=True, fastmath=False)
+def _fill(t, kin, J, c):  # pragma: no cover - compiled
+    """J = the joints' rows of [0, I_n]; c = theta_d_dot + K (theta_d - theta)."""
+    for r in range(t.joints.shape[0]):
+        for k in range(J.shape[1]):
+            J[r, k] = 0.0
+        j = t.joints[r]
+        J[r, 6 + j] = 1.0
+        c[r] = t.reference.xd[r] + t.gain[r] * (t.reference.out[r] - kin.q[7 + j])
+
+
+@njit(cache=True, fastmath=False)
+def _advance(t, dt):  # pragma: no cover - compiled
+    vector_reference_step(t.reference, dt)
+
+
+fill.register(JointPostureState, _fill)
+task_error.register(JointPostureState, _error)
+advance.register(JointPostureState, _advance)
+
+
+@register_task("joint_posture")
+class JointPosture(CompiledTask):
+    """x = theta (all joints, or those named in ``joints``), J = [0, I]; the reference is
+    ``target`` (or ``target_deg``; default the neutral, zero) or a schedule."""
+
+    def __init__(self, name: str, gain: np.ndarray, joints: list[int], reference: VectorReference) -> None:
+        super().__init__(name, len(joints), gain)
+        self.joints = list(joints)
+        self.state = JointPostureState(np.array(joints, dtype=np.int64), self.gain, reference)
+
+    def schedules(self) -> list[Schedule]:
+        return [self.state.reference.schedule]
+
+    def signals(self) -> dict[str, np.ndarray]:
+        return {f"{self.name}.x_d": self.state.reference.out}
+
+    @classmethod
+    def from_yaml(cls, sec: Section, robot: Robot, kin: Kinematics) -> JointPosture:
+        names = sec.list("joints") if "joints" in sec.data else list(robot.joint_names)
+        for n in names:
+            if n not in robot.joint_names:
+                raise sec.fail("joints", f"'{n}' is not a joint of {robot.name}; joints: {robot.joint_names}")
+        if not names or len(set(names)) != len(names):
+            raise sec.fail("joints", f"expected distinct joint names, found {names}")
+        idx = [robot.joint_names.index(n) for n in names]
+        ref = read_vector_reference(sec, len(idx), kin.q[7:][idx], True, "a joint posture",
+                                    default=np.zeros(len(idx)))
+        return cls(sec.string("name", "joint_posture"), read_gain(sec, len(idx)), idx, ref)

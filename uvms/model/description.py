@@ -1,0 +1,442 @@
+"""Robot description: a URDF plus a ``robot.yaml`` with what URDF cannot say.
+
+The URDF gives geometry, rigid-body inertia, joints, limits and joint ``effort``; ``robot.yaml``
+gives the base and end-effector, the water, and per link the displaced volume, centre of
+buoyancy, added mass and damping, plus the thrusters. :func:`read_description` validates both and
+returns a frozen :class:`RobotDescription`; nothing is half-built on error.
+
+All hydrodynamic quantities of a link are expressed in its *hydrodynamic frame* h, given by
+``origin`` in the link frame. By default h is the frame of the link's collision (or visual)
+primitive, rotated so that x runs along a cylinder's axis; with no primitive it is the link frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from xml.etree import ElementTree
+
+import numpy as np
+import yourdfpy
+
+from ..config import Section, closest, load_yaml
+from ..exceptions import RobotDescriptionError, UrdfError
+from . import hydrodynamics as hd
+from .conventions import rpy_to_matrix
+
+ROBOT_KEYS = ("name", "urdf", "base_link", "end_effector", "environment", "links", "joints",
+              "thrusters", "base_actuation", "description")
+_R_CYL = rpy_to_matrix(np.array([0.0, -np.pi / 2, 0.0]))  # URDF cylinder axis z -> hydro x
+
+
+@dataclass(frozen=True)
+class Environment:
+    """Water and gravity the robot was described for."""
+
+    water_density: float = 1025.0  # [kg/m^3]
+    gravity: float = 9.81  # [m/s^2]
+
+
+@dataclass(frozen=True)
+class Primitive:
+    """A URDF primitive: ``kind`` in {cylinder, box, sphere}, its frame in the link frame."""
+
+    kind: str
+    size: tuple[float, ...]  # cylinder (radius, length); box (x, y, z); sphere (radius,)
+    R: np.ndarray  # 3x3, primitive axes in the link frame
+    p: np.ndarray  # (3,), primitive centre in the link frame
+
+    @property
+    def volume(self) -> float:
+        if self.kind == "cylinder":
+            return float(np.pi * self.size[0] ** 2 * self.size[1])
+        if self.kind == "box":
+            return float(np.prod(self.size))
+        return float(4.0 / 3.0 * np.pi * self.size[0] ** 3)
+
+
+@dataclass(frozen=True)
+class LinkHydro:
+    """Hydrostatics and hydrodynamics of one URDF link, in its hydrodynamic frame h."""
+
+    link: str
+    volume: float  # displaced volume [m^3]
+    center_of_buoyancy: np.ndarray  # (3,) in the link frame [m]
+    R: np.ndarray  # (3, 3) axes of h in the link frame
+    p: np.ndarray  # (3,) origin of h in the link frame [m]
+    added_mass: np.ndarray  # (6, 6) M_A in h, symmetric PSD [kg, kg m, kg m^2]
+    linear_damping: np.ndarray  # (6, 6) D_L in h, tau_D = -D_L nu
+    quadratic_damping: np.ndarray  # (6,) d_i >= 0, tau_D,i = -d_i nu_i |nu_i|
+    strip_x: np.ndarray = field(default_factory=lambda: np.zeros(0))  # cross-flow strips in h
+    strip_cy: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    strip_cz: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+@dataclass(frozen=True)
+class Thruster:
+    """A thruster fixed on a link, pushing along ``axis`` (unit, link frame) at ``position``."""
+
+    name: str
+    link: str
+    position: np.ndarray  # (3,) in the link frame [m]
+    axis: np.ndarray  # (3,) unit vector in the link frame
+    max_force: float  # [N]
+
+
+@dataclass(frozen=True)
+class RobotDescription:
+    """Everything read from a robot directory, validated."""
+
+    name: str
+    yaml_path: Path
+    urdf_path: Path
+    base_link: str
+    end_effector: str
+    environment: Environment
+    links: tuple[LinkHydro, ...]
+    thrusters: tuple[Thruster, ...]
+    base_actuation: np.ndarray | None  # (6,) max [X Y Z K M N] when B has an identity base block
+    armature: dict[str, float] = field(default_factory=dict)  # joint -> reflected rotor inertia
+    urdf: yourdfpy.URDF = field(repr=False, compare=False, default=None)
+
+
+def resolve_robot_yaml(path: str | Path) -> Path:
+    """A robot directory or a robot.yaml path -> the robot.yaml path."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / "robot.yaml"
+    if not path.is_file():
+        raise RobotDescriptionError(path, "", "no such robot description (expected a robot "
+                                    "directory containing robot.yaml, or a robot.yaml file)")
+    return path
+
+
+def read_urdf(urdf_path: Path, yaml_path: Path, key: str) -> yourdfpy.URDF:
+    """Parse a URDF with yourdfpy; any problem becomes a one-line :class:`UrdfError`."""
+    if not urdf_path.is_file():
+        raise UrdfError(yaml_path, key, f"URDF file '{urdf_path}' does not exist")
+    try:  # yourdfpy silently recovers from broken XML (dropping elements): parse strictly first
+        ElementTree.parse(urdf_path)
+    except ElementTree.ParseError as exc:
+        raise UrdfError(urdf_path, "", f"malformed URDF: {exc}") from None
+    try:
+        urdf = yourdfpy.URDF.load(str(urdf_path), build_scene_graph=False, load_meshes=False,
+                                  build_collision_scene_graph=False, load_collision_meshes=False)
+    except Exception as exc:  # yourdfpy raises lxml, KeyError, ValueError... for broken files
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise UrdfError(urdf_path, "", f"malformed URDF: {msg}") from None
+    if not urdf.link_map:
+        raise UrdfError(urdf_path, "", "malformed URDF: no <link> elements")
+    for name, link in urdf.link_map.items():
+        inertial = link.inertial
+        if inertial is not None and inertial.mass is not None and inertial.mass < 0:
+            raise UrdfError(urdf_path, f"link '{name}'.inertial.mass",
+                            f"expected a mass >= 0, found {inertial.mass}")
+    return urdf
+
+
+def link_primitive(urdf: yourdfpy.URDF, link: str) -> Primitive | None:
+    """The first collision (else visual) primitive of a link, or None."""
+    lk = urdf.link_map[link]
+    for element in list(lk.collisions) + list(lk.visuals):
+        g = element.geometry
+        T = element.origin if element.origin is not None else np.eye(4)
+        if g.cylinder is not None:
+            return Primitive("cylinder", (g.cylinder.radius, g.cylinder.length), T[:3, :3], T[:3, 3])
+        if g.box is not None:
+            return Primitive("box", tuple(float(s) for s in g.box.size), T[:3, :3], T[:3, 3])
+        if g.sphere is not None:
+            return Primitive("sphere", (g.sphere.radius,), T[:3, :3], T[:3, 3])
+    return None
+
+
+def _hydro_frame(prim: Primitive | None) -> tuple[np.ndarray, np.ndarray]:
+    if prim is None:
+        return np.eye(3), np.zeros(3)
+    if prim.kind == "cylinder":
+        return prim.R @ _R_CYL, prim.p.copy()
+    return prim.R.copy(), prim.p.copy()
+
+
+def _need_primitive(sec: Section, key: str, prim: Primitive | None, kinds: tuple[str, ...]) -> Primitive:
+    if prim is None or prim.kind not in kinds:
+        found = "none" if prim is None else prim.kind
+        raise sec.fail(key, f"needs a {' or '.join(kinds)} collision/visual primitive on the "
+                       f"link in the URDF (found {found}); give the dimensions explicitly instead")
+    return prim
+
+
+def _check_added_mass(sec: Section, key: str, M: np.ndarray) -> np.ndarray:
+    if not np.allclose(M, M.T, atol=1e-9 * max(1.0, np.abs(M).max())):
+        raise sec.fail(key, "added-mass matrix is not symmetric")
+    eig = np.linalg.eigvalsh(0.5 * (M + M.T))
+    if eig.min() < -1e-9 * max(1.0, abs(eig.max())):
+        raise sec.fail(key, f"added-mass matrix is not positive semi-definite (smallest "
+                       f"eigenvalue {eig.min():.4g})")
+    return 0.5 * (M + M.T)
+
+
+def _sname_block(sec: Section, kind: str, rho: float) -> np.ndarray:
+    """Read ``sname: {...}`` with optional ``nondimensional: {length, reference_speed}``."""
+    coeffs = sec.section("sname")
+    values = {}
+    for name in coeffs.keys():
+        try:
+            term = hd.parse_sname(str(name))
+        except ValueError:
+            raise coeffs.fail(str(name), "not an SNAME derivative name (e.g. Xudot, Yv, Xuu)") from None
+        if term.kind != kind:
+            raise coeffs.fail(str(name), f"is a {term.kind.replace('_', '-')} derivative; "
+                              f"expected a {kind.replace('_', '-')} one here")
+        values[str(name)] = coeffs.number(str(name))
+    coeffs.finish()
+    if not values:
+        raise sec.fail("sname", "expected at least one SNAME derivative (e.g. Xudot: -1.2)")
+    if kind == "quadratic":
+        cross = [n for n in values if hd.parse_sname(n).row != hd.parse_sname(n).col]
+        if cross:
+            raise coeffs.fail(cross[0], "only self-quadratic terms (Xuu, Yvv, Zww, Kpp, Mqq, Nrr) are "
+                              "supported; a coupling term like this one would be dropped")
+    length, speed = None, 1.0
+    if "nondimensional" in sec:
+        nd = sec.section("nondimensional")
+        length = nd.number("length", min=0.0, strict_min=True)
+        if kind == "linear":
+            speed = nd.number("reference_speed", min=0.0, strict_min=True)
+        nd.finish()
+    return hd.sname_matrix(values, kind, rho=rho, length=length, speed=speed)
+
+
+def _added_mass(sec: Section, prim: Primitive | None, rho: float) -> np.ndarray:
+    key = "added_mass"
+    value = sec.raw(key)
+    if isinstance(value, str):  # "added_mass: slender_cylinder" -> dimensions from the URDF
+        value = {value: {}}
+    am = Section(value, sec.file, sec.path(key), sec.error)
+    forms = [k for k in ("matrix", "sname", "slender_cylinder", "ellipsoid") if k in am.data]
+    if len(forms) != 1:
+        raise sec.fail(key, "give exactly one of 'matrix', 'sname', 'slender_cylinder', "
+                       f"'ellipsoid' (found {forms or 'none'})")
+    form = forms[0]
+    if form == "matrix":
+        M = am.matrix("matrix", (6, 6))
+        am.finish()
+    elif form == "sname":
+        M = -_sname_block(am, "added_mass", rho)
+        am.finish()
+    elif form == "slender_cylinder":
+        cyl = am.section("slender_cylinder")
+        if "radius" in cyl and "length" in cyl:
+            r, length = cyl.number("radius", min=0.0), cyl.number("length", min=0.0)
+        else:
+            p = _need_primitive(sec, f"{key}.slender_cylinder", prim, ("cylinder",))
+            r, length = p.size
+            r, length = cyl.number("radius", r, min=0.0), cyl.number("length", length, min=0.0)
+        cyl.finish()
+        am.finish()
+        M = hd.slender_cylinder_added_mass(r, length, rho)
+    else:
+        ell = am.section("ellipsoid")
+        if ("a" in ell) != ("b" in ell):
+            raise sec.fail(f"{key}.ellipsoid", "give both semi-axes 'a' and 'b', or neither (from the URDF)")
+        if "a" in ell and "b" in ell:
+            a, b = ell.number("a", min=0.0), ell.number("b", min=0.0)
+        else:
+            p = _need_primitive(sec, f"{key}.ellipsoid", prim, ("cylinder", "sphere"))
+            a, b = (p.size[1] / 2, p.size[0]) if p.kind == "cylinder" else (p.size[0], p.size[0])
+        ell.finish()
+        am.finish()
+        if b > a:
+            raise sec.fail(f"{key}.ellipsoid", f"expected a prolate spheroid a >= b, found a={a}, b={b}")
+        M = hd.ellipsoid_added_mass(a, b, rho)
+    return _check_added_mass(sec, f"{key}.{form}", M)
+
+
+def _damping(sec: Section, prim: Primitive | None, rho: float):
+    D_L = np.zeros((6, 6))
+    d_q = np.zeros(6)
+    strips = (np.zeros(0), np.zeros(0), np.zeros(0))
+    if "damping" not in sec:
+        return D_L, d_q, strips
+    dm = sec.section("damping")
+    if "linear" in dm:
+        lin = dm.section("linear")
+        if "matrix" in lin:
+            D_L = lin.matrix("matrix", (6, 6))
+        elif "diagonal" in lin:
+            D_L = np.diag(lin.vector("diagonal", 6, min=0.0))
+        else:
+            D_L = -_sname_block(lin, "linear", rho)
+        lin.finish()
+        sym = 0.5 * (D_L + D_L.T)
+        eig = np.linalg.eigvalsh(sym)
+        if eig.min() < -1e-9 * max(1.0, abs(eig.max())):
+            raise lin.fail("", f"linear damping D_L would create energy: its symmetric part has "
+                           f"the negative eigenvalue {eig.min():.4g}") from None
+    if "quadratic" in dm:
+        quad = dm.section("quadratic")
+        if "diagonal" in quad:
+            d_q = quad.vector("diagonal", 6, min=0.0)
+        else:
+            Q = -_sname_block(quad, "quadratic", rho)
+            if np.any(np.diag(Q) < 0):
+                raise quad.fail("sname", "quadratic damping derivatives must be <= 0 (SNAME sign)")
+            d_q = np.diag(Q).copy()
+        quad.finish()
+    if "axial" in dm:
+        ax = dm.section("axial")
+        cd = ax.number("cd", min=0.0)
+        if "area" in ax:
+            area = ax.number("area", min=0.0)
+        else:
+            p = _need_primitive(dm, "axial", prim, ("cylinder",))
+            area = np.pi * p.size[0] ** 2
+        ax.finish()
+        d_q[0] += 0.5 * rho * cd * area
+    if "cross_flow" in dm:
+        cf = dm.section("cross_flow")
+        cd = cf.number("cd", None, min=0.0) if "cd" in cf else None
+        cd_y = cf.number("cd_y", cd, min=0.0)
+        cd_z = cf.number("cd_z", cd, min=0.0)
+        if cd_y is None or cd_z is None:
+            raise cf.fail("cd", "give 'cd' or both 'cd_y' and 'cd_z'")
+        if "height" in cf or "breadth" in cf or "x_range" in cf:
+            height = cf.number("height", min=0.0)
+            breadth = cf.number("breadth", min=0.0)
+            x0, x1 = cf.vector("x_range", 2)
+        else:
+            p = _need_primitive(dm, "cross_flow", prim, ("cylinder",))
+            height = breadth = 2.0 * p.size[0]
+            x0, x1 = -p.size[1] / 2, p.size[1] / 2
+        n = int(cf.number("strips", 20, min=1))
+        cf.finish()
+        if x1 <= x0:
+            raise dm.fail("cross_flow.x_range", f"expected x0 < x1, found [{x0}, {x1}]")
+        strips = hd.make_strips(x0, x1, n, rho, cd_y, cd_z, height, breadth)
+    dm.finish()
+    return D_L, d_q, strips
+
+
+def _origin(sec: Section, default: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    if "origin" not in sec:
+        return default
+    o = sec.section("origin")
+    p = o.vector("xyz", 3, [0.0, 0.0, 0.0])
+    R = rpy_to_matrix(o.vector("rpy", 3, [0.0, 0.0, 0.0]))
+    o.finish()
+    return R, p
+
+
+def _link_hydro(sec: Section, link: str, urdf: yourdfpy.URDF, env: Environment) -> LinkHydro:
+    rho = env.water_density
+    prim = link_primitive(urdf, link)
+    R, p = _origin(sec, _hydro_frame(prim))
+    vol = sec.raw("volume", 0.0)
+    if vol == "geometry":
+        if prim is None:
+            raise sec.fail("volume", "'geometry' needs a collision/visual primitive in the URDF")
+        vol = prim.volume
+    else:
+        vol = sec.number("volume", 0.0, min=0.0)
+    cb_default = prim.p if prim is not None else np.zeros(3)
+    cb = sec.vector("center_of_buoyancy", 3, list(cb_default))
+    M_A = np.zeros((6, 6))
+    if "added_mass" in sec:
+        M_A = _added_mass(sec, prim, rho)
+    D_L, d_q, (sx, scy, scz) = _damping(sec, prim, rho)
+    sec.finish()
+    return LinkHydro(link, float(vol), cb, R, p, M_A, D_L, d_q, sx, scy, scz)
+
+
+def _thrusters(top: Section, urdf: yourdfpy.URDF) -> tuple[Thruster, ...]:
+    out = []
+    names = set()
+    entries = top.list("thrusters", [])
+    for i, entry in enumerate(entries):
+        sec = Section(entry, top.file, f"thrusters[{i}]", top.error)
+        name = sec.string("name")
+        if name in names:
+            raise sec.fail("name", f"duplicate thruster name '{name}'")
+        names.add(name)
+        link = sec.string("link")
+        if link not in urdf.link_map:
+            raise sec.fail("link", f"link '{link}' is not in the URDF{closest(link, urdf.link_map)}; "
+                           f"valid links: {sorted(urdf.link_map)}")
+        pos = sec.vector("position", 3)
+        axis = sec.vector("axis", 3)
+        n = np.linalg.norm(axis)
+        if n < 1e-9:
+            raise sec.fail("axis", "thruster axis must be a non-zero vector")
+        max_force = sec.number("max_force", min=0.0, strict_min=True)
+        sec.finish()
+        out.append(Thruster(name, link, pos, axis / n, max_force))
+    return tuple(out)
+
+
+def read_description(path: str | Path) -> RobotDescription:
+    """Read and validate a robot directory (or its robot.yaml).
+
+    Raises:
+        RobotDescriptionError, UrdfError: with the file, key and expectation in one line.
+    """
+    yaml_path = resolve_robot_yaml(path)
+    top = Section(load_yaml(yaml_path, RobotDescriptionError), yaml_path, "", RobotDescriptionError)
+    name = top.string("name", yaml_path.parent.name)
+    top.raw("description", "")
+    urdf_path = (yaml_path.parent / top.string("urdf")).resolve()
+    urdf = read_urdf(urdf_path, yaml_path, "urdf")
+
+    env_sec = top.section("environment", {})
+    env = Environment(env_sec.number("water_density", 1025.0, min=0.0, strict_min=True),
+                      env_sec.number("gravity", 9.81, min=0.0))
+    env_sec.finish()
+
+    base_link = top.string("base_link")
+    if base_link not in urdf.link_map:
+        raise top.fail("base_link", f"link '{base_link}' is not in the URDF"
+                       f"{closest(base_link, urdf.link_map)}; valid links: {sorted(urdf.link_map)}")
+    children = {j.child for j in urdf.robot.joints}
+    roots = [name for name in urdf.link_map if name not in children]
+    if roots != [base_link]:
+        raise top.fail("base_link", f"'{base_link}' must be the URDF's root link "
+                       f"({roots}), to which the free-flyer joint attaches")
+    end_effector = top.string("end_effector")
+    if end_effector not in urdf.link_map:
+        raise top.fail("end_effector", f"link '{end_effector}' is not in the URDF"
+                       f"{closest(end_effector, urdf.link_map)}; valid links: {sorted(urdf.link_map)}")
+
+    links_sec = top.section("links", {})
+    links = []
+    for link in links_sec.keys():
+        if link not in urdf.link_map:
+            raise links_sec.fail(str(link), f"link '{link}' is not in the URDF"
+                                 f"{closest(str(link), urdf.link_map)}; valid links: "
+                                 f"{sorted(urdf.link_map)}")
+        links.append(_link_hydro(links_sec.section(str(link)), str(link), urdf, env))
+    links_sec.finish(extra_valid=links_sec.keys())
+
+    armature = {}
+    if "joints" in top:
+        jsec = top.section("joints")
+        movable = sorted(n for n, j in urdf.joint_map.items() if j.type != "fixed")
+        for jname in jsec.keys():
+            if jname not in movable:
+                raise jsec.fail(str(jname), f"joint '{jname}' is not a movable joint of the URDF"
+                                f"{closest(str(jname), movable)}; valid joints: {movable}")
+            js = jsec.section(str(jname))
+            armature[str(jname)] = js.number("armature", 0.0, min=0.0)
+            js.finish()
+        jsec.finish(extra_valid=jsec.keys())
+
+    thrusters = _thrusters(top, urdf)
+    base_act = None
+    if "base_actuation" in top:
+        ba = top.section("base_actuation")
+        base_act = np.concatenate((ba.vector("max_force", 3, min=0.0),
+                                   ba.vector("max_moment", 3, min=0.0)))
+        ba.finish()
+        if np.any(base_act <= 0):
+            raise top.fail("base_actuation", f"limits must be > 0, found {base_act.tolist()}")
+    top.finish()
+    return RobotDescription(name, yaml_path, urdf_path, base_link, end_effector, env,
+                            tuple(links), thrusters, base_act, armature, urdf)

@@ -1,0 +1,346 @@
+"""Hydrodynamic coefficients and forces of one rigid link: small pure functions.
+
+Everything here works in a link's *hydrodynamic frame* h (FRD-like axes, x along the hull or
+cylinder axis) in which the coefficients are given. SNAME notation (Fossen 2011, ch. 6-7):
+
+* forces ``X Y Z K M N`` against velocities ``u v w p q r``;
+* added-mass derivatives ``Xudot, Yvdot, Zqdot, ...`` are partials of the force, hence negative on
+  the diagonal; the positive (semi-)definite added-mass matrix is ``M_A = -[derivatives]``;
+* linear damping derivatives ``Yv, Nr, ...`` give the force ``tau = [derivatives] nu``, so the
+  damping matrix in ``D nu`` is ``D_L = -[derivatives]``;
+* quadratic derivatives ``Xuu`` (i.e. X_{u|u|}) give ``X = Xuu u |u|``.
+
+Non-dimensional ("prime") derivatives are made dimensional with (rho/2) L^k: k = 3 + m + r for
+added mass, k = 2 + m + r for linear damping and k = 2 + m + 2r for quadratic damping (the
+velocity enters squared), where m = 1 if the force is a moment and r = 1 if the velocity is
+angular. Speed-proportional ("linear") prime terms multiply the surge speed; uvms evaluates them
+at a stated reference speed U_ref so that they form a constant linear D_L.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ..compiled import njit, struct
+from .conventions import skew
+from .linalg import cross3, matvec6
+from .tree import composite_inertia_matrix, generalized_forces
+
+FORCES = "XYZKMN"
+VELOCITIES = "uvwpqr"
+_SNAME = re.compile(r"^([XYZKMN])([uvwpqr])(dot|\|?([uvwpqr])\|?)?$")
+
+
+@dataclass(frozen=True)
+class SnameTerm:
+    """One parsed SNAME derivative name."""
+
+    kind: str  # "added_mass", "linear" or "quadratic"
+    row: int  # force index 0..5
+    col: int  # velocity index 0..5
+
+    @property
+    def prime_exponent(self) -> int:
+        """k in (rho/2) L^k for the prime system."""
+        moment = int(self.row >= 3)
+        rot = int(self.col >= 3)
+        if self.kind == "added_mass":
+            return 3 + moment + rot
+        return 2 + moment + (2 * rot if self.kind == "quadratic" else rot)
+
+
+def parse_sname(name: str) -> SnameTerm:
+    """Parse ``Xudot`` / ``Yv`` / ``Xuu`` (or ``Xu|u|``); raises ValueError for anything else."""
+    m = _SNAME.match(name)
+    if m is None:
+        raise ValueError(name)
+    row, col = FORCES.index(m.group(1)), VELOCITIES.index(m.group(2))
+    if m.group(3) == "dot":
+        return SnameTerm("added_mass", row, col)
+    if m.group(3) is None:
+        return SnameTerm("linear", row, col)
+    if m.group(4) != m.group(2):
+        raise ValueError(name)  # only X_{u|u|}-type (self-quadratic) terms are supported
+    return SnameTerm("quadratic", row, col)
+
+
+def sname_matrix(coefficients: dict[str, float], kind: str, rho: float = 1025.0,
+                 length: float | None = None, speed: float = 1.0) -> np.ndarray:
+    """6x6 matrix of derivatives of one kind, dimensional, SNAME signs kept.
+
+    Args:
+        coefficients: SNAME name -> value. All must be of ``kind``.
+        kind: "added_mass", "linear" or "quadratic".
+        rho: Water density [kg/m^3] for the prime scaling.
+        length: Reference length L [m]; None means the values are already dimensional.
+        speed: Reference surge speed U_ref [m/s] multiplying prime linear terms.
+    """
+    out = np.zeros((6, 6))
+    for name, value in coefficients.items():
+        term = parse_sname(name)
+        if term.kind != kind:
+            raise ValueError(name)
+        scale = 1.0
+        if length is not None:
+            scale = 0.5 * rho * length**term.prime_exponent
+            if kind == "linear":
+                scale *= speed
+        out[term.row, term.col] = value * scale
+    return out
+
+
+def slender_cylinder_added_mass(radius: float, length: float, rho: float) -> np.ndarray:
+    """Added mass of a slender cylinder at its centre, x along the axis (strip theory).
+
+    Diagonal [0.1 m, pi rho r^2 l, pi rho r^2 l, 0, pi rho r^2 l^3/12, pi rho r^2 l^3/12] with
+    m = rho pi r^2 l the displaced mass (surge: the usual 10 % approximation).
+    """
+    m2d = np.pi * rho * radius**2 * length
+    return np.diag([0.1 * m2d, m2d, m2d, 0.0, m2d * length**2 / 12.0, m2d * length**2 / 12.0])
+
+
+def ellipsoid_added_mass(a: float, b: float, rho: float) -> np.ndarray:
+    """Added mass of a prolate spheroid (semi-axes a >= b = c, x along a), Lamb's k-factors.
+
+    Fossen (2011) eq. 6.109-6.112; a sphere (a == b) gets 0.5 of its displaced mass in
+    translation and none in rotation.
+    """
+    m = 4.0 / 3.0 * np.pi * rho * a * b * b
+    if abs(a - b) < 1e-9 * a:
+        return np.diag([0.5 * m] * 3 + [0.0] * 3)
+    e = np.sqrt(1.0 - (b / a) ** 2)
+    log = np.log((1.0 + e) / (1.0 - e))
+    alpha0 = 2.0 * (1.0 - e * e) / e**3 * (0.5 * log - e)
+    beta0 = 1.0 / e**2 - (1.0 - e * e) / (2.0 * e**3) * log
+    xu = alpha0 / (2.0 - alpha0) * m
+    yv = beta0 / (2.0 - beta0) * m
+    nr = 0.2 * (b * b - a * a) ** 2 * (alpha0 - beta0) / (
+        2.0 * (b * b - a * a) + (b * b + a * a) * (beta0 - alpha0)) * m
+    return np.diag([xu, yv, yv, 0.0, nr, nr])
+
+
+def motion_transform(R: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """6x6 X with nu_h = X nu_j for a frame h at position p, axes R, in frame j ([lin; ang])."""
+    X = np.zeros((6, 6))
+    X[:3, :3] = R.T
+    X[:3, 3:] = -R.T @ skew(p)
+    X[3:, 3:] = R.T
+    return X
+
+
+def make_strips(x0: float, x1: float, n: int, rho: float, cd_y: float, cd_z: float,
+                height: float, breadth: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mid-point cross-flow drag strips on [x0, x1] of a link's hydrodynamic x-axis: centres, c_y
+    and c_z [kg/m].
+
+    A strip at x with transverse velocities v_y = v + x r and v_z = w - x q feels
+    dY = -c_y v_y |v_y| and dZ = -c_z v_z |v_z| with c_y = rho/2 Cd_y h dx, c_z = rho/2 Cd_z b dx
+    (h: height seen by sway, b: breadth seen by heave); its moments about the origin are
+    M = -x dZ and N = x dY.
+    """
+    dx = (x1 - x0) / n
+    x = x0 + dx * (np.arange(n) + 0.5)
+    return x, np.full(n, 0.5 * rho * cd_y * height * dx), np.full(n, 0.5 * rho * cd_z * breadth * dx)
+
+
+# -- the hydrodynamic terms of every link, summed over the body tree -----------------------------
+ADDED_MASS, DAMPING, BUOYANCY = 1, 2, 4  # parts of :func:`hydro_terms`
+ALL_PARTS = ADDED_MASS | DAMPING | BUOYANCY
+
+
+@struct
+@dataclass(frozen=True)
+class Hydro:
+    """Every link's hydrodynamic data, in the frames the compiled sums read (built once).
+
+    Per body (Pinocchio joint): ``MA`` the added mass of all its links in the body frame at its
+    origin (X^T M_A X), ``has_MA``. Per hydrodynamic link l: ``body``, ``X`` (motion transform
+    body -> hydrodynamic frame), ``DL``, ``dq`` (linear, quadratic damping in that frame), ``up``
+    (= -rho g V, the buoyancy force along NED z), ``cb`` (centre of buoyancy in the body frame);
+    per cross-flow strip: ``s_link`` (its link), ``s_x``, ``s_cy``, ``s_cz`` (see :func:`make_strips`).
+    """
+
+    MA: np.ndarray  # (nb, 6, 6)
+    has_MA: np.ndarray  # (nb,) bool
+    body: np.ndarray  # (nl,) int64
+    X: np.ndarray  # (nl, 6, 6)
+    DL: np.ndarray  # (nl, 6, 6)
+    dq: np.ndarray  # (nl, 6)
+    up: np.ndarray  # (nl,)
+    cb: np.ndarray  # (nl, 3)
+    s_link: np.ndarray  # (ns,) int64
+    s_x: np.ndarray
+    s_cy: np.ndarray
+    s_cz: np.ndarray
+
+    @classmethod
+    def build(cls, model: pin.Model, links, rho: float, g: float) -> Hydro:
+        """From the :class:`~uvms.model.description.LinkHydro` entries of a description.
+
+        Data of URDF links that Pinocchio merged into one body (fixed joints) are transformed
+        into that body's joint frame here, once.
+        """
+        nb = model.njoints - 1
+        MA = np.zeros((nb, 6, 6))
+        body, X, DL, dq, up, cb = [], [], [], [], [], []
+        sl, sx, scy, scz = [], [], [], []
+        for k, lh in enumerate(links):
+            f = model.frames[model.getFrameId(lh.link, pin.BODY)]
+            j, oMl = f.parentJoint, f.placement
+            # hydrodynamic frame h in the joint frame
+            Xk = motion_transform(oMl.rotation @ lh.R, oMl.translation + oMl.rotation @ lh.p)
+            MA[j - 1] += Xk.T @ lh.added_mass @ Xk
+            body.append(j - 1)
+            X.append(Xk)
+            DL.append(lh.linear_damping)
+            dq.append(lh.quadratic_damping)
+            up.append(-rho * g * lh.volume)
+            cb.append(oMl.act(lh.center_of_buoyancy))
+            sl.append(np.full(lh.strip_x.size, k, dtype=np.int64))
+            sx.append(lh.strip_x)
+            scy.append(lh.strip_cy)
+            scz.append(lh.strip_cz)
+        n = len(body)
+
+        def cat(parts, dtype=float):
+            return np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype)
+
+        return cls(MA, np.array([bool(np.any(m)) for m in MA], dtype=np.bool_),
+                   np.array(body, dtype=np.int64), np.array(X).reshape(n, 6, 6),
+                   np.array(DL).reshape(n, 6, 6), np.array(dq).reshape(n, 6), np.array(up, dtype=float),
+                   np.array(cb).reshape(n, 3), cat(sl, np.int64), cat(sx), cat(scy), cat(scz))
+
+
+@struct
+@dataclass(frozen=True)
+class HydroWork:
+    """Scratch of :func:`hydro_terms` (a step allocates nothing)."""
+
+    Vr: np.ndarray  # (nb, 6) body velocities relative to the water
+    F: np.ndarray  # (nb, 6) body wrenches
+    Ic: np.ndarray  # (nb, 6, 6) composite added inertias
+    Vh: np.ndarray  # (nl, 6) link velocities in the hydrodynamic frames
+    fh: np.ndarray  # (nl, 6) link wrenches there
+    v12: np.ndarray  # (12,)
+
+    @classmethod
+    def build(cls, hydro: Hydro) -> HydroWork:
+        nb, nl = hydro.MA.shape[0], hydro.body.size
+        return cls(np.zeros((nb, 6)), np.zeros((nb, 6)), np.zeros((nb, 6, 6)), np.zeros((nl, 6)),
+                   np.zeros((nl, 6)), np.zeros(12))
+
+
+@njit(cache=True, fastmath=False)
+def hydro_terms(tree, kin, hy, w, vc, ac, parts, M, h):  # pragma: no cover - compiled
+    """Add the added-mass matrix sum_i J_i^T M_A,i J_i to ``M`` and the generalized hydrodynamic
+    forces sum_i J_i^T (f_cor,i + f_dmp,i - f_buo,i) to ``h`` (see :mod:`uvms.model.dynamics`).
+
+    ``parts`` selects the terms (:data:`ADDED_MASS`, :data:`DAMPING`, :data:`BUOYANCY`; the
+    loop takes them all). Both sums run over the body tree by the recursions Pinocchio uses for
+    the rigid bodies (:func:`~uvms.model.tree.composite_inertia_matrix`,
+    :func:`~uvms.model.tree.generalized_forces`), on the placements of ``kin``; ``w`` is a
+    :class:`HydroWork`; (vc, ac) the current's velocity and acceleration in NED.
+    """
+    parent, iv, S, Rl, pl, Rw, A0, V = tree.parent, tree.iv, tree.S, kin.Rl, kin.pl, kin.Rw, kin.A0, kin.Vb
+    MA, has_MA, h_body, X, up, cb = hy.MA, hy.has_MA, hy.body, hy.X, hy.up, hy.cb
+    Vr, F, Vh, fh = w.Vr, w.F, w.Vh, w.fh
+    added, damped, buoyant = parts & ADDED_MASS, parts & DAMPING, parts & BUOYANCY
+    nb = parent.shape[0]
+    nl = h_body.shape[0]
+    for i in range(nb):
+        R = Rw[i]
+        # current in the body frame and its rate: [R^T vdot_c - omega x R^T v_c; 0]
+        cx = R[0, 0] * vc[0] + R[1, 0] * vc[1] + R[2, 0] * vc[2]
+        cy = R[0, 1] * vc[0] + R[1, 1] * vc[1] + R[2, 1] * vc[2]
+        cz = R[0, 2] * vc[0] + R[1, 2] * vc[1] + R[2, 2] * vc[2]
+        vx, vy, vz = V[i, 0] - cx, V[i, 1] - cy, V[i, 2] - cz
+        rx, ry, rz = V[i, 3], V[i, 4], V[i, 5]
+        Vr[i, 0], Vr[i, 1], Vr[i, 2], Vr[i, 3], Vr[i, 4], Vr[i, 5] = vx, vy, vz, rx, ry, rz
+        if not (added and has_MA[i]):
+            for a in range(6):
+                F[i, a] = 0.0
+            continue
+        ox, oy, oz = cross3(rx, ry, rz, cx, cy, cz)
+        g0 = A0[i, 0] - (R[0, 0] * ac[0] + R[1, 0] * ac[1] + R[2, 0] * ac[2] - ox)
+        g1 = A0[i, 1] - (R[0, 1] * ac[0] + R[1, 1] * ac[1] + R[2, 1] * ac[2] - oy)
+        g2 = A0[i, 2] - (R[0, 2] * ac[0] + R[1, 2] * ac[1] + R[2, 2] * ac[2] - oz)
+        Mi = MA[i]
+        # added mass: M_A (Jdot zeta - current acceleration) + the Kirchhoff bias of M_A nu_r
+        t0, t1, t2, t3, t4, t5 = matvec6(Mi, g0, g1, g2, A0[i, 3], A0[i, 4], A0[i, 5])
+        h0, h1, h2, h3, h4, h5 = matvec6(Mi, vx, vy, vz, rx, ry, rz)
+        a0, a1, a2 = cross3(rx, ry, rz, h0, h1, h2)
+        b0, b1, b2 = cross3(vx, vy, vz, h0, h1, h2)
+        c0, c1, c2 = cross3(rx, ry, rz, h3, h4, h5)
+        F[i, 0] = t0 + a0
+        F[i, 1] = t1 + a1
+        F[i, 2] = t2 + a2
+        F[i, 3] = t3 + (b0 + c0)
+        F[i, 4] = t4 + (b1 + c1)
+        F[i, 5] = t5 + (b2 + c2)
+    if added:
+        composite_inertia_matrix(parent, iv, S, Rl, pl, MA, has_MA, M, w.Ic, w.v12)
+    if damped:
+        _damping_wrenches(hy, Vr, Vh, fh)
+    for l in range(nl):
+        j = h_body[l]
+        if damped:
+            Xl = X[l]
+            f0, f1, f2, f3, f4, f5 = fh[l, 0], fh[l, 1], fh[l, 2], fh[l, 3], fh[l, 4], fh[l, 5]
+            for a in range(6):
+                F[j, a] += (Xl[0, a] * f0 + Xl[1, a] * f1 + Xl[2, a] * f2 + Xl[3, a] * f3 + Xl[4, a] * f4
+                            + Xl[5, a] * f5)
+        if buoyant:
+            # buoyancy rho g V upward at the centre of buoyancy: minus its force on the body
+            R = Rw[j]
+            fx, fy, fz = R[2, 0] * up[l], R[2, 1] * up[l], R[2, 2] * up[l]
+            mx, my, mz = cross3(cb[l, 0], cb[l, 1], cb[l, 2], fx, fy, fz)
+            F[j, 0] -= fx
+            F[j, 1] -= fy
+            F[j, 2] -= fz
+            F[j, 3] -= mx
+            F[j, 4] -= my
+            F[j, 5] -= mz
+    generalized_forces(parent, iv, S, Rl, pl, F, h)
+
+
+@njit(cache=True, fastmath=False)
+def _damping_wrenches(hy, Vr, Vh, fh):  # pragma: no cover - compiled
+    """Every link's damping wrench fh (resistance, LHS sense) in its hydrodynamic frame, from the
+    relative body velocities Vr: D_L nu_h + d_q nu_h |nu_h| + cross-flow strips."""
+    h_body, X, DL, dq = hy.body, hy.X, hy.DL, hy.dq
+    s_link, s_x, s_cy, s_cz = hy.s_link, hy.s_x, hy.s_cy, hy.s_cz
+    for l in range(h_body.shape[0]):
+        j = h_body[l]
+        Xl, Dl = X[l], DL[l]
+        u0, u1, u2, u3, u4, u5 = matvec6(Xl, Vr[j, 0], Vr[j, 1], Vr[j, 2], Vr[j, 3], Vr[j, 4], Vr[j, 5])
+        Vh[l, 0], Vh[l, 1], Vh[l, 2], Vh[l, 3], Vh[l, 4], Vh[l, 5] = u0, u1, u2, u3, u4, u5
+        for a in range(6):
+            fh[l, a] = (dq[l, a] * Vh[l, a] * abs(Vh[l, a]) + Dl[a, 0] * u0 + Dl[a, 1] * u1 + Dl[a, 2] * u2
+                        + Dl[a, 3] * u3 + Dl[a, 4] * u4 + Dl[a, 5] * u5)
+    # cross-flow strips; a link's strips are consecutive, so their sums are kept in scalars and
+    # written once per link (a read-modify-write of fh per strip would chain them through memory)
+    ns = s_link.shape[0]
+    s = 0
+    while s < ns:
+        l = s_link[s]
+        v1, v2, v4, v5 = Vh[l, 1], Vh[l, 2], Vh[l, 4], Vh[l, 5]
+        sy, sz, sm, sn = 0.0, 0.0, 0.0, 0.0
+        while s < ns and s_link[s] == l:
+            x = s_x[s]
+            vy = v1 + x * v5
+            vz = v2 - x * v4
+            fy = s_cy[s] * vy * abs(vy)  # resistance (LHS sense): + c v|v|
+            fz = s_cz[s] * vz * abs(vz)
+            sy += fy
+            sz += fz
+            sm -= x * fz
+            sn += x * fy
+            s += 1
+        fh[l, 1] += sy
+        fh[l, 2] += sz
+        fh[l, 4] += sm
+        fh[l, 5] += sn

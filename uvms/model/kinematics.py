@@ -1,0 +1,263 @@
+"""Kinematics of one robot at one instant, computed once per step and read by every stage
+(pink's Configuration): body placements and velocities, the end-effector pose and Jacobian, the
+base attitude, and the configuration manifold's exponential map.
+
+Per step the loop makes one Pinocchio pass (``crba`` in the WORLD convention, which fills the
+joint Jacobians ``data.J`` on the way, and ``nonLinearEffects``; see
+:meth:`uvms.model.dynamics.Plant.pinocchio_pass`); :func:`update` computes the body placements
+(Pinocchio's recursion, in compiled code) and :func:`ee_jacobian` reads ``data.J``. The public
+functions of :class:`~uvms.model.robot.Robot` go through the same functions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..compiled import njit, struct
+from .conventions import base_quat, qmul, quat_rotation, rotation_to_quat, rotation_to_rpy, set_base_quat
+from .linalg import cross3, mat3_mul
+from .tree import Tree
+
+
+@struct
+@dataclass(frozen=True)
+class Kinematics:
+    """Kinematic quantities of one robot at (q, v); arrays valid after :func:`update`.
+
+    Attributes:
+        q, v: configuration (Pinocchio layout) and zeta = [v, omega, theta_dot] (the robot's
+            state in a simulation: these arrays are its state).
+        Jw: Pinocchio's WORLD joint Jacobians ``data.J`` (6 x nv, spatial velocity at the world
+            origin [v_o; omega]), filled by the Pinocchio pass.
+        Rw, pw: body placements in the world; Rl, pl: in the parent body.
+        A0: Jdot zeta of every body (body frame); Vb: body velocities J_i zeta (body frame).
+        ee_body, ee_R0, ee_p0: the end-effector frame's body and placement in it.
+        ee_pos: end-effector position in NED [m]; ee_R: R_ne; ee_quat: its scalar-first
+            quaternion, sign kept continuous between updates (so eps_e is a smooth task value).
+        ee_J: end-effector Jacobian, 6 x nv, [linear; angular] in world axes, mapping zeta.
+        rpy: base roll, pitch, yaw [rad].
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    tree: Tree
+    Jw: np.ndarray
+    Rw: np.ndarray
+    pw: np.ndarray
+    Rl: np.ndarray
+    pl: np.ndarray
+    A0: np.ndarray
+    Vb: np.ndarray
+    ee_body: int
+    ee_R0: np.ndarray
+    ee_p0: np.ndarray
+    ee_pos: np.ndarray
+    ee_R: np.ndarray
+    ee_quat: np.ndarray
+    ee_J: np.ndarray
+    rpy: np.ndarray
+    q4: np.ndarray  # scratch
+
+    @classmethod
+    def build(cls, tree: Tree, Jw: np.ndarray, ee_body: int, ee_R0: np.ndarray, ee_p0: np.ndarray,
+              q: np.ndarray, v: np.ndarray) -> Kinematics:
+        """Buffers for a tree; ``q`` and ``v`` are kept (not copied)."""
+        nb, nv = tree.n_bodies, v.size
+        return cls(q, v, tree, Jw, np.zeros((nb, 3, 3)), np.zeros((nb, 3)), np.zeros((nb, 3, 3)),
+                   np.zeros((nb, 3)), np.zeros((nb, 6)), np.zeros((nb, 6)), int(ee_body),
+                   np.ascontiguousarray(ee_R0, dtype=float), np.ascontiguousarray(ee_p0, dtype=float),
+                   np.zeros(3), np.zeros((3, 3)), np.array([1.0, 0.0, 0.0, 0.0]), np.zeros((6, nv)),
+                   np.zeros(3), np.zeros(4))
+
+    @property
+    def R_base(self) -> np.ndarray:
+        """R_nb of the base."""
+        return self.Rw[0]
+
+
+@njit(cache=True, fastmath=False)
+def body_kinematics(kin, q, v):  # pragma: no cover - compiled
+    """Body placements, velocities and Jdot zeta at (q, v) into ``kin`` (the other fields untouched)."""
+    t = kin.tree
+    _body_kinematics(q, v, t.parent, t.kind, t.S, t.R0, t.p0, t.iq, t.iv, kin.Rw, kin.pw, kin.Rl, kin.pl,
+                     kin.A0, kin.Vb)
+
+
+@njit(cache=True, fastmath=False)
+def update(kin):  # pragma: no cover - compiled
+    """Everything at (kin.q, kin.v) but the end-effector Jacobian (which needs the Pinocchio
+    pass): body placements, end-effector pose and attitude, base rpy."""
+    body_kinematics(kin, kin.q, kin.v)
+    b = kin.ee_body
+    R, p = kin.Rw[b], kin.pw[b]
+    for i in range(3):
+        s = p[i]
+        for k in range(3):
+            s += R[i, k] * kin.ee_p0[k]
+            t = 0.0
+            for m in range(3):
+                t += R[i, m] * kin.ee_R0[m, k]
+            kin.ee_R[i, k] = t
+        kin.ee_pos[i] = s
+    qn = kin.q4
+    rotation_to_quat(kin.ee_R, qn)
+    # q and -q are the same attitude: keep the sign continuous so eps_e is a smooth task value
+    qe = kin.ee_quat
+    if qn[0] * qe[0] + qn[1] * qe[1] + qn[2] * qe[2] + qn[3] * qe[3] < 0.0:
+        for i in range(4):
+            qn[i] = -qn[i]
+    for i in range(4):
+        qe[i] = qn[i]
+    rotation_to_rpy(kin.Rw[0], kin.rpy)
+
+
+@njit(cache=True, fastmath=False)
+def ee_jacobian(kin):  # pragma: no cover - compiled
+    """The end-effector Jacobian (LOCAL_WORLD_ALIGNED) from the WORLD joint Jacobians data.J."""
+    b = kin.ee_body
+    px, py, pz = kin.ee_pos[0], kin.ee_pos[1], kin.ee_pos[2]
+    Jw, J, support = kin.Jw, kin.ee_J, kin.tree.support
+    for k in range(J.shape[1]):
+        if not support[b, k]:
+            for a in range(6):
+                J[a, k] = 0.0
+            continue
+        wx, wy, wz = Jw[3, k], Jw[4, k], Jw[5, k]
+        # velocity of the end-effector point: v_o + omega x p
+        J[0, k] = Jw[0, k] + wy * pz - wz * py
+        J[1, k] = Jw[1, k] + wz * px - wx * pz
+        J[2, k] = Jw[2, k] + wx * py - wy * px
+        J[3, k], J[4, k], J[5, k] = wx, wy, wz
+
+
+@njit(cache=True, fastmath=False)
+def _motion_to_child(X, pa, i, l00, l01, l02, l10, l11, l12, l20, l21, l22, px, py, pz):  # pragma: no cover
+    """X[i] = the motion X[pa] of the parent expressed in body i, placed at (Rl, pl) in the parent:
+    [Rl^T (v + w x pl); Rl^T w]."""
+    vx, vy, vz = X[pa, 0], X[pa, 1], X[pa, 2]
+    wx, wy, wz = X[pa, 3], X[pa, 4], X[pa, 5]
+    cx, cy, cz = cross3(wx, wy, wz, px, py, pz)
+    vx, vy, vz = vx + cx, vy + cy, vz + cz
+    X[i, 0] = l00 * vx + l10 * vy + l20 * vz
+    X[i, 1] = l01 * vx + l11 * vy + l21 * vz
+    X[i, 2] = l02 * vx + l12 * vy + l22 * vz
+    X[i, 3] = l00 * wx + l10 * wy + l20 * wz
+    X[i, 4] = l01 * wx + l11 * wy + l21 * wz
+    X[i, 5] = l02 * wx + l12 * wy + l22 * wz
+
+
+@njit(cache=True, fastmath=False)
+def _body_kinematics(q, v, parent, kind, S, R0, p0, iq, iv, Rw, pw, Rl, pl, A0,
+                     V):  # pragma: no cover - compiled
+    """Placements (Rw, pw), velocities (V = J_i zeta) and Jdot zeta (A0) of every body, in the body
+    frames, by Pinocchio's recursion; (Rl[i], pl[i]) is body i's placement in its parent (the
+    tree recursions of :func:`hydro_terms_into` and :func:`thrust_columns` walk with it).
+
+    Body 0 is the free-flyer base; body i > 0 hangs from ``parent[i]`` through the constant
+    placement (R0[i], p0[i]) and a one-DOF joint of ``kind`` 1 (revolute) or 2 (prismatic) with
+    motion subspace S[i] = [linear; angular] in its own frame. With zero joint accelerations
+    a_i = X_i a_parent + v_i x (S_i theta_dot_i) (Featherstone; Pinocchio's data.a), a_0 = 0.
+    The joint placement (Rl, pl) lives in scalars: a 3 x 3 temporary array would be a heap
+    allocation, which costs more than this whole body's arithmetic.
+    """
+    nb = parent.shape[0]
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = quat_rotation(*base_quat(q))
+    Rw[0, 0, 0], Rw[0, 0, 1], Rw[0, 0, 2] = r00, r01, r02
+    Rw[0, 1, 0], Rw[0, 1, 1], Rw[0, 1, 2] = r10, r11, r12
+    Rw[0, 2, 0], Rw[0, 2, 1], Rw[0, 2, 2] = r20, r21, r22
+    for a in range(3):
+        pw[0, a] = q[a]
+    for a in range(6):
+        V[0, a] = v[a]
+        A0[0, a] = 0.0
+    for i in range(1, nb):
+        th = q[iq[i]]
+        thd = v[iv[i]]
+        R = R0[i]
+        if kind[i] == 1:  # Rl = R0 Rj, Rj the rotation by th about the unit axis S[i, 3:]
+            ux, uy, uz = S[i, 3], S[i, 4], S[i, 5]
+            c, s = np.cos(th), np.sin(th)
+            t = 1.0 - c
+            j00, j01, j02 = c + ux * ux * t, ux * uy * t - uz * s, ux * uz * t + uy * s
+            j10, j11, j12 = uy * ux * t + uz * s, c + uy * uy * t, uy * uz * t - ux * s
+            j20, j21, j22 = uz * ux * t - uy * s, uz * uy * t + ux * s, c + uz * uz * t
+            l00, l01, l02, l10, l11, l12, l20, l21, l22 = mat3_mul(R, j00, j01, j02, j10, j11, j12,
+                                                                   j20, j21, j22)
+            px, py, pz = p0[i, 0], p0[i, 1], p0[i, 2]
+        else:  # translation th along S[i, :3]
+            l00, l01, l02 = R[0, 0], R[0, 1], R[0, 2]
+            l10, l11, l12 = R[1, 0], R[1, 1], R[1, 2]
+            l20, l21, l22 = R[2, 0], R[2, 1], R[2, 2]
+            px = p0[i, 0] + th * (R[0, 0] * S[i, 0] + R[0, 1] * S[i, 1] + R[0, 2] * S[i, 2])
+            py = p0[i, 1] + th * (R[1, 0] * S[i, 0] + R[1, 1] * S[i, 1] + R[1, 2] * S[i, 2])
+            pz = p0[i, 2] + th * (R[2, 0] * S[i, 0] + R[2, 1] * S[i, 1] + R[2, 2] * S[i, 2])
+        Rl[i, 0, 0], Rl[i, 0, 1], Rl[i, 0, 2] = l00, l01, l02
+        Rl[i, 1, 0], Rl[i, 1, 1], Rl[i, 1, 2] = l10, l11, l12
+        Rl[i, 2, 0], Rl[i, 2, 1], Rl[i, 2, 2] = l20, l21, l22
+        pl[i, 0], pl[i, 1], pl[i, 2] = px, py, pz
+        pa = parent[i]
+        for a in range(3):
+            r0, r1, r2 = Rw[pa, a, 0], Rw[pa, a, 1], Rw[pa, a, 2]
+            Rw[i, a, 0] = r0 * l00 + r1 * l10 + r2 * l20
+            Rw[i, a, 1] = r0 * l01 + r1 * l11 + r2 * l21
+            Rw[i, a, 2] = r0 * l02 + r1 * l12 + r2 * l22
+            pw[i, a] = pw[pa, a] + r0 * px + r1 * py + r2 * pz
+        _motion_to_child(V, pa, i, l00, l01, l02, l10, l11, l12, l20, l21, l22, px, py, pz)
+        _motion_to_child(A0, pa, i, l00, l01, l02, l10, l11, l12, l20, l21, l22, px, py, pz)
+        # A0 += v_i x (S thd), with v_i the body's velocity including its own joint rate
+        for a in range(6):
+            V[i, a] += S[i, a] * thd
+        s0, s1, s2 = S[i, 0] * thd, S[i, 1] * thd, S[i, 2] * thd
+        s3, s4, s5 = S[i, 3] * thd, S[i, 4] * thd, S[i, 5] * thd
+        l0, l1, l2 = cross3(V[i, 3], V[i, 4], V[i, 5], s0, s1, s2)
+        m0, m1, m2 = cross3(V[i, 0], V[i, 1], V[i, 2], s3, s4, s5)
+        n0, n1, n2 = cross3(V[i, 3], V[i, 4], V[i, 5], s3, s4, s5)
+        A0[i, 0] += l0 + m0
+        A0[i, 1] += l1 + m1
+        A0[i, 2] += l2 + m2
+        A0[i, 3] += n0
+        A0[i, 4] += n1
+        A0[i, 5] += n2
+
+
+
+
+@njit(cache=True, fastmath=False)
+def integrate_configuration(q, v, dt, out):  # pragma: no cover - compiled
+    """The configuration manifold's exponential, out = q (+) v dt (``pin.integrate`` of a
+    free-flyer chain with one-DOF joints; eq. 1 over a step with zeta held).
+
+    With dq = v dt, the base moves by the SE(3) exponential of the body twist dq[:6],
+    p <- p + R V(omega) v, quat <- quat (x) exp(omega/2) (renormalised; sign kept), and every joint
+    by theta <- theta + dtheta. ``out`` may be ``q``.
+    """
+    vx, vy, vz, wx, wy, wz = v[0] * dt, v[1] * dt, v[2] * dt, v[3] * dt, v[4] * dt, v[5] * dt
+    th2 = wx * wx + wy * wy + wz * wz
+    th = np.sqrt(th2)
+    if th < 1e-2:  # Taylor series of (1 - cos th)/th^2 and (th - sin th)/th^3 (error < 1e-17)
+        a = 0.5 - th2 / 24.0 + th2 * th2 / 720.0
+        b = 1.0 / 6.0 - th2 / 120.0 + th2 * th2 / 5040.0
+        sh = 0.5 - th2 / 48.0 + th2 * th2 / 3840.0  # sin(th/2)/th
+    else:
+        sh = np.sin(0.5 * th) / th
+        a = 2.0 * sh * sh
+        b = (th - np.sin(th)) / (th2 * th)
+    # V v = v + a omega x v + b omega x (omega x v)
+    c0, c1, c2 = cross3(wx, wy, wz, vx, vy, vz)
+    d0, d1, d2 = cross3(wx, wy, wz, c0, c1, c2)
+    p0, p1, p2 = vx + a * c0 + b * d0, vy + a * c1 + b * d1, vz + a * c2 + b * d2
+    w, x, y, z = base_quat(q)
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = quat_rotation(w, x, y, z)
+    out[0] = q[0] + r00 * p0 + r01 * p1 + r02 * p2
+    out[1] = q[1] + r10 * p0 + r11 * p1 + r12 * p2
+    out[2] = q[2] + r20 * p0 + r21 * p1 + r22 * p2
+    e0, e1, e2, e3 = np.cos(0.5 * th), sh * wx, sh * wy, sh * wz
+    n0, n1, n2, n3 = qmul(w, x, y, z, e0, e1, e2, e3)
+    nn = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2 + n3 * n3)
+    if n0 * w + n1 * x + n2 * y + n3 * z < 0.0:
+        nn = -nn
+    set_base_quat(out, n0 / nn, n1 / nn, n2 / nn, n3 / nn)
+    for i in range(7, q.shape[0]):
+        out[i] = q[i] + v[i - 1] * dt

@@ -1,0 +1,296 @@
+"""A UVMS on Pinocchio: its model, kinematics, the dynamics of eq. (1)-(2) and B(theta).
+
+:class:`Robot` is the model (built once from a description) and the public API. Every function
+of it runs the code the closed loop runs: one Pinocchio pass (:meth:`Plant.pinocchio_pass`),
+then the compiled kinematics (:mod:`uvms.model.kinematics`), hydrodynamics
+(:mod:`uvms.model.hydrodynamics`) and actuators (:mod:`uvms.model.actuators`), on a workspace of
+its own (:attr:`Robot.plant`). A simulation makes one workspace per robot
+(:meth:`Robot.new_plant`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from ..exceptions import RobotDescriptionError, StateError, ThrusterLayoutError, UrdfError
+from .actuators import Actuators, thrust_matrix
+from .conventions import matrix_to_rpy, normalize_quat, quat_from_pin, quat_to_matrix, quat_to_pin
+from .description import RobotDescription, read_description
+from .dynamics import Plant, acceleration_at, dynamics
+from .hydrodynamics import ADDED_MASS, ALL_PARTS, BUOYANCY, DAMPING, Hydro
+from .kinematics import Kinematics, body_kinematics, ee_jacobian, update
+from .tree import kinematic_tree
+
+BASE_DOF_NAMES = ("u (surge)", "v (sway)", "w (heave)", "p (roll)", "q (pitch)", "r (yaw)")
+CurrentLike = None | np.ndarray | Callable[[float], np.ndarray]
+
+
+class Current:
+    """Irrotational ocean current v_c(t) in NED [m/s]; constant or a function of time."""
+
+    def __init__(self, current: CurrentLike = None) -> None:
+        self._f = None
+        self._v = np.zeros(3)
+        if callable(current):
+            self._f = current
+        elif current is not None:
+            self._v = np.asarray(current, dtype=float).reshape(3)
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Velocity and acceleration at time t (central difference for a function)."""
+        if self._f is None:
+            return self._v, np.zeros(3)
+        h = 1e-4
+        v = np.asarray(self._f(t), dtype=float)
+        a = (np.asarray(self._f(t + h)) - np.asarray(self._f(t - h))) / (2 * h)
+        return v, a
+
+
+@dataclass
+class Terms:
+    """The separate terms of eq. (2) at one state, all generalized forces of size nv."""
+
+    M: np.ndarray
+    M_RB: np.ndarray
+    coriolis: np.ndarray  # C(theta, zeta) zeta: rigid body plus added mass
+    damping: np.ndarray  # D(theta, zeta) zeta
+    restoring: np.ndarray  # g(xi): gravity minus buoyancy
+
+
+class Robot:
+    """A UVMS model built from a :class:`RobotDescription`."""
+
+    def __init__(self, desc: RobotDescription) -> None:
+        self.description = desc
+        self.name = desc.name
+        try:
+            model = pin.buildModelFromUrdf(str(desc.urdf_path), pin.JointModelFreeFlyer())
+        except Exception as exc:  # Pinocchio raises ValueError/RuntimeError on bad URDFs
+            raise UrdfError(desc.urdf_path, "", f"Pinocchio cannot build the model: "
+                            f"{str(exc).splitlines()[0]}") from None
+        env = desc.environment
+        model.gravity = pin.Motion(np.array([0.0, 0.0, env.gravity]), np.zeros(3))
+        for jname, value in desc.armature.items():
+            # reflected rotor inertia of the joint's actuator (gear ratio^2 x rotor inertia):
+            # Pinocchio adds it to the diagonal of M in crba/computeAllTerms/aba
+            model.armature[model.joints[model.getJointId(jname)].idx_v] = value
+        self.model = model
+        self.nq, self.nv = model.nq, model.nv
+        self.n_joints = model.nv - 6
+        self.rho, self.g = env.water_density, env.gravity
+        for j in range(2, model.njoints):
+            if model.joints[j].nv != 1 or model.joints[j].nq != 1:  # continuous: nq = 2
+                raise UrdfError(desc.urdf_path, f"joint '{model.names[j]}'",
+                                "only revolute and prismatic joints are supported")
+        self.joint_names = [model.names[j] for j in range(2, model.njoints)]
+        self.dof_names = list(BASE_DOF_NAMES) + self.joint_names
+        self.joint_lower = model.lowerPositionLimit[7:].copy()
+        self.joint_upper = model.upperPositionLimit[7:].copy()
+        self.joint_effort = model.effortLimit[6:].copy()
+
+        ee = desc.end_effector
+        if not model.existFrame(ee, pin.BODY):
+            raise RobotDescriptionError(desc.yaml_path, "end_effector",
+                                        f"'{ee}' is not a link of the URDF")
+        self.ee_frame = model.getFrameId(ee, pin.BODY)  # a joint may share the name
+        self.tree = kinematic_tree(model)
+        self.hydro = Hydro.build(model, desc.links, self.rho, self.g)
+        self.actuators = Actuators.build(model, desc.thrusters, desc.base_actuation, self.joint_names,
+                                         self.joint_effort)
+        limits = self.actuators.limits
+        if np.any(~np.isfinite(limits)) or np.any(limits <= 0):
+            bad = [n for n, lim in zip(self.actuator_names, limits, strict=True)
+                   if not np.isfinite(lim) or lim <= 0]
+            raise UrdfError(desc.urdf_path, f"joint limit effort of {bad}",
+                            "expected a positive, finite <limit effort=...> for every actuated joint")
+        self.volume = float(sum(lh.volume for lh in desc.links))
+        self.mass = float(sum(model.inertias[j].mass for j in range(1, model.njoints)))
+        self.plant = self.new_plant()  # the workspace of this object's own functions
+        self._check_actuation()
+
+    # -- workspaces ---------------------------------------------------------------------------
+    def new_plant(self, q: np.ndarray | None = None, v: np.ndarray | None = None) -> Plant:
+        """A workspace of its own (Pinocchio data, kinematics, dynamics and B buffers) whose
+        state is the arrays ``q`` and ``v`` (kept, not copied; default: the neutral state)."""
+        q = self.neutral() if q is None else q
+        v = np.zeros(self.nv) if v is None else v
+        data = self.model.createData()
+        frame = self.model.frames[self.ee_frame]
+        kin = Kinematics.build(self.tree, data.J, frame.parentJoint - 1, frame.placement.rotation,
+                               frame.placement.translation, q, v)
+        return Plant.build(self.model, kin, data, self.hydro, self.actuators.copy())
+
+    def _at(self, q: np.ndarray, v: np.ndarray | None = None, current=None, t: float = 0.0) -> Plant:
+        """The own workspace at (q, v) after the Pinocchio pass and the kinematics update."""
+        p = self.plant
+        p.kin.q[:] = self.check_configuration(q)
+        p.kin.v[:] = 0.0 if v is None else np.asarray(v, dtype=float)
+        p.vc[:], p.ac[:] = _current(current)(t)
+        p.pinocchio_pass()
+        update(p.kin.ref)
+        return p
+
+    # -- construction checks ------------------------------------------------------------------
+    def _check_actuation(self) -> None:
+        B = self.thrust_matrix(self.neutral())
+        s = np.linalg.svd(B, compute_uv=False)
+        tol = 1e-9 * max(1.0, s[0])
+        rank = int(np.sum(s > tol))
+        if rank < self.nv:
+            U = np.linalg.svd(B)[0]
+            dirs = []
+            for col in U[:, rank:].T:
+                i = int(np.argmax(np.abs(col)))
+                dirs.append(self.dof_names[i])
+            raise ThrusterLayoutError(
+                self.description.yaml_path, "thrusters",
+                f"B(theta) at the neutral configuration has rank {rank} < {self.nv}; "
+                f"uncontrolled directions (dominant DOF): {sorted(set(dirs))}")
+
+    # -- configurations -----------------------------------------------------------------------
+    def neutral(self) -> np.ndarray:
+        """Base at the origin, level, joints at zero (clipped into their limits)."""
+        q = pin.neutral(self.model)
+        q[7:] = np.clip(0.0, self.joint_lower, self.joint_upper)
+        return q
+
+    def configuration(self, position=(0.0, 0.0, 0.0), quaternion=(1.0, 0.0, 0.0, 0.0),
+                      joints=None) -> np.ndarray:
+        """q in Pinocchio layout from a position [m], a scalar-first quaternion and joint angles."""
+        q = self.neutral()
+        q[:3] = position
+        q[3:7] = quat_to_pin(normalize_quat(np.asarray(quaternion, dtype=float),
+                                            f"{self.name}: base quaternion"))
+        if joints is not None:
+            joints = np.asarray(joints, dtype=float)
+            if joints.shape != (self.n_joints,):
+                raise StateError(f"{self.name}: expected {self.n_joints} joint values, "
+                                 f"found {joints.size}")
+            q[7:] = joints
+        return q
+
+    def check_configuration(self, q: np.ndarray) -> np.ndarray:
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.nq,):
+            raise StateError(f"{self.name}: expected a configuration of size {self.nq}, found {q.shape}")
+        normalize_quat(q[3:7], f"{self.name}: base quaternion")
+        return q
+
+    # -- kinematics ---------------------------------------------------------------------------
+    def kinematics(self, q: np.ndarray, v: np.ndarray | None = None) -> Kinematics:
+        """The :class:`Kinematics` at (q, v), end-effector Jacobian included: the loop's own
+        computation. Its arrays belong to this robot's workspace: the next call overwrites them."""
+        p = self._at(q, v)
+        ee_jacobian(p.kin.ref)
+        return p.kin
+
+    def end_effector_pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """End-effector position in NED [m] and rotation R_ne."""
+        kin = self._at(q).kin
+        return kin.ee_pos.copy(), kin.ee_R.copy()
+
+    def end_effector_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """6 x nv Jacobian, rows [linear; angular] in world axes, mapping zeta."""
+        return self.kinematics(q).ee_J.copy()
+
+    @staticmethod
+    def base_rotation(q: np.ndarray) -> np.ndarray:
+        """R_nb of the base of configuration q."""
+        return quat_to_matrix(quat_from_pin(q[3:7]) / np.linalg.norm(q[3:7]))
+
+    def base_rpy(self, q: np.ndarray) -> np.ndarray:
+        """Roll, pitch, yaw of the base [rad]."""
+        return matrix_to_rpy(self.base_rotation(q))
+
+    # -- dynamics -----------------------------------------------------------------------------
+    def terms(self, q: np.ndarray, v: np.ndarray, current: CurrentLike | Current = None,
+              t: float = 0.0) -> Terms:
+        """The separate terms of eq. (2) at (q, v), for inspection and tests.
+
+        The loop's own functions, each hydrodynamic part taken alone
+        (:data:`~uvms.model.hydrodynamics.ADDED_MASS`, ``DAMPING``, ``BUOYANCY``); the rigid
+        gravity from Pinocchio's ``computeGeneralizedGravity``.
+        """
+        p = self._at(q, v, current, t)
+        ref = p.ref
+        parts = {}
+        try:
+            for part in (ADDED_MASS, DAMPING, BUOYANCY):
+                p.parts[0] = part
+                dynamics(ref)
+                parts[part] = (p.M.copy(), p.h - p.nle)
+        finally:
+            p.parts[0] = ALL_PARTS
+        grav = pin.computeGeneralizedGravity(self.model, p.data, p.kin.q)
+        return Terms(M=parts[ADDED_MASS][0], M_RB=np.array(p.M_rb),
+                     coriolis=p.nle - grav + parts[ADDED_MASS][1], damping=parts[DAMPING][1],
+                     restoring=grav + parts[BUOYANCY][1])
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """M(theta) = M_RB + M_A, nv x nv, symmetric positive definite."""
+        return self.terms(q, np.zeros(self.nv)).M
+
+    def rigid_body_mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        return self.terms(q, np.zeros(self.nv)).M_RB
+
+    def coriolis(self, q, v, current: CurrentLike | Current = None, t: float = 0.0) -> np.ndarray:
+        """C(theta, zeta) zeta, rigid body plus added mass, relative to the current."""
+        return self.terms(q, v, current, t).coriolis
+
+    def damping(self, q, v, current: CurrentLike | Current = None, t: float = 0.0) -> np.ndarray:
+        """D(theta, zeta) zeta on the velocity relative to the water."""
+        return self.terms(q, v, current, t).damping
+
+    def restoring(self, q) -> np.ndarray:
+        """g(xi): gravity at the centres of gravity minus buoyancy at the centres of buoyancy."""
+        return self.terms(q, np.zeros(self.nv)).restoring
+
+    def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+                         current: CurrentLike | Current = None, t: float = 0.0) -> np.ndarray:
+        """zeta_dot from eq. (2) for generalized forces tau (nv) [N, Nm]."""
+        p = self._at(q, v, current, t)
+        acceleration_at(p.ref, p.kin.q, p.kin.v, np.asarray(tau, dtype=float))
+        return p.acc.copy()
+
+    # -- actuation ----------------------------------------------------------------------------
+    @property
+    def actuator_names(self) -> list[str]:
+        return list(self.actuators.names)
+
+    @property
+    def actuator_limits(self) -> np.ndarray:
+        return self.actuators.limits
+
+    @property
+    def n_actuators(self) -> int:
+        return self.actuators.n_actuators
+
+    @property
+    def n_thrusters(self) -> int:
+        return self.actuators.n_thrusters
+
+    def thrust_matrix(self, q: np.ndarray) -> np.ndarray:
+        """B(theta), nv x n_actuators: tau = B u for thruster forces [N] and joint torques [Nm]."""
+        p = self.plant
+        p.kin.q[:] = self.check_configuration(q)
+        body_kinematics(p.kin.ref, p.kin.q, p.kin.v)
+        thrust_matrix(p.act.ref, p.kin.ref)
+        return p.act.B.copy()
+
+    @property
+    def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.joint_lower, self.joint_upper
+
+
+def _current(current: CurrentLike | Current) -> Current:
+    return current if isinstance(current, Current) else Current(current)
+
+
+def load_robot(path: str | Path) -> Robot:
+    """Load a robot directory (or robot.yaml), validated; see :mod:`uvms.model.description`."""
+    return Robot(read_description(path))

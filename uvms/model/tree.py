@@ -1,0 +1,205 @@
+"""The kinematic tree of a free-flyer UVMS and the recursions over it (Featherstone, ch. 5-6).
+
+Pinocchio does the rigid-body work; the sums that are ours (sum_i J_i^T M_A,i J_i of the added
+mass, sum_i J_i^T f_i of the hydrodynamic and thruster wrenches) run over the same tree by the
+composite-rigid-body and Newton-Euler recursions, O(bodies x depth) instead of O(bodies x
+dofs^2), and no body Jacobian is formed. Frames: ``Rl[i]``, ``pl[i]`` place body i in its parent
+(:mod:`uvms.model.kinematics` computes them); body quantities (velocities, wrenches, inertias)
+are in the body's frame at its origin.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ..compiled import njit, struct
+from .linalg import cross3, sandwich3
+
+
+@struct
+@dataclass(frozen=True)
+class Tree:
+    """The body tree as the compiled recursions read it.
+
+    Body i is Pinocchio's joint i + 1 (body 0 the free-flyer base). Per body: ``parent`` (body
+    index; 0 for body 0 too), ``kind`` (1 revolute, 2 prismatic), ``S`` (motion subspace
+    [linear; angular] in the body frame), ``R0``, ``p0`` (joint placement in the parent) and
+    ``iq``, ``iv`` (index of its joint in q and in zeta); ``support[i, k]``: dof k moves body i.
+    Parents precede children, as in Pinocchio, which the backward passes rely on.
+    """
+
+    parent: np.ndarray  # (nb,) int64
+    kind: np.ndarray  # (nb,) int64
+    S: np.ndarray  # (nb, 6)
+    R0: np.ndarray  # (nb, 3, 3)
+    p0: np.ndarray  # (nb, 3)
+    iq: np.ndarray  # (nb,) int64
+    iv: np.ndarray  # (nb,) int64
+    support: np.ndarray  # (nb, nv) bool
+
+    @property
+    def n_bodies(self) -> int:
+        return int(self.parent.size)
+
+
+def kinematic_tree(model: pin.Model) -> Tree:
+    """The :class:`Tree` of a free-flyer model whose other joints have one degree of freedom."""
+    nb = model.njoints - 1
+    parent, kind = np.zeros(nb, dtype=np.int64), np.zeros(nb, dtype=np.int64)
+    S, R0, p0 = np.zeros((nb, 6)), np.zeros((nb, 3, 3)), np.zeros((nb, 3))
+    iq, iv = np.zeros(nb, dtype=np.int64), np.zeros(nb, dtype=np.int64)
+    support = np.zeros((nb, model.nv), dtype=np.bool_)
+    d0 = model.createData()
+    pin.computeJointJacobians(model, d0, pin.neutral(model))
+    for j in range(1, model.njoints):
+        for a in model.supports[j]:
+            if a > 0:
+                jm = model.joints[a]
+                support[j - 1, jm.idx_v:jm.idx_v + jm.nv] = True
+        if j == 1:
+            continue
+        jm = model.joints[j]
+        i = j - 1
+        parent[i] = model.parents[j] - 1
+        S[i] = pin.getJointJacobian(model, d0, j, pin.LOCAL)[:, jm.idx_v]
+        kind[i] = 1 if np.linalg.norm(S[i, 3:]) > 0.5 else 2
+        R0[i] = model.jointPlacements[j].rotation
+        p0[i] = model.jointPlacements[j].translation
+        iq[i], iv[i] = jm.idx_q, jm.idx_v
+    return Tree(parent, kind, S, R0, p0, iq, iv, support)
+
+
+@njit(cache=True, fastmath=False)
+def force_to_parent(R, p, f, g):  # pragma: no cover - compiled
+    """g = X^T f: the wrench f = [force; moment] on a body, in its frame at its origin, expressed
+    in its parent's frame at the parent's origin; (R, p) is the body's placement in the parent
+    (X, the motion transform parent -> body, is [[R^T, -R^T S(p)], [0, R^T]]). g may be f."""
+    f0, f1, f2, f3, f4, f5 = f[0], f[1], f[2], f[3], f[4], f[5]
+    g0 = R[0, 0] * f0 + R[0, 1] * f1 + R[0, 2] * f2
+    g1 = R[1, 0] * f0 + R[1, 1] * f1 + R[1, 2] * f2
+    g2 = R[2, 0] * f0 + R[2, 1] * f1 + R[2, 2] * f2
+    c0, c1, c2 = cross3(p[0], p[1], p[2], g0, g1, g2)
+    g[3] = R[0, 0] * f3 + R[0, 1] * f4 + R[0, 2] * f5 + c0
+    g[4] = R[1, 0] * f3 + R[1, 1] * f4 + R[1, 2] * f5 + c1
+    g[5] = R[2, 0] * f3 + R[2, 1] * f4 + R[2, 2] * f5 + c2
+    g[0], g[1], g[2] = g0, g1, g2
+
+
+@njit(cache=True, fastmath=False)
+def add_inertia_to_parent(R, p, I, out):  # pragma: no cover - compiled
+    """out += X^T I X: a body's symmetric 6 x 6 (added) inertia I, in its frame at its origin,
+    expressed in its parent's frame at the parent's origin ((R, p), X as in _force_to_parent).
+
+    With the rotated blocks [[A, B], [B^T, C]] = diag(R, R) I diag(R^T, R^T) and P = S(p):
+    X^T I X = [[A, E^T], [E, P B + C - E P]], E = P A + B^T. All in scalars (no scratch array,
+    which the compiler would have to assume aliased); upper triangles are formed and mirrored, so
+    ``out`` stays exactly symmetric.
+    """
+    a00, a01, a02, _, a11, a12, _, _, a22 = sandwich3(R, I[0, 0], I[0, 1], I[0, 2], I[1, 0], I[1, 1],
+                                                       I[1, 2], I[2, 0], I[2, 1], I[2, 2])
+    b00, b01, b02, b10, b11, b12, b20, b21, b22 = sandwich3(R, I[0, 3], I[0, 4], I[0, 5], I[1, 3], I[1, 4],
+                                                            I[1, 5], I[2, 3], I[2, 4], I[2, 5])
+    c00, c01, c02, _, c11, c12, _, _, c22 = sandwich3(R, I[3, 3], I[3, 4], I[3, 5], I[4, 3], I[4, 4],
+                                                       I[4, 5], I[5, 3], I[5, 4], I[5, 5])
+    px, py, pz = p[0], p[1], p[2]
+    # E = P A + B^T (column k of P A is p x A[:, k]; A symmetric)
+    u0, u1, u2 = cross3(px, py, pz, a00, a01, a02)
+    v0, v1, v2 = cross3(px, py, pz, a01, a11, a12)
+    w0, w1, w2 = cross3(px, py, pz, a02, a12, a22)
+    e00, e01, e02 = u0 + b00, v0 + b10, w0 + b20
+    e10, e11, e12 = u1 + b01, v1 + b11, w1 + b21
+    e20, e21, e22 = u2 + b02, v2 + b12, w2 + b22
+    # P B (column k is p x B[:, k]) and E P (row k is E[k, :] x p)
+    pb00, pb10, pb20 = cross3(px, py, pz, b00, b10, b20)
+    pb01, pb11, pb21 = cross3(px, py, pz, b01, b11, b21)
+    pb02, pb12, pb22 = cross3(px, py, pz, b02, b12, b22)
+    ep00, ep01, ep02 = cross3(e00, e01, e02, px, py, pz)
+    _, ep11, ep12 = cross3(e10, e11, e12, px, py, pz)
+    _, _, ep22 = cross3(e20, e21, e22, px, py, pz)
+    out[0, 0] += a00
+    out[0, 1] += a01
+    out[0, 2] += a02
+    out[1, 1] += a11
+    out[1, 2] += a12
+    out[2, 2] += a22
+    out[0, 3] += e00
+    out[0, 4] += e10
+    out[0, 5] += e20
+    out[1, 3] += e01
+    out[1, 4] += e11
+    out[1, 5] += e21
+    out[2, 3] += e02
+    out[2, 4] += e12
+    out[2, 5] += e22
+    out[3, 3] += pb00 + c00 - ep00
+    out[3, 4] += pb01 + c01 - ep01
+    out[3, 5] += pb02 + c02 - ep02
+    out[4, 4] += pb11 + c11 - ep11
+    out[4, 5] += pb12 + c12 - ep12
+    out[5, 5] += pb22 + c22 - ep22
+    for a in range(6):
+        for c in range(a + 1, 6):
+            out[c, a] = out[a, c]
+
+
+@njit(cache=True, fastmath=False)
+def generalized_forces(parent, iv, S, Rl, pl, F, h):  # pragma: no cover - compiled
+    """h += sum_i J_i^T F[i] for body wrenches F[i] (body frames, at the origins), by the backward
+    pass of the recursive Newton-Euler algorithm: each body's wrench is projected on its joint
+    axis and handed to its parent. O(bodies) instead of O(bodies x dofs); F is consumed."""
+    for i in range(parent.shape[0] - 1, 0, -1):
+        f = F[i]
+        h[iv[i]] += (S[i, 0] * f[0] + S[i, 1] * f[1] + S[i, 2] * f[2]
+                     + S[i, 3] * f[3] + S[i, 4] * f[4] + S[i, 5] * f[5])
+        force_to_parent(Rl[i], pl[i], f, f)
+        pa = parent[i]
+        for a in range(6):
+            F[pa, a] += f[a]
+    for a in range(6):
+        h[a] += F[0, a]
+
+
+@njit(cache=True, fastmath=False)
+def composite_inertia_matrix(parent, iv, S, Rl, pl, I, has_I, M, Ic, f):  # pragma: no cover
+    """M += sum_i J_i^T I_i J_i for symmetric 6 x 6 body inertias I_i (body frames, at the
+    origins; body i only if ``has_I[i]``), by the composite-rigid-body algorithm (Featherstone,
+    ch. 6), which holds for any symmetric body inertia and so for added mass:
+
+        Ic_i = I_i + sum over children c of X_c^T Ic_c X_c,
+        M[k(i), k(j)] = S_j^T X^T ... Ic_i S_i for j = i and each ancestor j of i,
+
+    the free-flyer base taking the 6 x 6 block Ic_0. O(bodies x depth) instead of O(bodies x
+    dofs^2), and no body Jacobian is formed. Scratch: Ic (nb x 6 x 6), f (6).
+    """
+    nb = parent.shape[0]
+    for i in range(nb):
+        for a in range(6):
+            for b in range(6):
+                Ic[i, a, b] = I[i, a, b] if has_I[i] else 0.0
+    for i in range(nb - 1, 0, -1):
+        C, s, k = Ic[i], S[i], iv[i]
+        for a in range(6):
+            f[a] = (C[a, 0] * s[0] + C[a, 1] * s[1] + C[a, 2] * s[2]
+                    + C[a, 3] * s[3] + C[a, 4] * s[4] + C[a, 5] * s[5])
+        M[k, k] += s[0] * f[0] + s[1] * f[1] + s[2] * f[2] + s[3] * f[3] + s[4] * f[4] + s[5] * f[5]
+        j = i
+        while True:
+            force_to_parent(Rl[j], pl[j], f, f)
+            j = parent[j]
+            if j == 0:
+                for a in range(6):
+                    M[a, k] += f[a]
+                    M[k, a] += f[a]
+                break
+            sj = S[j]
+            val = (sj[0] * f[0] + sj[1] * f[1] + sj[2] * f[2]
+                   + sj[3] * f[3] + sj[4] * f[4] + sj[5] * f[5])
+            M[iv[j], k] += val
+            M[k, iv[j]] += val
+        add_inertia_to_parent(Rl[i], pl[i], C, Ic[parent[i]])
+    for a in range(6):
+        for b in range(6):
+            M[a, b] += Ic[0, a, b]

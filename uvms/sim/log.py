@@ -1,0 +1,65 @@
+"""The simulation log: preallocated arrays, one row per logged instant, filled in compiled code.
+
+Every component names what it logs (:meth:`~uvms.control.tasks.base.Task.signals`, a
+controller's, a cooperation scheme's, the robot's own signals); :class:`Log` allocates an array
+per key (NaN until written) and a :class:`Channels` struct pairs each source array with its log
+array, so that :func:`record` copies a whole row in one compiled pass, whatever the components.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..compiled import njit, struct
+
+
+@struct
+@dataclass(frozen=True)
+class Channels:
+    """Sources (1-D float64 arrays, read in place) and their log arrays (rows x size)."""
+
+    src: tuple
+    dst: tuple
+
+
+@njit(cache=True, fastmath=False)
+def record(ch, row):  # pragma: no cover - compiled
+    """Copy every source into row ``row`` of its log array."""
+    for k in range(len(ch.src)):
+        s, d = ch.src[k], ch.dst[k]
+        for i in range(s.shape[0]):
+            d[row, i] = s[i]
+
+
+class Log:
+    """Preallocated log arrays by key (``robot.signal``, or a mission-level name); ``n`` rows
+    are valid. Keys in ``scalars`` hold one value per row and are returned 1-D."""
+
+    def __init__(self, rows: int) -> None:
+        self.rows = rows
+        self.data: dict[str, np.ndarray] = {}
+        self.scalars: set[str] = set()
+        self.n = 0
+
+    def channels(self, sources: dict[str, np.ndarray], scalar: tuple[str, ...] = ()) -> Channels:
+        """Allocate a log array for every source (key -> 1-D array) and pair them."""
+        src, dst = [], []
+        for key, a in sources.items():
+            if key in self.data:
+                raise KeyError(f"log key '{key}' is defined twice")
+            if not (isinstance(a, np.ndarray) and a.ndim == 1 and a.dtype == np.float64
+                    and a.flags.c_contiguous and a.flags.writeable):
+                raise TypeError(f"log key '{key}': a source must be a writable, contiguous 1-D float64 "
+                                f"array, found {type(a).__name__} {getattr(a, 'dtype', '')}"
+                                f"{getattr(a, 'shape', '')}")
+            self.data[key] = np.full((self.rows, a.size), np.nan)
+            src.append(a)
+            dst.append(self.data[key])
+        self.scalars |= set(scalar)
+        return Channels(tuple(src), tuple(dst))
+
+    def trimmed(self) -> dict[str, np.ndarray]:
+        """The valid rows of every key."""
+        return {k: (v[: self.n, 0] if k in self.scalars else v[: self.n]) for k, v in self.data.items()}

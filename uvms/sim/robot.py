@@ -1,0 +1,167 @@
+"""One robot of a simulation: every stage's state, assembled from the mission's robot setup.
+
+:class:`RobotLoop` is the compiled state of one robot (its plant, task stack, tasks, control
+signals, controller, allocation and log channels); :class:`SimRobot` builds it and, for a robot
+with a Python task or controller, runs the stages of :mod:`uvms.sim.step` one at a time with
+the Python parts in between.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..compiled import njit, struct
+from ..control.allocation import Allocation
+from ..control.controllers.base import ControlSignals, DynamicController, control
+from ..control.priority import TaskStack
+from ..control.tasks.base import Task, advance, fill, task_error
+from ..control.weights import JointLimitWeight
+from ..model.dynamics import Plant
+from ..model.kinematics import update
+from ..model.robot import Robot
+from .log import Channels, Log
+
+
+@struct
+@dataclass(frozen=True)
+class NoTask:
+    """Stands in for the compiled tasks of a robot that has none (a numba tuple cannot be empty)."""
+
+    unused: int = 0
+
+
+@njit(cache=True, fastmath=False)
+def _no_task(t, kin, J, c):  # pragma: no cover - compiled
+    pass
+
+
+@njit(cache=True, fastmath=False)
+def _no_task_error(t, kin, e):  # pragma: no cover - compiled
+    pass
+
+
+@njit(cache=True, fastmath=False)
+def _no_task_advance(t, dt):  # pragma: no cover - compiled
+    pass
+
+
+fill.register(NoTask, _no_task)
+task_error.register(NoTask, _no_task_error)
+advance.register(NoTask, _no_task_advance)
+
+
+@struct
+@dataclass(frozen=True)
+class PythonController:
+    """Stands in for a controller written in Python: its compiled ``control`` does nothing (the
+    Python loop calls the controller between the stages)."""
+
+    unused: int = 0
+
+
+@njit(cache=True, fastmath=False)
+def _python_control(c, sig, dt):  # pragma: no cover - compiled
+    pass
+
+
+control.register(PythonController, _python_control)
+
+
+@struct
+@dataclass(frozen=True)
+class RobotLoop:
+    """The compiled state of one robot in the loop.
+
+    ``tasks``: the compiled tasks' states in stack order, ``rows[k] = (row0, dim)`` of the k-th
+    in the stacked J and c; ``diag[0]``: the offending value when the state diverges.
+    """
+
+    plant: Plant
+    stack: TaskStack
+    tasks: tuple
+    rows: np.ndarray  # (n, 2) int64
+    signals: ControlSignals
+    controller: object
+    alloc: Allocation
+    log: Channels
+    diag: np.ndarray
+
+
+@dataclass
+class RobotSetup:
+    """One robot of a mission, as read from its YAML (see :mod:`uvms.app.mission`)."""
+
+    name: str
+    robot: Robot
+    q0: np.ndarray
+    v0: np.ndarray
+    levels: list[list[Task]]
+    weight: JointLimitWeight
+    controller: DynamicController
+
+    @property
+    def tasks(self) -> list[Task]:
+        return [t for level in self.levels for t in level]
+
+    @property
+    def ee_task(self):
+        """The end-effector configuration task, or None."""
+        from ..control.tasks.end_effector import EndEffectorConfiguration
+
+        return next((t for t in self.tasks if isinstance(t, EndEffectorConfiguration)), None)
+
+
+class SimRobot:
+    """A robot of a running simulation: its state arrays and compiled state.
+
+    Attributes:
+        q, v: the state (the arrays the compiled stages advance).
+        plant, stack, signals, alloc: the stages' states (see :class:`RobotLoop`).
+        python_parts: names of the tasks and controller that have no compiled form; if any,
+            :meth:`step_python` runs the stages one by one (the slower path).
+    """
+
+    def __init__(self, setup: RobotSetup, log: Log, current: np.ndarray) -> None:
+        """``current``: the water's velocity in NED [m/s] (constant)."""
+        self.setup = setup
+        self.name = setup.name
+        self.robot = rb = setup.robot
+        self.q, self.v = setup.q0.copy(), setup.v0.copy()
+        self.plant = rb.new_plant(self.q, self.v)
+        self.plant.vc[:] = current
+        update(self.plant.kin.ref)
+        self.tasks = setup.tasks
+        self.stack = TaskStack.build(setup.levels, rb.nv, setup.weight)
+        self.alloc = Allocation.build(self.plant.act)
+        self.signals = ControlSignals.build(self.q, self.v, self.stack.zeta_d, self.alloc.tau)
+        self.controller = setup.controller
+        comp = [(t, self.stack.rows(t)) for t in self.tasks if t.compiled]
+        states = tuple(t.state for t, _ in comp) or (NoTask(),)
+        rows = np.array([(r.start, r.stop - r.start) for _, r in comp] or [(0, 0)], dtype=np.int64)
+        self.python_parts = [f"task '{t.name}' (type {t.type_name})" for t in self.tasks if not t.compiled]
+        if not self.controller.compiled:
+            self.python_parts.append(f"controller (type {self.controller.type_name})")
+        self.diag = np.zeros(1)
+        self.loop = RobotLoop(self.plant, self.stack, states, rows, self.signals,
+                              self.controller.state if self.controller.compiled else PythonController(),
+                              self.alloc, log.channels(self.log_sources()), self.diag)
+
+    @property
+    def staged(self) -> bool:
+        """True if the robot runs the loop stage by stage from Python (a Python task or controller)."""
+        return bool(self.python_parts)
+
+    def log_sources(self) -> dict[str, np.ndarray]:
+        """Every logged array of this robot, by log key."""
+        kin, al, sig = self.plant.kin, self.alloc, self.signals
+        src = {"q": self.q, "v": self.v, "ee_pos": kin.ee_pos, "rpy": kin.rpy, "zeta_d": sig.zeta_d,
+               "xi_err": sig.xi_err, "tau_c": sig.tau_c, "u_cmd": al.u_cmd, "u": al.u, "tau": al.tau}
+        for t in self.tasks:
+            src.update(t.signals())
+        src.update(self.controller.signals())
+        return {f"{self.name}.{k}": a for k, a in src.items()}
+
+    def schedules(self) -> list:
+        return [s for t in self.tasks for s in t.schedules() if s is not None]

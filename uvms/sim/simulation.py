@@ -1,0 +1,244 @@
+"""The closed loop at the control rate, for every robot and cooperation scheme of a mission.
+
+Per step: the set-point schedules (at their event times only), one Pinocchio pass per robot,
+then one compiled call (:func:`uvms.sim.step.mission_step`) for the cooperation schemes and
+every robot whose tasks and controller are compiled (all the built-in ones). A robot with a
+Python task or controller (a plugin) runs the same compiled stages one call at a time, with its
+Python parts in between (:func:`uvms.sim.step.staged_step`); the run says which and why. With
+``rk4`` the integration runs after the control step, from Python, on the same compiled dynamics.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from ..exceptions import SimulationDiverged
+from ..model.dynamics import acceleration_at
+from . import integrate
+from .log import Log
+from .robot import SimRobot
+from .step import (
+    ANGULAR_SPEED,
+    CONTROL_AND_ACCELERATION,
+    CONTROL_ONLY,
+    EULER_STEP,
+    LINEAR_SPEED,
+    MAX_ANGULAR_SPEED,
+    MAX_LINEAR_SPEED,
+    NON_FINITE,
+    MissionLoop,
+    NoScheme,
+    Team,
+    finish_step,
+    mission_step,
+    staged_step,
+    team_advance,
+    team_references,
+)
+
+
+def divergence_message(status: int, value: float) -> str:
+    """What a status code of :func:`uvms.sim.step.state_status` says."""
+    if status == NON_FINITE:
+        return "non-finite configuration or velocity (NaN/Inf)"
+    if status == LINEAR_SPEED:
+        return f"base linear speed {value:.3g} m/s > {MAX_LINEAR_SPEED} m/s"
+    if status == ANGULAR_SPEED:
+        return f"angular or joint speed {value:.3g} rad/s > {MAX_ANGULAR_SPEED} rad/s"
+    return f"status {status}"
+
+
+@dataclass
+class SimulationResult:
+    log: dict[str, np.ndarray]
+    status: str  # "completed", "diverged" or "interrupted"
+    message: str
+    wall_time: float
+    simulated_time: float
+
+
+class Simulation:
+    """Runs a :class:`~uvms.app.mission.Mission` (which it consumes: its tasks, controllers and
+    schemes hold the states of this run).
+
+    Attributes:
+        robots: name -> :class:`~uvms.sim.robot.SimRobot`.
+        log: the :class:`~uvms.sim.log.Log`.
+        slow_path: one line per robot that runs stage by stage from Python, saying why.
+    """
+
+    def __init__(self, mission) -> None:
+        if getattr(mission, "_consumed", False):
+            raise RuntimeError("a Mission runs once: load it again for another Simulation")
+        mission._consumed = True
+        self.mission = mission
+        self.dt = mission.dt
+        self.n_steps = int(round(mission.duration / mission.dt))
+        self.n_log = self.n_steps // mission.log_every + 1
+        self.log = Log(self.n_log)
+        self.robots = {name: SimRobot(s, self.log, mission.current) for name, s in mission.robots.items()}
+        self.schemes = list(mission.schemes)
+        for scheme in self.schemes:
+            ee = [self.robots[n].plant.kin.ee_pos for n in scheme.robots]
+            targets = [mission.robots[n].ee_task.attach_cooperation() for n in scheme.robots]
+            scheme.attach(ee, targets)
+        self.clock = np.zeros(1)
+        team_sources = {"t": self.clock}
+        for s in self.schemes:
+            team_sources.update(s.signals())
+        compiled_schemes = tuple(s.state for s in self.schemes if s.compiled)
+        self.team = Team(compiled_schemes or (NoScheme(),), self.log.channels(team_sources, scalar=("t",)),
+                         self.clock)
+        self.slow_path = [f"robot '{r.name}' runs stage by stage from Python (about a tenth of the speed): "
+                          f"{', '.join(r.python_parts)} has no compiled form" for r in self.robots.values()
+                          if r.staged]
+        self._mission = None  # MissionLoop and the compiled entry point, from prepare()
+
+    def schedules(self) -> list:
+        out = [s for r in self.robots.values() for s in r.schedules()]
+        return out + [s for sc in self.schemes for s in sc.schedules() if s is not None]
+
+    def event_times(self) -> list[float]:
+        """Times of every set-point change after t = 0."""
+        return sorted({t for s in self.schedules() for t in s.events})
+
+    def prepare(self) -> float:
+        """Compile, or load from numba's cache, the loop's compiled step for this mission's
+        robots, without stepping anything; returns the seconds it took (a minute or two on the
+        first run after installation, a fraction of a second afterwards). :meth:`run` calls it
+        before its clock starts, so wall time and real-time factor measure the simulation."""
+        if self._mission is not None:
+            return 0.0
+        t0 = time.perf_counter()
+        compiled = [r for r in self.robots.values() if not r.staged]
+        entry = None
+        ms = None
+        if compiled:
+            ms = MissionLoop(self.team, tuple(r.loop for r in compiled)).ref
+            i64, f64 = numba.types.int64, numba.types.float64
+            # compile() returns the compiled overload's own entry point: calling it skips the
+            # dispatcher's type resolution, which for a StructRef argument is Python code costing
+            # about a microsecond per call, a few percent of a whole mission step
+            entry = mission_step.compile((numba.typeof(ms), f64, i64, i64))
+        else:
+            team_references(self.team.ref, -1)
+        for r in self.robots.values():
+            if r.staged or self.mission.integrator != "euler":
+                finish_step.compile((numba.typeof(r.loop.ref), numba.types.float64))
+        self._mission = (compiled, ms, entry)
+        return time.perf_counter() - t0
+
+    def _rk4(self, r: SimRobot, dt: float) -> None:
+        """The rk4 step of one robot after its control step left zeta_dot in ``plant.acc``."""
+        plant, tau = r.plant, r.alloc.tau
+        pref = plant.ref
+
+        def accel(q, v):
+            plant.pinocchio_pass(q, v)
+            acceleration_at(pref, q, v, tau)
+            return plant.acc.copy()
+
+        q, v = integrate.step(plant.model, r.q, r.v, accel, dt, "rk4", a0=plant.acc.copy())
+        r.q[:] = q
+        r.v[:] = v
+
+    def run(self, progress: Callable[[float, float], None] | None = None,
+            on_sample: Callable[[float, Simulation], None] | None = None) -> SimulationResult:
+        """Run to the end, or until divergence or Ctrl-C; the log up to then is kept.
+
+        ``on_sample(t, sim)`` runs after each logged instant t; it should read that instant from
+        the log's last row (``sim.log.data[key][sim.log.n - 1]``): the robots' state arrays
+        have by then already advanced to t + dt.
+        """
+        m = self.mission
+        dt, log_every, n_steps = self.dt, m.log_every, self.n_steps
+        euler = m.integrator == "euler"
+        self.prepare()
+        compiled, ms, entry = self._mission
+        staged = [r for r in self.robots.values() if r.staged]
+        python_schemes = [s for s in self.schemes if not s.compiled]
+        passes = [r.plant.pinocchio_pass for r in self.robots.values()]
+        schedules = self.schedules()
+        team = self.team.ref
+        mode = EULER_STEP if euler else CONTROL_AND_ACCELERATION
+        next_event = min(sc.next_t for sc in schedules) if schedules else np.inf
+        clock, lg = self.clock, self.log
+        status, message = "completed", ""
+        start = time.perf_counter()
+        t = 0.0
+        try:
+            for k in range(n_steps + 1):
+                t = k * dt
+                last = k == n_steps
+                row = lg.n if k % log_every == 0 else -1
+                clock[0] = t
+                step_mode = CONTROL_ONLY if last else mode
+                if t + 1e-12 >= next_event:
+                    for sc in schedules:
+                        if t + 1e-12 >= sc.next_t:
+                            sc.update(t)
+                    next_event = min(sc.next_t for sc in schedules)
+                for p in passes:
+                    p()
+                for s in python_schemes:
+                    s.references()
+                failed = None
+                if entry is not None:
+                    code = entry(ms, dt, row, step_mode)
+                    if code >= 0:
+                        failed = self._diverged(compiled[code // 16], code % 16, t + dt)
+                else:
+                    team_references(team, row)
+                for r in staged:
+                    code = staged_step(r, dt, row, step_mode)
+                    if code and failed is None:
+                        failed = self._diverged(r, code, t + dt)
+                if row >= 0:
+                    lg.n += 1
+                    if on_sample is not None:
+                        on_sample(t, self)
+                if failed is not None:
+                    raise failed
+                if last:
+                    break
+                if not euler:
+                    for r in self.robots.values():
+                        self._rk4(r, dt)
+                        code = finish_step(r.loop.ref, dt)
+                        for task in r.tasks:
+                            if not task.compiled:
+                                task.step(dt)
+                        if code:
+                            raise self._diverged(r, code, t + dt)
+                for s in python_schemes:
+                    s.step(dt)
+                if entry is None:
+                    team_advance(team, dt)
+                if progress is not None and k % 1000 == 0:
+                    progress(t, time.perf_counter() - start)
+        except SimulationDiverged as exc:
+            status, message = "diverged", str(exc)
+        except KeyboardInterrupt:
+            status, message = "interrupted", f"interrupted by the user at t = {t:.3f} s"
+        wall = time.perf_counter() - start
+        if progress is not None:
+            progress(t, wall)
+        return SimulationResult(lg.trimmed(), status, message, wall, t)
+
+    @staticmethod
+    def _diverged(r: SimRobot, status: int, t: float) -> SimulationDiverged:
+        return SimulationDiverged(t, r.name, divergence_message(status, float(r.diag[0])))
+
+
+def ee_attitude_error_deg(quat: np.ndarray, quat_d: np.ndarray) -> np.ndarray:
+    """Angle between two attitudes [deg], rows of scalar-first quaternions."""
+    dots = np.abs(np.sum(quat * quat_d, axis=-1))
+    return np.rad2deg(2.0 * np.arccos(np.clip(dots, -1.0, 1.0)))
+
+
+__all__ = ["Simulation", "SimulationResult", "ee_attitude_error_deg"]

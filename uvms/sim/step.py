@@ -1,0 +1,267 @@
+"""The closed-loop step: every stage of every robot, composed in one compiled call.
+
+Per step the loop of :mod:`uvms.sim.simulation` makes, for each robot, one Pinocchio pass
+(:meth:`~uvms.model.dynamics.Plant.pinocchio_pass`) and for all robots together one call of
+:func:`mission_step`: the cooperation schemes' references (eq. 3-9), the log row of the
+mission, then for each robot :func:`robot_step`,
+
+    sense: end-effector Jacobian, every task's rows of J and c (eq. 13-24)
+    plan: weights W and task priority (eq. 25) -> zeta_d; tracking errors xi_tilde (eq. 30)
+    control: the robot's dynamic controller (AGSTA eq. 26-34, PID, ...) -> tau_c
+    actuate: B(theta), allocation -> u_cmd, u (saturated), tau = B u
+    conclude: log row; M, h (eq. 2) -> zeta_dot; explicit Euler on the manifold (eq. 1);
+              xi_d <- xi_d (+) zeta_d dt; the tasks' reference models; placements at the new state
+
+and finally the schemes' reference models. The placements at the end feed the next step's
+cooperation schemes (which need every end effector before any robot's control).
+
+Every stage is a compiled function of the component structs it needs; a robot with a Python
+task or controller runs the same stages one call at a time from Python with its Python parts
+in between (:func:`staged_step`), so there is one implementation of each stage. Tasks,
+controllers and schemes are reached through their registered compiled functions
+(:func:`uvms.compiled.generic`): the step names none of them.
+
+Why one call: at 1 kHz a robot-step has a budget of a few microseconds per stage, and each
+Python call of a compiled function costs about a microsecond before it does any work.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import literal_unroll
+
+from ..compiled import njit, struct
+from ..control.allocation import allocate_step
+from ..control.controllers.base import advance_reference, control, tracking_errors
+from ..control.cooperation.base import advance as scheme_advance
+from ..control.cooperation.base import references
+from ..control.priority import solve
+from ..control.tasks.base import advance, fill
+from ..model.actuators import thrust_matrix
+from ..model.dynamics import acceleration
+from ..model.kinematics import ee_jacobian, integrate_configuration, update
+from .log import record
+
+# robot_step modes
+CONTROL_ONLY, CONTROL_AND_ACCELERATION, EULER_STEP = 0, 1, 2
+# status codes of a robot's step (0: fine)
+NON_FINITE, LINEAR_SPEED, ANGULAR_SPEED = 1, 2, 3
+MAX_LINEAR_SPEED = 50.0  # [m/s] beyond this it is not physics but a diverging simulation
+MAX_ANGULAR_SPEED = 100.0  # [rad/s] base and joints
+
+
+@struct
+@dataclass(frozen=True)
+class Team:
+    """The mission-level part of a step: the compiled cooperation schemes and the mission's log
+    channels (time, the schemes' signals); ``clock[0]`` is the time of the row being logged."""
+
+    schemes: tuple
+    log: object
+    clock: np.ndarray
+
+
+@struct
+@dataclass(frozen=True)
+class MissionLoop:
+    """Everything one :func:`mission_step` advances: the team and every compiled robot."""
+
+    team: Team
+    robots: tuple
+
+
+# -- stages ------------------------------------------------------------------------------------
+@njit(cache=True, fastmath=False)
+def sense(r):  # pragma: no cover - compiled
+    """The end-effector Jacobian from the Pinocchio pass, then every compiled task's rows."""
+    kin, st = r.plant.kin, r.stack
+    ee_jacobian(kin)
+    k = 0
+    for t in literal_unroll(r.tasks):
+        r0, d = r.rows[k, 0], r.rows[k, 1]
+        fill(t, kin, st.J[r0:r0 + d], st.c[r0:r0 + d])
+        k += 1
+
+
+@njit(cache=True, fastmath=False)
+def plan(stack, sig):  # pragma: no cover - compiled
+    """zeta_d of eq. (25) and the tracking errors of eq. (30)."""
+    solve(stack, sig.q)
+    tracking_errors(sig)
+
+
+@njit(cache=True, fastmath=False)
+def actuate(plant, alloc, sig):  # pragma: no cover - compiled
+    """B(theta) at this step's placements (unless B = I), then u_cmd, u and tau = B u."""
+    if not alloc.identity:
+        thrust_matrix(plant.act, plant.kin)
+    allocate_step(alloc, plant.act.B, sig.tau_c, plant.act.limits)
+
+
+@njit(cache=True, fastmath=False)
+def robot_control(r, dt):  # pragma: no cover - compiled
+    """Every stage up to the applied generalized forces tau."""
+    sense(r)
+    plan(r.stack, r.signals)
+    control(r.controller, r.signals, dt)
+    actuate(r.plant, r.alloc, r.signals)
+
+
+@njit(cache=True, fastmath=False)
+def control_stage(r, dt):  # pragma: no cover - compiled
+    """The robot's compiled controller alone (the staged path)."""
+    control(r.controller, r.signals, dt)
+
+
+@njit(cache=True, fastmath=False)
+def state_status(q, v, diag):  # pragma: no cover - compiled
+    """0 if (q, v) is physical, else a status code with the offending value in diag[0]."""
+    s = 0.0
+    for x in q:
+        s += x
+    for x in v:
+        s += x
+    if not np.isfinite(s):
+        return NON_FINITE
+    lin = np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    if lin > MAX_LINEAR_SPEED:
+        diag[0] = lin
+        return LINEAR_SPEED
+    ang = 0.0
+    for i in range(3, v.shape[0]):
+        ang = max(ang, abs(v[i]))
+    if ang > MAX_ANGULAR_SPEED:
+        diag[0] = ang
+        return ANGULAR_SPEED
+    return 0
+
+
+@njit(cache=True, fastmath=False)
+def finish_step(r, dt):  # pragma: no cover - compiled
+    """After (q, v) moved by dt: xi_d, the tasks' reference models, the status check and the
+    placements at the new state; returns the status."""
+    advance_reference(r.signals, dt)
+    for t in literal_unroll(r.tasks):
+        advance(t, dt)
+    kin = r.plant.kin
+    status = state_status(kin.q, kin.v, r.diag)
+    if status == 0:
+        update(kin)
+    return status
+
+
+@njit(cache=True, fastmath=False)
+def conclude(r, dt, row, mode):  # pragma: no cover - compiled
+    """The log row, then (mode) zeta_dot and the Euler step; returns the status code.
+
+    Modes: CONTROL_ONLY (the last instant: log only), CONTROL_AND_ACCELERATION (zeta_dot into
+    ``plant.acc`` for an integrator outside), EULER_STEP (the whole step)."""
+    if row >= 0:
+        record(r.log, row)
+    if mode == CONTROL_ONLY:
+        return 0
+    plant = r.plant
+    acceleration(plant, r.alloc.tau)
+    if mode == CONTROL_AND_ACCELERATION:
+        return 0
+    kin = plant.kin
+    integrate_configuration(kin.q, kin.v, dt, kin.q)
+    for i in range(kin.v.shape[0]):
+        kin.v[i] += plant.acc[i] * dt
+    return finish_step(r, dt)
+
+
+@njit(cache=True, fastmath=False)
+def robot_step(r, dt, row, mode):  # pragma: no cover - compiled
+    """One closed-loop step of one robot after its Pinocchio pass at (q, v); see the module doc.
+
+    Args:
+        dt: step [s].
+        row: log row to write, or -1.
+        mode: CONTROL_ONLY, CONTROL_AND_ACCELERATION or EULER_STEP (see :func:`conclude`).
+
+    Returns:
+        0, or the status code of a diverging state.
+    """
+    robot_control(r, dt)
+    return conclude(r, dt, row, mode)
+
+
+@njit(cache=True, fastmath=False)
+def team_references(team, row):  # pragma: no cover - compiled
+    """Every compiled scheme's references, then the mission's log row (if ``row`` >= 0)."""
+    for s in literal_unroll(team.schemes):
+        references(s)
+    if row >= 0:
+        record(team.log, row)
+
+
+@njit(cache=True, fastmath=False)
+def team_advance(team, dt):  # pragma: no cover - compiled
+    for s in literal_unroll(team.schemes):
+        scheme_advance(s, dt)
+
+
+@njit(cache=True, fastmath=False)
+def mission_step(ms, dt, row, mode):  # pragma: no cover - compiled
+    """One step of the team and every compiled robot after their Pinocchio pass (every robot
+    steps even after one diverged, so that all of them log this instant).
+
+    Returns:
+        -1, or 16 * j + status for the first robot j whose new state diverged.
+    """
+    team_references(ms.team, row)
+    failed = -1
+    j = 0
+    for r in literal_unroll(ms.robots):
+        code = robot_step(r, dt, row, mode)
+        if code != 0 and failed < 0:
+            failed = 16 * j + code
+        j += 1
+    if mode != CONTROL_ONLY:
+        team_advance(ms.team, dt)
+    return failed
+
+
+def staged_step(sr, dt: float, row: int, mode: int) -> int:
+    """:func:`robot_step` of a :class:`~uvms.sim.robot.SimRobot` with Python parts: the same
+    compiled stages, one call each, with the Python tasks and controller in between."""
+    r = sr.loop.ref
+    sense(r)
+    sr.stack.fill(sr.plant.kin, python_only=True)
+    plan(r.stack, r.signals)
+    if sr.controller.compiled:
+        control_stage(r, dt)
+    else:
+        sr.controller.control(sr.signals, dt)
+    actuate(r.plant, r.alloc, r.signals)
+    status = conclude(r, dt, row, mode)
+    if mode == EULER_STEP and status == 0:
+        for t in sr.tasks:
+            if not t.compiled:
+                t.step(dt)
+    return status
+
+
+@struct
+@dataclass(frozen=True)
+class NoScheme:
+    """Stands in for the compiled schemes of a mission without any (a tuple cannot be empty)."""
+
+    unused: int = 0
+
+
+@njit(cache=True, fastmath=False)
+def _no_references(s):  # pragma: no cover - compiled
+    pass
+
+
+@njit(cache=True, fastmath=False)
+def _no_advance(s, dt):  # pragma: no cover - compiled
+    pass
+
+
+references.register(NoScheme, _no_references)
+scheme_advance.register(NoScheme, _no_advance)
