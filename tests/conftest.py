@@ -24,7 +24,7 @@ import pytest
 import yaml
 
 from uvms import load_robot
-from uvms.robot import Robot
+from uvms.model.robot import Robot
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOTS = ROOT / "robots"

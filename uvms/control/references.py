@@ -99,6 +99,10 @@ class VectorReference:
     def constant(cls, value: np.ndarray) -> VectorReference:
         return cls.build([0.0], [value], None)
 
+    def step(self, dt: float) -> None:
+        """One step of the model (the loop's compiled step)."""
+        vector_reference_step(self.ref, float(dt))
+
 
 @struct
 @dataclass(frozen=True)
@@ -126,6 +130,10 @@ class QuaternionReference:
         return cls(q, np.zeros(3), np.zeros(3), setpoint, q if params else setpoint,
                    float(p.natural_frequency), float(p.damping), params is not None,
                    Schedule(times, values, setpoint))
+
+    def step(self, dt: float) -> None:
+        """One step of the model (the loop's compiled step)."""
+        quaternion_reference_step(self.ref, float(dt))
 
 
 @njit(cache=True, fastmath=False)

@@ -70,6 +70,11 @@ class ControlSignals:
         nv = v.size
         return cls(q, v, q.copy(), zeta_d, np.zeros(nv), np.zeros(nv), tau)
 
+    def update_errors(self) -> np.ndarray:
+        """xi_tilde of the current q and q_d into ``xi_err`` (the loop's compiled stage)."""
+        tracking_errors(self.ref)
+        return self.xi_err
+
 
 @njit(cache=True, fastmath=False)
 def tracking_errors(sig):  # pragma: no cover - compiled

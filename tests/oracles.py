@@ -1,0 +1,584 @@
+"""Oracles: independent numpy/Pinocchio implementations of every stage of uvms' loop.
+
+The package has one implementation of each concept, the compiled one; these are what it is
+checked against, from single stages at random points to the whole closed loop
+(:class:`OracleLoop`). They use Pinocchio for kinematics and rigid-body terms (frame Jacobians,
+``pin.integrate``, ``log3``/``exp3``) and numpy for everything that is uvms' own: the
+hydrodynamics of each link in its own hydrodynamic frame (not the package's tree recursion over
+bodies), SVD-based task priority and allocation, AGSTA, PID, the reference models and the
+cooperation scheme. Nothing here imports uvms' compiled functions; the mission objects are read
+for their parameters only.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+# -- conventions ----------------------------------------------------------------------------------
+
+
+def skew(a: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def quat_from_pin(q_xyzw) -> np.ndarray:
+    return np.array([q_xyzw[3], q_xyzw[0], q_xyzw[1], q_xyzw[2]])
+
+
+def qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product, scalar first (Fossen eq. 2.84)."""
+    a0, av, b0, bv = a[0], np.asarray(a[1:]), b[0], np.asarray(b[1:])
+    return np.concatenate(([a0 * b0 - av @ bv], a0 * bv + b0 * av + np.cross(av, bv)))
+
+
+def qconj(q: np.ndarray) -> np.ndarray:
+    return np.array([q[0], -q[1], -q[2], -q[3]])
+
+
+def quat_to_R(q: np.ndarray) -> np.ndarray:
+    """R of a scalar-first unit quaternion, by Pinocchio."""
+    return pin.Quaternion(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix()
+
+
+def R_to_quat(R: np.ndarray) -> np.ndarray:
+    """Scalar-first quaternion of R with eta >= 0, by Pinocchio."""
+    q = quat_from_pin(pin.Quaternion(np.asarray(R)).coeffs())
+    return q if q[0] >= 0 else -q
+
+
+def T_eps(q: np.ndarray) -> np.ndarray:
+    """Eq. (18): eps_dot = T_eps(q) omega, omega in body axes."""
+    return 0.5 * (q[0] * np.eye(3) + skew(q[1:]))
+
+
+def T_nb(rpy: np.ndarray) -> np.ndarray:
+    """Fossen eq. 2.29: Theta_dot = T_nb(Theta) omega, omega in body axes."""
+    phi, theta = rpy[0], rpy[1]
+    return np.array([[1.0, np.sin(phi) * np.tan(theta), np.cos(phi) * np.tan(theta)],
+                     [0.0, np.cos(phi), -np.sin(phi)],
+                     [0.0, np.sin(phi) / np.cos(theta), np.cos(phi) / np.cos(theta)]])
+
+
+def quat_error_world(q_d: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Eq. (14): eta eps_d - eta_d eps + eps x eps_d, the vector part of q_d (x) q^*."""
+    return q[0] * q_d[1:] - q_d[0] * q[1:] + np.cross(q[1:], q_d[1:])
+
+
+# -- dynamics -------------------------------------------------------------------------------------
+
+
+def motion_transform(R: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """X with nu_h = X nu_j for a frame h at p with axes R in frame j ([lin; ang])."""
+    X = np.zeros((6, 6))
+    X[:3, :3] = R.T
+    X[:3, 3:] = -R.T @ skew(p)
+    X[3:, 3:] = R.T
+    return X
+
+
+def kirchhoff(M: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    """C_A(nu) nu in Kirchhoff form (Fossen eq. 6.43)."""
+    h = M @ nu
+    v, w = nu[:3], nu[3:]
+    return np.concatenate((np.cross(w, h[:3]), np.cross(v, h[:3]) + np.cross(w, h[3:])))
+
+
+def strip_wrench(lh, nu: np.ndarray) -> np.ndarray:
+    """Cross-flow drag (resistance sense) of a link's strips on its relative velocity nu (h frame)."""
+    out = np.zeros(6)
+    for x, cy, cz in zip(lh.strip_x, lh.strip_cy, lh.strip_cz, strict=True):
+        vy = nu[1] + x * nu[5]
+        vz = nu[2] - x * nu[4]
+        fy, fz = cy * vy * abs(vy), cz * vz * abs(vz)
+        out[1] += fy
+        out[2] += fz
+        out[4] -= x * fz
+        out[5] += x * fy
+    return out
+
+
+def dynamics_terms(robot, q: np.ndarray, v: np.ndarray, vc=np.zeros(3), ac=np.zeros(3)) -> dict:
+    """M, M_RB, coriolis, damping, restoring of eq. (2), each link in its own hydrodynamic frame.
+
+    Rigid terms from Pinocchio; per link l with hydrodynamic frame h (fixed on its body j):
+    J_h = X_hj J_j, nu_h = J_h zeta, a_h = X_hj a_j (a_j: Jdot zeta, Pinocchio with zero
+    accelerations), nu_r = nu_h - [R_nh^T v_c; 0]; M += J_h^T M_A J_h,
+    coriolis += J_h^T (M_A (a_h - a_c) + C_A(nu_r) nu_r), damping += J_h^T (D_L nu_r + d_q nu_r |nu_r|
+    + strips), restoring -= J_cb^T [0, 0, -rho g V] (the world-frame point Jacobian at the centre
+    of buoyancy).
+    """
+    model = robot.model
+    data = model.createData()
+    q = np.asarray(q, float)
+    v = np.asarray(v, float)
+    vc, ac = np.asarray(vc, float), np.asarray(ac, float)
+    pin.computeAllTerms(model, data, q, v)
+    M_RB = np.triu(data.M) + np.triu(data.M, 1).T  # Pinocchio fills the upper triangle
+    nle = data.nle.copy()
+    grav = pin.computeGeneralizedGravity(model, data, q).copy()
+    pin.computeJointJacobians(model, data, q)
+    pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))  # data.a: Jdot zeta of every joint
+    M, cor, dmp, res = M_RB.copy(), nle - grav, np.zeros(model.nv), grav.copy()
+    rho, g = robot.rho, robot.g
+    for lh in robot.description.links:
+        f = model.frames[model.getFrameId(lh.link, pin.BODY)]
+        j, oMl = f.parentJoint, f.placement
+        R_jh = oMl.rotation @ lh.R
+        p_jh = oMl.translation + oMl.rotation @ lh.p
+        X = motion_transform(R_jh, p_jh)
+        Jj = pin.getJointJacobian(model, data, j, pin.LOCAL)
+        Jh = X @ Jj
+        nu_h = X @ data.v[j].vector
+        a_h = X @ data.a[j].vector
+        R_nh = data.oMi[j].rotation @ R_jh
+        c = R_nh.T @ vc
+        nu_r = nu_h - np.concatenate((c, np.zeros(3)))
+        a_c = np.concatenate((R_nh.T @ ac - np.cross(nu_h[3:], c), np.zeros(3)))
+        MA = lh.added_mass
+        M += Jh.T @ MA @ Jh
+        cor += Jh.T @ (MA @ (a_h - a_c) + kirchhoff(MA, nu_r))
+        fd = lh.linear_damping @ nu_r + lh.quadratic_damping * nu_r * np.abs(nu_r) + strip_wrench(lh, nu_r)
+        dmp += Jh.T @ fd
+        cb = oMl.act(lh.center_of_buoyancy)
+        J_cb = data.oMi[j].rotation @ (Jj[:3] - skew(cb) @ Jj[3:])
+        res -= J_cb.T @ np.array([0.0, 0.0, -rho * g * lh.volume])
+    return {"M": M, "M_RB": M_RB, "coriolis": cor, "damping": dmp, "restoring": res}
+
+
+def forward_dynamics(robot, q, v, tau, vc=np.zeros(3), ac=np.zeros(3)) -> np.ndarray:
+    t = dynamics_terms(robot, q, v, vc, ac)
+    return np.linalg.solve(t["M"], tau - t["coriolis"] - t["damping"] - t["restoring"])
+
+
+def thrust_matrix(robot, q: np.ndarray) -> np.ndarray:
+    """B(theta): base actuation (identity), per thruster the world-frame point Jacobian at its
+    position transposed onto its world axis, per joint a unit column."""
+    model = robot.model
+    data = model.createData()
+    pin.computeJointJacobians(model, data, q)
+    desc = robot.description
+    cols = []
+    if desc.base_actuation is not None:
+        cols += list(np.eye(robot.nv)[:, :6].T)
+    for t in desc.thrusters:
+        f = model.frames[model.getFrameId(t.link, pin.BODY)]
+        j, oMl = f.parentJoint, f.placement
+        p, a = oMl.act(t.position), oMl.rotation @ t.axis
+        Jj = pin.getJointJacobian(model, data, j, pin.LOCAL)
+        J_point = Jj[:3] - skew(p) @ Jj[3:]  # velocity of the point, joint axes
+        cols.append(J_point.T @ a)
+    for k in range(robot.n_joints):
+        cols.append(np.eye(robot.nv)[6 + k])
+    return np.array(cols).T
+
+
+# -- kinematics -----------------------------------------------------------------------------------
+
+
+def ee_kinematics(robot, q: np.ndarray):
+    """(p_e, R_e, J_world (LOCAL_WORLD_ALIGNED, 6 x nv)) by Pinocchio's frame functions."""
+    model = robot.model
+    data = model.createData()
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    M = data.oMf[robot.ee_frame]
+    J = pin.getFrameJacobian(model, data, robot.ee_frame, pin.LOCAL_WORLD_ALIGNED)
+    return M.translation.copy(), M.rotation.copy(), J.copy()
+
+
+def base_rpy(q: np.ndarray) -> np.ndarray:
+    return pin.rpy.matrixToRpy(pin.Quaternion(q[3:7]).normalized().toRotationMatrix())
+
+
+# -- tasks ----------------------------------------------------------------------------------------
+
+
+def ee_task(p, q_e, J_world, R_e, p_d, v_d, feedback_included, q_d, w_d, gain):
+    """J and c of the end-effector task (eq. 14-18); q_e with q_e . q_d >= 0."""
+    J = np.vstack((J_world[:3], T_eps(q_e) @ R_e.T @ J_world[3:]))
+    lin = v_d if feedback_included else v_d + gain[:3] * (p_d - p)
+    ang = T_eps(q_d) @ w_d + gain[3:] * quat_error_world(q_d, q_e)
+    return J, np.concatenate((lin, ang))
+
+
+def base_attitude_task(rpy, nv, axes, target, rate, gain):
+    J = np.zeros((len(axes), nv))
+    J[:, 3:6] = T_nb(rpy)[axes]
+    e = (np.asarray(target) - rpy[axes] + np.pi) % (2 * np.pi) - np.pi
+    return J, np.asarray(rate) + gain * e
+
+
+def joint_posture_task(q, nv, joints, target, rate, gain):
+    J = np.zeros((len(joints), nv))
+    for r, j in enumerate(joints):
+        J[r, 6 + j] = 1.0
+    return J, np.asarray(rate) + gain * (np.asarray(target) - q[7:][joints])
+
+
+def base_position_task(q, nv, axes, target, rate, gain):
+    R = pin.Quaternion(q[3:7]).normalized().toRotationMatrix()
+    J = np.zeros((len(axes), nv))
+    J[:, :3] = R[axes]
+    return J, np.asarray(rate) + gain * (np.asarray(target) - q[:3][axes])
+
+
+# -- task priority and weights --------------------------------------------------------------------
+
+
+def weighted_pinv(J, w, eps=1e-2, lam_max=5e-2, rank_tol=1e-6):
+    """Damped weighted pseudoinverse and the exact weighted null-space projector, one SVD."""
+    s_inv_half = 1.0 / np.sqrt(w)
+    U, s, Vt = np.linalg.svd(J * s_inv_half, full_matrices=False)
+    s_min = s[-1] if s.size else 0.0
+    if s_min < eps:
+        inv = s / (s * s + (1.0 - (s_min / eps) ** 2) * lam_max**2)
+    else:
+        inv = 1.0 / s
+    J_pinv = (s_inv_half[:, None] * Vt.T) @ (inv[:, None] * U.T)
+    Vr = Vt[s > rank_tol]
+    N = np.eye(J.shape[1]) - (s_inv_half[:, None] * Vr.T) @ (Vr * np.sqrt(w))
+    return J_pinv, N
+
+
+def task_priority(J, c, bounds, w, eps=1e-2, lam_max=5e-2, rank_tol=1e-6) -> np.ndarray:
+    """zeta_d of eq. (25), SVD by SVD, with augmented null spaces."""
+    zeta = np.zeros(J.shape[1])
+    N = None
+    for i in range(len(bounds) - 1):
+        a, b = bounds[i], bounds[i + 1]
+        J_pinv, N_own = weighted_pinv(J[a:b], w, eps, lam_max, rank_tol)
+        step = J_pinv @ c[a:b]
+        zeta += step if N is None else N @ step
+        N = N_own if i == 0 else weighted_pinv(J[:b], w, eps, lam_max, rank_tol)[1]
+    return zeta
+
+
+def joint_limit_gradient(theta, lo, hi, margin=1e-3):
+    th = np.clip(theta, lo + margin, hi - margin)
+    return (hi - lo) ** 2 * (2 * th - hi - lo) / (4 * (hi - th) ** 2 * (th - lo) ** 2)
+
+
+class JointLimitWeights:
+    """W(theta) of eq. (25), Sarkar's direction test kept between calls."""
+
+    def __init__(self, lower, upper, base_weight, rule="sarkar", margin=1e-3) -> None:
+        self.lo, self.hi, self.base, self.rule, self.margin = lower, upper, base_weight, rule, margin
+        self.prev = None
+
+    def __call__(self, theta):
+        if self.rule == "none":
+            return np.ones(6 + theta.size)
+        g = np.abs(joint_limit_gradient(theta, self.lo, self.hi, self.margin))
+        w = 1.0 + g
+        if self.rule == "sarkar":
+            if self.prev is not None:
+                w = np.where(g >= self.prev, w, 1.0)
+            self.prev = g
+        return np.concatenate((self.base, w))
+
+
+# -- allocation, controllers, references, cooperation ---------------------------------------------
+
+
+def allocate(B, tau_c, limits, eps=0.1, lam_max=0.1):
+    """(u_cmd, u, tau) by the damped SVD of B diag(limits)."""
+    U, s, Vt = np.linalg.svd(B * limits[None, :], full_matrices=False)
+    s_min = s[-1]
+    inv = s / (s * s + (1.0 - (s_min / eps) ** 2) * lam_max**2) if s_min < eps else 1.0 / s
+    u_cmd = limits * (Vt.T @ (inv * (U.T @ tau_c)))
+    u = np.clip(u_cmd, -limits, limits)
+    return u_cmd, u, B @ u
+
+
+def configuration_error(q, q_d) -> np.ndarray:
+    """xi_tilde of eq. (30) in the base frame, with sgn(eta_tilde) applied to the attitude."""
+    quat, quat_d = quat_from_pin(q[3:7]), quat_from_pin(q_d[3:7])
+    qt = qmul(qconj(quat_d), quat)
+    R = quat_to_R(quat)
+    sgn = 1.0 if qt[0] >= 0 else -1.0
+    return np.concatenate((R.T @ (q[:3] - q_d[:3]), sgn * qt[1:], q[7:] - q_d[7:]))
+
+
+class Agsta:
+    """Eq. (26)-(34) on numpy vectors."""
+
+    def __init__(self, gains) -> None:
+        self.g = gains
+        self.eps = gains.omega2 / (2.0 * gains.omega1) * np.sqrt(gains.gamma2 / gains.gamma1)
+        self.k1_rate = gains.omega1 * np.sqrt(gains.gamma1 / 2.0)
+        self.z = np.zeros_like(gains.beta, dtype=float)
+        self.k1 = np.array(gains.k1_initial, dtype=float)
+        self.Lambda = np.concatenate((gains.K_p, gains.K_o, gains.K_theta))
+
+    def sliding_surface(self, v, zeta_d, xi_err):
+        return v - (zeta_d - self.Lambda * xi_err)
+
+    def control(self, sigma, dt):
+        g = self.g
+        root, sgn = np.sqrt(np.abs(sigma)), np.sign(sigma)
+        phi1 = root * sgn + g.beta * sigma
+        phi2 = 0.5 * sgn + 1.5 * g.beta * root * sgn + g.beta**2 * sigma
+        k2 = 2.0 * self.eps * self.k1 + g.lam + 4.0 * self.eps**2
+        u = -self.k1 * phi1 + self.z
+        self.z = self.z - dt * k2 * phi2
+        self.k1 = self.k1 + dt * np.where(np.abs(sigma) > g.alpha_m, self.k1_rate, 0.0)
+        return u
+
+
+class Pid:
+    """Fossen's PID on xi_tilde and zeta - zeta_d, conditional integration at saturation."""
+
+    def __init__(self, K_p, K_i, K_d, limit) -> None:
+        self.K_p, self.K_i, self.K_d, self.limit = K_p, K_i, K_d, limit
+        self.I = np.zeros_like(K_p)
+        self.last_tau_c = np.zeros_like(K_p)
+
+    def control(self, xi_err, v, zeta_d, tau_applied, dt):
+        short = self.last_tau_c - tau_applied
+        saturated = np.abs(short) > 1e-6 * (1.0 + np.abs(self.last_tau_c))
+        winding = saturated & ((-self.K_i * xi_err) * short > 0.0)
+        bound = np.where(self.K_i > 0, self.limit / np.where(self.K_i > 0, self.K_i, 1.0), np.inf)
+        self.I = np.where(winding, self.I, np.clip(self.I + dt * xi_err, -bound, bound))
+        self.last_tau_c = -self.K_p * xi_err - self.K_d * (v - zeta_d) - self.K_i * self.I
+        return self.last_tau_c
+
+
+class VectorModel:
+    """Third-order reference model (Fossen 2011, sec. 12.1.1), explicit Euler; unfiltered
+    (``omega`` None): the set-point itself."""
+
+    def __init__(self, x0, omega, zeta=1.0) -> None:
+        self.x = np.array(x0, dtype=float)
+        self.xd, self.xdd = np.zeros_like(self.x), np.zeros_like(self.x)
+        self.omega, self.zeta = omega, zeta
+        self.r = self.x.copy()
+
+    @property
+    def out(self):
+        return self.x if self.omega is not None else self.r
+
+    def step(self, dt):
+        if self.omega is None:
+            return
+        w, z = self.omega, self.zeta
+        xddd = w**3 * (self.r - self.x) - (2 * z + 1) * w * self.xdd - (2 * z + 1) * w * w * self.xd
+        self.x = self.x + dt * self.xd
+        self.xd = self.xd + dt * self.xdd
+        self.xdd = self.xdd + dt * xddd
+
+
+class QuaternionModel:
+    """The same law on SO(3) with Pinocchio's log3/exp3 (scalar-first quaternions)."""
+
+    def __init__(self, q0, omega, zeta=1.0) -> None:
+        self.q = np.array(q0, dtype=float) / np.linalg.norm(q0)
+        self.w, self.a = np.zeros(3), np.zeros(3)
+        self.omega, self.zeta = omega, zeta
+        self.r = self.q.copy()
+
+    @property
+    def out(self):
+        return self.q if self.omega is not None else self.r
+
+    def step(self, dt):
+        if self.omega is None:
+            return
+        w, z = self.omega, self.zeta
+        q_err = qmul(qconj(self.q), self.r)
+        if q_err[0] < 0:
+            q_err = -q_err
+        e = pin.log3(quat_to_R(q_err))
+        jerk = w**3 * e - (2 * z + 1) * w * self.a - (2 * z + 1) * w * w * self.w
+        q_new = R_to_quat(quat_to_R(self.q) @ pin.exp3(self.w * dt))
+        q_new /= np.linalg.norm(q_new)
+        self.q = q_new if q_new @ self.q >= 0 else -q_new
+        self.w = self.w + dt * self.a
+        self.a = self.a + dt * jerk
+
+
+J_PL = np.block([[0.5 * np.eye(3), 0.5 * np.eye(3)], [np.eye(3), -np.eye(3)]])  # eq. (5)-(7)
+
+
+def virtual_line_references(p_a, p_b, rho_d, rho_d_dot, K):
+    """Eq. (3)-(9): per robot (p_d, v_d) with the P/L feedback, by inverting J_PL numerically."""
+    rho = np.concatenate((0.5 * (p_a + p_b), p_a - p_b))
+    v = np.linalg.solve(J_PL, rho_d_dot + K * (rho_d - rho))
+    P_d, L_d = rho_d[:3], rho_d[3:]
+    return (P_d + 0.5 * L_d, v[:3]), (P_d - 0.5 * L_d, v[3:]), rho
+
+
+# -- the whole closed loop ------------------------------------------------------------------------
+DAMPING = (1e-2, 5e-2, 1e-6)  # task priority: epsilon, lambda_max, rank tolerance (uvms' defaults)
+ALLOCATION = (0.1, 0.1)  # allocation: epsilon, lambda_max
+
+
+class _Schedule:
+    """Set-points of one reference: the last entry with time <= t."""
+
+    def __init__(self, ref) -> None:
+        self.times, self.values = list(ref.schedule.times), [np.array(v, float) for v in ref.schedule.values]
+
+    def at(self, t: float) -> np.ndarray:
+        i = max(k for k, tk in enumerate(self.times) if tk <= t + 1e-12)
+        return self.values[i]
+
+
+def _vector_model(ref) -> tuple[VectorModel, _Schedule]:
+    s = _Schedule(ref)
+    return VectorModel(s.values[0], ref.omega if ref.filtered else None, ref.zeta), s
+
+
+def _quaternion_model(ref) -> tuple[QuaternionModel, _Schedule]:
+    s = _Schedule(ref)
+    return QuaternionModel(s.values[0], ref.w if ref.filtered else None, ref.zeta), s
+
+
+class OracleRobot:
+    """One robot of a mission, every stage in numpy/Pinocchio (the parameters from its setup)."""
+
+    def __init__(self, setup, current) -> None:
+        self.name = setup.name
+        self.robot = rb = setup.robot
+        self.q, self.v = setup.q0.copy(), setup.v0.copy()
+        self.q_d = self.q.copy()
+        self.vc = np.asarray(current, float)
+        self.quat_prev = np.array([1.0, 0.0, 0.0, 0.0])
+        self.levels = []
+        self.models = []  # (model, schedule) pairs of every reference
+        for level in setup.levels:
+            entries = []
+            for task in level:
+                kind = type(task).__name__
+                st = task.state
+                if kind == "EndEffectorConfiguration":
+                    pos, att = _vector_model(st.position), _quaternion_model(st.attitude)
+                    self.models += [pos, att]
+                    entries.append(("ee", task.gain, pos[0], att[0]))
+                else:
+                    ref = _vector_model(st.reference)
+                    self.models.append(ref)
+                    idx = task.joints if kind == "JointPosture" else task.axes
+                    entries.append(({"BaseAttitude": "att", "JointPosture": "joints",
+                                     "BasePosition": "pos"}[kind], task.gain, ref[0], np.array(idx)))
+            self.levels.append(entries)
+        w = setup.weight
+        self.weight = JointLimitWeights(w.lower, w.upper, w.base_weight,
+                                        {0: "none", 1: "sarkar", 2: "smooth"}[w.rule], w.margin)
+        c = setup.controller
+        if type(c).__name__ == "Agsta":
+            self.agsta, self.pid = Agsta(c.gains), None
+        else:
+            s = c.state
+            self.agsta, self.pid = None, Pid(s.K_p, s.K_i, s.K_d, s.limit)
+        self.limits = rb.actuator_limits
+        self.coop = None  # (p_d, v_d) from a cooperation scheme
+        self.tau = np.zeros(rb.nv)
+        self.sigma = np.zeros(rb.nv)
+
+    def sense(self) -> None:
+        self.p_e, self.R_e, self.J_e = ee_kinematics(self.robot, self.q)
+        quat = R_to_quat(self.R_e)
+        if quat @ self.quat_prev < 0:
+            quat = -quat
+        self.quat_e = self.quat_prev = quat
+        self.rpy = base_rpy(self.q)
+
+    def control(self, dt: float) -> None:
+        nv = self.robot.nv
+        Js, cs, bounds = [], [], [0]
+        for level in self.levels:
+            for kind, gain, a, b in level:
+                if kind == "ee":
+                    q_d = b.out
+                    q_e = self.quat_e if self.quat_e @ q_d >= 0 else -self.quat_e
+                    if self.coop is not None:
+                        p_d, v_d, fb = self.coop[0], self.coop[1], True
+                    else:
+                        p_d, v_d, fb = a.out, a.xd, False
+                    self.p_d = p_d
+                    J, c = ee_task(self.p_e, q_e, self.J_e, self.R_e, p_d, v_d, fb, q_d, b.w, gain)
+                elif kind == "att":
+                    J, c = base_attitude_task(self.rpy, nv, b, a.out, a.xd, gain)
+                elif kind == "joints":
+                    J, c = joint_posture_task(self.q, nv, b, a.out, a.xd, gain)
+                else:
+                    J, c = base_position_task(self.q, nv, b, a.out, a.xd, gain)
+                Js.append(J)
+                cs.append(c)
+            bounds.append(bounds[-1] + sum(len(x) for x in cs[len(cs) - len(level):]))
+        W = self.weight(self.q[7:])
+        self.zeta_d = task_priority(np.vstack(Js), np.concatenate(cs), bounds, W, *DAMPING)
+        xi_err = configuration_error(self.q, self.q_d)
+        if self.agsta is not None:
+            self.sigma = self.agsta.sliding_surface(self.v, self.zeta_d, xi_err)
+            tau_c = self.agsta.control(self.sigma, dt)
+        else:
+            tau_c = self.pid.control(xi_err, self.v, self.zeta_d, self.tau, dt)
+        B = thrust_matrix(self.robot, self.q)
+        self.u_cmd, self.u, self.tau = allocate(B, tau_c, self.limits, *ALLOCATION)
+
+    def advance(self, dt: float) -> None:
+        a = forward_dynamics(self.robot, self.q, self.v, self.tau, self.vc)
+        self.q = pin.integrate(self.robot.model, self.q, self.v * dt)
+        self.v = self.v + a * dt
+        self.q_d = pin.integrate(self.robot.model, self.q_d, self.zeta_d * dt)
+        for m, _ in self.models:
+            m.step(dt)
+
+
+class OracleLoop:
+    """A mission's closed loop in numpy/Pinocchio, step by step in the order of uvms' loop:
+    set-points, kinematics, the cooperation scheme's references, every robot's control, the log
+    row, dynamics and explicit Euler, then the reference models."""
+
+    KEYS = ("q", "v", "ee_pos", "ee_pos_d", "u", "zeta_d", "tau")
+
+    def __init__(self, mission) -> None:
+        self.m = mission
+        self.robots = {n: OracleRobot(s, mission.current) for n, s in mission.robots.items()}
+        self.schemes = []
+        for s in mission.schemes:
+            model = _vector_model(s.rho)
+            self.schemes.append((s.robots, np.concatenate((s.gain_P, s.gain_L)), model))
+
+    def run(self, duration: float) -> dict[str, np.ndarray]:
+        dt = self.m.dt
+        n = int(round(duration / dt))
+        log: dict[str, list] = {"t": [], "P": [], "L": []}
+        for name in self.robots:
+            for k in self.KEYS:
+                log[f"{name}.{k}"] = []
+        for k in range(n + 1):
+            t = k * dt
+            for r in self.robots.values():
+                for model, sched in r.models:
+                    model.r = sched.at(t)
+            for _, _, (model, sched) in self.schemes:
+                model.r = sched.at(t)
+            for r in self.robots.values():
+                r.sense()
+            for names, K, (model, _) in self.schemes:
+                a, b = (self.robots[x] for x in names)
+                ref_a, ref_b, rho = virtual_line_references(a.p_e, b.p_e, model.out, model.xd, K)
+                a.coop, b.coop = ref_a, ref_b
+                log["P"].append(rho[:3])
+                log["L"].append(rho[3:])
+            for r in self.robots.values():
+                r.control(dt)
+            if k % self.m.log_every == 0:
+                log["t"].append(t)
+                for name, r in self.robots.items():
+                    for key, val in zip(self.KEYS, (r.q, r.v, r.p_e, getattr(r, "p_d", np.full(3, np.nan)),
+                                                    r.u, r.zeta_d, r.tau), strict=True):
+                        log[f"{name}.{key}"].append(np.array(val, dtype=float))
+            elif self.schemes:
+                log["P"].pop()
+                log["L"].pop()
+            if k == n:
+                break
+            for r in self.robots.values():
+                r.advance(dt)
+            for _, _, (model, _) in self.schemes:
+                model.step(dt)
+        return {k: np.array(v) for k, v in log.items() if v}
