@@ -15,7 +15,7 @@ import pytest
 from conftest import FULL_BASE_ACTUATION, ROOT, urdf_joint, urdf_link, urdf_robot
 
 from uvms import load_robot
-from uvms.cli import main
+from uvms.app.cli import main
 from uvms.exceptions import (
     ConfigError,
     RobotDescriptionError,
@@ -264,6 +264,23 @@ def test_zero_quaternion_is_a_state_error(eelume):
 def test_wrong_joint_count_is_a_state_error(eelume):
     with pytest.raises(StateError, match="expected 4 joint values"):
         eelume.configuration(joints=[0.0, 0.0])
+
+
+def test_invalid_configuration_handed_to_the_kinematics_is_a_state_error(eelume):
+    """A configuration of the wrong size or with a zero (or NaN) base quaternion is refused by every
+    public kinematics function, with a message naming the robot, instead of giving NaN or a
+    meaningless pose."""
+    zero = eelume.neutral()
+    zero[3:7] = 0.0
+    nan = eelume.neutral()
+    nan[6] = np.nan
+    calls = (eelume.end_effector_pose, eelume.end_effector_jacobian, eelume.kinematics)
+    for call in calls:
+        for q in (zero, nan):
+            with pytest.raises(StateError, match="eelume: base quaternion: a zero or non-finite quaternion"):
+                call(q)
+        with pytest.raises(StateError, match=r"eelume: expected a configuration of size 11, found \(10,\)"):
+            call(eelume.neutral()[:10])
 
 
 def test_error_hierarchy():

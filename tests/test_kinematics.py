@@ -1,5 +1,11 @@
 """Kinematics: end-effector Jacobians, the configuration manifold and the attitude conventions.
 
+uvms' kinematics (:meth:`uvms.model.robot.Robot.kinematics` and the functions built on it) are
+checked against Pinocchio's frame placements, Jacobians and velocities, against finite differences
+of Pinocchio's poses along ``pin.integrate``, and against hand-derived closed forms; never against
+uvms itself. The last tests check the oracles' T_eps, T_nb and quat_error_world (tests/oracles.py,
+the references of the task tests) against first principles.
+
 Conventions under test: NED world, FRD bodies; Pinocchio q = [p, quat(x, y, z, w), theta] and
 v = zeta = [v_body, omega_body, theta_dot]; standalone quaternions scalar first [eta, eps].
 """
@@ -9,16 +15,21 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import FULL_BASE_ACTUATION, random_configuration, urdf_joint, urdf_link, urdf_robot
+from conftest import (
+    FULL_BASE_ACTUATION,
+    random_configuration,
+    random_velocity,
+    urdf_joint,
+    urdf_link,
+    urdf_robot,
+)
+from oracles import R_to_quat, T_eps, T_nb, quat_error_world
 
 from uvms import load_robot
-from uvms.conventions import (
-    T_eps,
-    T_nb,
+from uvms.model.conventions import (
     matrix_to_quat,
     matrix_to_rpy,
     quat_conjugate,
-    quat_error_world,
     quat_from_pin,
     quat_multiply,
     quat_to_matrix,
@@ -51,8 +62,17 @@ def random_unit_quaternion(rng: np.random.Generator) -> np.ndarray:
     return q if q[0] > 0 else -q
 
 
+def pinocchio_ee_pose(robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The end-effector frame's placement by Pinocchio (data.oMf), not by uvms."""
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    M = data.oMf[robot.ee_frame]
+    return M.translation.copy(), M.rotation.copy()
+
+
 def finite_difference_jacobian(robot, q: np.ndarray, eps: float = 1e-6) -> np.ndarray:
-    """Central differences along every tangent direction e_k of the configuration manifold.
+    """Central differences of Pinocchio's end-effector pose along every tangent direction e_k of
+    the configuration manifold (``pin.integrate``).
 
     Linear rows: d p_ee / d eps; angular rows: log3(R(q+) R(q-)^T) / (2 eps), both in world axes.
     """
@@ -60,11 +80,82 @@ def finite_difference_jacobian(robot, q: np.ndarray, eps: float = 1e-6) -> np.nd
     for k in range(robot.nv):
         dq = np.zeros(robot.nv)
         dq[k] = eps
-        p_plus, R_plus = robot.end_effector_pose(pin.integrate(robot.model, q, dq))
-        p_minus, R_minus = robot.end_effector_pose(pin.integrate(robot.model, q, -dq))
+        p_plus, R_plus = pinocchio_ee_pose(robot, pin.integrate(robot.model, q, dq))
+        p_minus, R_minus = pinocchio_ee_pose(robot, pin.integrate(robot.model, q, -dq))
         J[:3, k] = (p_plus - p_minus) / (2 * eps)
         J[3:, k] = pin.log3(R_plus @ R_minus.T) / (2 * eps)
     return J
+
+
+# -- the robot's kinematics vs Pinocchio -------------------------------------------------------
+def test_kinematics_are_pinocchios_frame_placement_jacobian_and_velocity(robot, rng):
+    """Every field of ``Robot.kinematics(q, v)`` against Pinocchio's frame functions: the placement
+    data.oMf, the LOCAL_WORLD_ALIGNED frame Jacobian, the frame velocity (so ee_J maps zeta, the
+    body-frame base velocity, and not dq/dt), the base rotation data.oMi and its ZYX angles."""
+    model = robot.model
+    data = model.createData()
+    for _ in range(5):
+        q = random_configuration(robot, rng)
+        v = random_velocity(robot, rng)
+        kin = robot.kinematics(q, v)
+        pin.forwardKinematics(model, data, q, v)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        M = data.oMf[robot.ee_frame]
+        np.testing.assert_array_equal(kin.q, q)
+        np.testing.assert_array_equal(kin.v, v)
+        np.testing.assert_allclose(kin.ee_pos, M.translation, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(kin.ee_R, M.rotation, rtol=0, atol=1e-13)
+        J = pin.getFrameJacobian(model, data, robot.ee_frame, pin.LOCAL_WORLD_ALIGNED)
+        np.testing.assert_allclose(kin.ee_J, J, rtol=0, atol=1e-12)
+        twist = pin.getFrameVelocity(model, data, robot.ee_frame, pin.LOCAL_WORLD_ALIGNED)
+        np.testing.assert_allclose(kin.ee_J @ v, twist.vector, rtol=0, atol=1e-12)
+        # the quaternion of ee_R, whichever of q and -q the sign continuity picked
+        quat = R_to_quat(M.rotation)
+        np.testing.assert_allclose(kin.ee_quat * np.sign(kin.ee_quat @ quat), quat, rtol=0, atol=1e-13)
+        np.testing.assert_allclose(kin.R_base, data.oMi[1].rotation, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(kin.rpy, pin.rpy.matrixToRpy(data.oMi[1].rotation), rtol=0, atol=1e-12)
+        # the functions that return one quantity return the same
+        p_ee, R_ee = robot.end_effector_pose(q)
+        np.testing.assert_allclose(p_ee, M.translation, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(R_ee, M.rotation, rtol=0, atol=1e-13)
+        np.testing.assert_allclose(robot.end_effector_jacobian(q), J, rtol=0, atol=1e-12)
+
+
+def test_returned_pose_and_jacobian_are_not_overwritten_by_later_calls(eelume, rng):
+    """``Robot.kinematics`` hands out its workspace, but ``end_effector_pose`` and
+    ``end_effector_jacobian`` return arrays of the caller's own: a later call leaves them alone."""
+    q1, q2 = random_configuration(eelume, rng), random_configuration(eelume, rng)
+    p1, R1 = eelume.end_effector_pose(q1)
+    J1 = eelume.end_effector_jacobian(q1)
+    kept = p1.copy(), R1.copy(), J1.copy()
+    eelume.end_effector_pose(q2)
+    eelume.end_effector_jacobian(q2)
+    eelume.kinematics(q2, random_velocity(eelume, rng))
+    assert not np.allclose(eelume.end_effector_pose(q2)[0], kept[0])  # q2 is elsewhere
+    for now, then in zip((p1, R1, J1), kept, strict=True):
+        np.testing.assert_array_equal(now, then)
+
+
+def test_end_effector_quaternion_sign_is_continuous_over_a_full_turn(eelume):
+    """ee_quat is the quaternion of ee_R with its sign kept continuous between calls (a smooth task
+    value), not the eta >= 0 one. Turning the base about the vertical by delta turns ee_R by
+    Rz(delta) in world axes, so the quaternion becomes qz(delta) (x) q and moves by exactly
+    |qz(delta) - 1| = 2 sin(delta/4); after a full turn it is -q of where it started (unit
+    quaternions cover the rotations twice)."""
+    q = eelume.configuration(joints=[0.3, -0.2, 0.4, 0.1])
+    start = eelume.kinematics(q).ee_quat.copy()
+    assert abs(start[0]) > 0.5  # far from eta = 0 (where q and -q both have eta >= 0)
+    prev = start
+    steps = np.linspace(0.0, 2.0 * np.pi, 73)
+    for psi in steps[1:]:
+        q[3:7] = quat_to_pin(rpy_to_quat([0.0, 0.0, psi]))
+        kin = eelume.kinematics(q)
+        quat = kin.ee_quat.copy()
+        assert np.linalg.norm(quat - prev) == pytest.approx(2.0 * np.sin(steps[1] / 4.0), abs=1e-12)
+        np.testing.assert_allclose(quat_to_matrix(quat), kin.ee_R, rtol=0, atol=1e-13)
+        prev = quat
+    np.testing.assert_allclose(prev, -start, rtol=0, atol=1e-12)
 
 
 # -- end-effector Jacobian vs finite differences -----------------------------------------------
@@ -84,10 +175,10 @@ def test_end_effector_jacobian_predicts_motion(robot, rng):
     q = random_configuration(robot, rng)
     zeta = rng.normal(size=robot.nv)
     J = robot.end_effector_jacobian(q)
-    p0, R0 = robot.end_effector_pose(q)
+    p0, R0 = pinocchio_ee_pose(robot, q)
     errs = []
     for dt in (1e-3, 5e-4):
-        p1, R1 = robot.end_effector_pose(pin.integrate(robot.model, q, zeta * dt))
+        p1, R1 = pinocchio_ee_pose(robot, pin.integrate(robot.model, q, zeta * dt))
         e_lin = p1 - p0 - J[:3] @ zeta * dt
         e_ang = pin.log3(R1 @ R0.T) - J[3:] @ zeta * dt
         errs.append(np.linalg.norm(np.concatenate((e_lin, e_ang))))
@@ -249,13 +340,6 @@ def test_configuration_velocity_is_body_frame(eelume, rng):
     np.testing.assert_allclose(np.linalg.norm(q2[3:7]), 1.0, atol=1e-14)
 
 
-def test_random_configurations_respect_joint_limits(robot, rng):
-    for _ in range(20):
-        q = random_configuration(robot, rng)
-        assert np.all(q[7:] >= robot.joint_lower) and np.all(q[7:] <= robot.joint_upper)
-        assert abs(np.linalg.norm(q[3:7]) - 1.0) < 1e-12
-
-
 # -- quaternion and Euler-angle conventions -----------------------------------------------------
 def test_quaternion_order_round_trip(rng):
     for _ in range(10):
@@ -284,6 +368,25 @@ def test_quat_to_matrix_is_the_axis_angle_rotation(rng):
         np.testing.assert_allclose(q_back, q if q[0] >= 0 else -q, atol=1e-12)
 
 
+@pytest.mark.parametrize("axis", [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (1.0, -2.0, 0.5)])
+@pytest.mark.parametrize("angle", [np.pi, np.pi - 1e-3, -(np.pi - 0.3), 2.2])
+def test_matrix_to_quat_of_large_rotations(axis, angle):
+    """Rotations with trace <= 0 (angle >= 120 deg), where the quaternion must be read from the
+    largest diagonal entry of R (about each axis in turn): the rotation by ``angle`` about n is
+    [cos(angle/2), sin(angle/2) n], eta >= 0; at exactly pi, eta = 0 and q, -q are both right."""
+    n = np.asarray(axis) / np.linalg.norm(axis)
+    R = pin.exp3(angle * n)
+    assert np.trace(R) <= 0.0
+    q = matrix_to_quat(R)
+    expected = np.concatenate(([np.cos(angle / 2)], np.sin(angle / 2) * n))
+    expected = expected if expected[0] >= 0 else -expected
+    if abs(expected[0]) < 1e-12:  # the half turn: either sign
+        expected *= np.sign(expected[1:] @ q[1:])
+    np.testing.assert_allclose(q, expected, rtol=0, atol=1e-14)
+    assert q[0] >= 0
+    np.testing.assert_allclose(quat_to_matrix(q), R, rtol=0, atol=1e-14)
+
+
 def test_quaternion_product_composes_rotations(rng):
     for _ in range(10):
         a, b = random_unit_quaternion(rng), random_unit_quaternion(rng)
@@ -293,7 +396,8 @@ def test_quaternion_product_composes_rotations(rng):
 
 
 def test_quat_error_world_is_the_rotation_to_go(rng):
-    """q_d = q_e (x) q with q_e the rotation by e (world axes)  =>  the error is sin(|e|/2) e/|e|."""
+    """The oracle's eq. (14): q_d = q_e (x) q with q_e the rotation by e (world axes)  =>  the error
+    is sin(|e|/2) e/|e|."""
     for _ in range(10):
         q = random_unit_quaternion(rng)
         e = rng.normal(size=3)
@@ -334,7 +438,8 @@ def test_base_rpy_and_configuration(eelume, rng):
 
 
 def test_T_eps_is_the_quaternion_rate_for_body_rates(rng):
-    """eps_dot = T_eps(q) omega for R_dot = R S(omega): central differences on exp(S(omega) h)."""
+    """The oracle's eq. (18): eps_dot = T_eps(q) omega for R_dot = R S(omega): central differences
+    on exp(S(omega) h)."""
     h = 1e-6
     for _ in range(10):
         q = random_unit_quaternion(rng)
@@ -351,7 +456,8 @@ def test_T_eps_is_the_quaternion_rate_for_body_rates(rng):
 
 
 def test_T_nb_is_the_euler_rate_for_body_rates(rng):
-    """Theta_dot = T_nb(Theta) omega (omega in body axes), by central differences."""
+    """The oracle's Fossen eq. 2.29: Theta_dot = T_nb(Theta) omega (omega in body axes), by central
+    differences."""
     h = 1e-6
     for _ in range(10):
         rpy = rng.uniform([-2.5, -1.2, -2.5], [2.5, 1.2, 2.5])

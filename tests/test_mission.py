@@ -21,12 +21,13 @@ import pytest
 import yaml
 from conftest import ROOT
 
-import uvms.runner  # noqa: F401  (imported now, at collection: see test_progress_goes_to_the_current_stderr)
-from uvms.cli import main
+import uvms.app.runner  # noqa: F401  (imported now, at collection: see test_progress_goes_to_the_current_stderr)
+from uvms.app.cli import main
+from uvms.app.mission import load_mission
+from uvms.app.plots import FIGURES
+from uvms.control.controllers import CONTROLLER_TYPES
+from uvms.control.tasks import TASK_TYPES
 from uvms.exceptions import ConfigError, MissionError
-from uvms.mission import load_mission
-from uvms.plots import FIGURES
-from uvms.tasks import TASK_TYPES
 
 PAPER = ROOT / "config" / "missions" / "paper.yaml"
 SHORT = 3.0  # [s] the converging run
@@ -70,7 +71,7 @@ def _swap_coop_schedule(d):
 
 
 def _zero_quaternion(d):
-    entry = d["robots"]["phoenix"]["ee_orientation"]["schedule"][1]
+    entry = d["robots"]["phoenix"]["tasks"][0][0]["orientation"]["schedule"][1]
     entry.pop("rpy_deg")
     entry["quaternion"] = [0.0, 0.0, 0.0, 0.0]
 
@@ -89,8 +90,8 @@ P_TASKS = ["robots", "phoenix", "tasks"]
 BAD = [
     ("unknown-task-type", _set(P_TASKS + [1, 0, "type"], "base_atitude"),
      "robots.phoenix.tasks[1][0].type", ["base_atitude", "did you mean 'base_attitude'", *TASK_TYPES]),
-    ("unknown-controller", _set(["robots", "eelume", "controller", "type"], "pid"),
-     "robots.eelume.controller.type", ["'pid'", "agsta"]),
+    ("unknown-controller", _set(["robots", "eelume", "controller", "type"], "pdi"),
+     "robots.eelume.controller.type", ["'pdi'", "did you mean 'pid'", *CONTROLLER_TYPES]),
     ("ee-gain-length", _set(P_TASKS + [0, 0, "gain"], [0.5] * 5),
      "robots.phoenix.tasks[0][0].gain", ["6", "5"]),
     ("base-gain-length", _set(P_TASKS + [1, 0, "gain"], [3.0, 3.0, 3.0]),
@@ -100,16 +101,26 @@ BAD = [
     ("cooperation-robot", _set(["cooperation", "robots"], ["phoenix", "eelum"]),
      "cooperation.robots", ["'eelum'", "eelume"]),
     ("schedule-unsorted", _swap_coop_schedule, "cooperation.schedule[2].t", ["increasing"]),
-    ("ee-schedule-unsorted", _set(["robots", "eelume", "ee_orientation", "schedule", 2, "t"], 30.0),
-     "robots.eelume.ee_orientation.schedule[2].t", ["increasing", "30"]),
+    ("ee-schedule-unsorted", _set(["robots", "eelume", "tasks", 0, 0, "orientation", "schedule", 2, "t"], 30.0),
+     "robots.eelume.tasks[0][0].orientation.schedule[2].t", ["increasing", "30"]),
     ("schedule-negative", _set(["cooperation", "schedule", 1, "t"], -5.0), "cooperation.schedule[1].t",
      ["-5"]),
     ("dt-zero", _set(["simulation", "dt"], 0.0), "simulation.dt", ["> 0"]),
     ("dt-negative", _set(["simulation", "dt"], -0.001), "simulation.dt", ["> 0"]),
     ("duration-zero", _set(["simulation", "duration"], 0.0), "simulation.duration", ["> 0"]),
     ("duration-negative", _set(["simulation", "duration"], -3.0), "simulation.duration", ["> 0"]),
-    ("zero-quaternion", _zero_quaternion, "robots.phoenix.ee_orientation.schedule[1].quaternion",
+    ("zero-quaternion", _zero_quaternion, "robots.phoenix.tasks[0][0].orientation.schedule[1].quaternion",
      ["zero quaternion"]),
+    ("old-ee-orientation", _set(["robots", "phoenix", "ee_orientation"], {"schedule": []}),
+     "robots.phoenix.ee_orientation", ["'orientation' section", "end_effector_configuration"]),
+    ("position-in-degrees", _set(P_TASKS + [0, 0, "position"], {"target_deg": [1.0, 2.0, 3.0]}),
+     "robots.phoenix.tasks[0][0].position.target_deg", ["not an angle"]),
+    ("cooperating-position", _set(P_TASKS + [0, 0, "position"], {"target": [1.0, 2.0, 3.0]}),
+     "cooperation.robots", ["phoenix", "comes from the cooperation scheme"]),
+    ("model-without-schedule", _set(P_TASKS + [1, 0, "reference_model"], {"natural_frequency": 1.0}),
+     "robots.phoenix.tasks[1][0].reference_model", ["schedule"]),
+    ("plugin-missing", _set(["plugins"], ["nowhere.py"]), "plugins[0]", ["nowhere.py", "does not exist"]),
+    ("plugin-module", _set(["plugins"], ["no_such_module_xyz"]), "plugins[0]", ["no_such_module_xyz"]),
     ("unknown-key-task", _typo(P_TASKS + [1, 0], "taget"), "robots.phoenix.tasks[1][0].taget",
      ["unknown key", "did you mean 'target'"]),
     ("unknown-key-simulation", _typo(["simulation"], "integrater"), "simulation.integrater",
@@ -294,12 +305,12 @@ def test_written_mission_reloads(short_run):
     for name, s in orig.robots.items():
         r = again.robots[name]
         assert np.array_equal(r.q0, s.q0)
-        assert np.array_equal(r.gains.k1_initial, s.gains.k1_initial)
-        assert np.array_equal(r.gains.gamma2, s.gains.gamma2)
-        names = lambda setup: [[t.name for t in level] for level in setup.solver.levels]
+        assert np.array_equal(r.controller.gains.k1_initial, s.controller.gains.k1_initial)
+        assert np.array_equal(r.controller.gains.gamma2, s.controller.gains.gamma2)
+        names = lambda setup: [[t.name for t in level] for level in setup.levels]
         assert names(r) == names(s)
-    assert again.cooperation.schedule[1][0] == 15.0
-    assert np.allclose(again.cooperation.schedule[1][1], [5.0, 2.0, 1.0])
+    sched = again.schemes[0].rho.schedule
+    assert sched.times[1] == 15.0 and np.allclose(sched.values[1][:3], [5.0, 2.0, 1.0])
 
 
 def test_short_run_obeys_the_cooperative_definitions(short_run, robots):
@@ -398,17 +409,19 @@ def test_ctrl_c_keeps_the_partial_log_marked_interrupted(tmp_path, monkeypatch):
     """Ctrl-C (KeyboardInterrupt) mid-run: partial log and summary written, status 'interrupted'."""
     import json
 
-    from uvms.runner import SimulationStopped, run_mission
-    from uvms.simulation import Simulation
+    from uvms.app import runner
+    from uvms.app.runner import SimulationStopped, run_mission
+    from uvms.sim.simulation import Simulation
 
-    record = Simulation._record
+    run = Simulation.run
 
-    def record_then_interrupt(self, t):
-        record(self, t)
-        if t >= 0.2:
-            raise KeyboardInterrupt
+    def run_then_interrupt(self, progress=None, on_sample=None):
+        def sample(t, sim):
+            if t >= 0.2:
+                raise KeyboardInterrupt
+        return run(self, progress, sample)
 
-    monkeypatch.setattr(Simulation, "_record", record_then_interrupt)
+    monkeypatch.setattr(runner.Simulation, "run", run_then_interrupt)
     out = tmp_path / "out"
     with pytest.raises(SimulationStopped) as info:
         run_mission(PAPER, out, duration=1.0, plots=False, quiet=True)

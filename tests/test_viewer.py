@@ -3,6 +3,8 @@ browser (headless Chromium), the live view, and the errors of ``uvms view``.
 
 The results folder is made here (log.npz and mission.yaml in the runner's format) from a short,
 smooth synthetic trajectory of Phoenix and Eelume, so these tests do not depend on the controller.
+The last ones run a short mission of Eelume alone (no cooperation, hence no P/L in the log) through
+``uvms run --html`` and ``uvms view``.
 """
 
 from __future__ import annotations
@@ -23,8 +25,8 @@ import umsgpack
 import yaml
 from matplotlib.image import imread
 
-from uvms import viewer
-from uvms.cli import main
+from uvms.app import viewer
+from uvms.app.cli import main
 from uvms.exceptions import ConfigError, OutputExistsError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -85,6 +87,19 @@ def page_commands(page: str) -> list[dict]:
     m = re.search(r"var commands = (\[.*?\]);", page, re.S)
     assert m, "no embedded command list"
     return [umsgpack.unpackb(base64.b64decode(c)) for c in json.loads(m.group(1))]
+
+
+def last_visible(cmds: list[dict], path: str) -> bool | None:
+    """The node's visibility as the page leaves it before playback (its last 'visible' property)."""
+    values = [c["value"] for c in cmds if c["type"] == "set_property" and c["path"] == path
+              and c["property"] == "visible"]
+    return values[-1] if values else None
+
+
+def animation(cmds: list[dict]) -> dict:
+    anim = [c for c in cmds if c["type"] == "set_animation"]
+    assert len(anim) == 1
+    return anim[0]
 
 
 # -- NED -> meshcat -------------------------------------------------------------------------------
@@ -162,8 +177,9 @@ def test_html_is_self_contained_and_animated(mission_html):
     assert keys[".position"][-1]["time"] == pytest.approx(DURATION * viewer.DEFAULT_FPS)
     # the robots move: Eelume's base is not where it started
     assert np.linalg.norm(np.subtract(keys[".position"][-1]["value"], keys[".position"][0]["value"])) > 0.3
-    for marker in ("P", "L", "P_d", "L_d"):
+    for marker in ("P", "L", "P_d", "L_d"):  # the log has them: shown, and animated
         assert f"/meshcat/{viewer.ROOT}/{marker}" in clips
+        assert last_visible(page_commands(page), f"/meshcat/{viewer.ROOT}/{marker}") is True
     assert any("/traces/phoenix/" in p for p in clips)  # traces appear as playback reaches them
     assert "uvms-time" in page  # the simulated-time caption
 
@@ -205,7 +221,14 @@ def _chromium() -> str | None:
     return None
 
 
-def test_browser_renders_the_robots(mission_html, tmp_path):
+# Per page, the least fraction of pixels (below the caption) that differ from the background and the
+# least that have the robots' colours. Measured with Chromium 150 (swiftshader): the pair 8.7 % and
+# 3.6 %; the lone Eelume, one slender robot, 4.1 % and 0.56 %, hence its own, lower bounds (an empty
+# scene has no robot-coloured pixel at all).
+@pytest.mark.parametrize("page, min_differ, min_coloured", [("mission_html", 0.03, 0.005),
+                                                            ("lone_html", 0.02, 0.003)])
+def test_browser_renders_the_robots(request, page, min_differ, min_coloured, tmp_path):
+    """Both recordings, the cooperating pair's and the lone Eelume's (no P/L markers), render."""
     exe = _chromium()
     if exe is None:
         reason = ("no Chromium on this machine: the rendering test needs Debian's 'chromium' package "
@@ -213,6 +236,7 @@ def test_browser_renders_the_robots(mission_html, tmp_path):
         if os.environ.get("CI"):
             pytest.fail(reason)
         pytest.skip(reason)
+    mission_html = request.getfixturevalue(page)
     png = tmp_path / "mission.png"
     cmd = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
            "--disable-component-update", "--disable-sync", "--no-first-run",
@@ -228,8 +252,8 @@ def test_browser_renders_the_robots(mission_html, tmp_path):
     differ = float(np.mean(np.abs(below_caption - background).sum(axis=2) > 60.0))
     r, g, b = img[..., 0], img[..., 1], img[..., 2]
     robot_coloured = float(np.mean((r > 120) & (r - b > 80) & (g < r)))  # yellow hull, orange Eelume
-    assert differ > 0.03, f"only {differ:.2%} of the pixels differ from the background"
-    assert robot_coloured > 0.005, f"only {robot_coloured:.2%} of the pixels have the robots' colours"
+    assert differ > min_differ, f"only {differ:.2%} of the pixels differ from the background"
+    assert robot_coloured > min_coloured, f"only {robot_coloured:.2%} of the pixels have the robots' colours"
 
 
 # -- live view --------------------------------------------------------------------------------------
@@ -323,7 +347,7 @@ def test_existing_html_is_replaced_only_with_force(results, mission_html, capsys
 def test_live_view_gets_each_instant_as_logged(tmp_path, monkeypatch):
     """The live view shows every robot at the logged instant t, not a compiled robot's live state,
     which the step has already moved to t + dt."""
-    from uvms.runner import run_mission
+    from uvms.app.runner import run_mission
 
     shown = []
 
@@ -346,3 +370,118 @@ def test_live_view_gets_each_instant_as_logged(tmp_path, monkeypatch):
         assert t == pytest.approx(log["t"][i])
         for name, q in qs.items():
             np.testing.assert_array_equal(q, log[f"{name}.q"][i])
+
+
+# -- a lone robot: no cooperation, hence no P/L in the log ------------------------------------------
+LONE_DURATION = 3.0  # [s]
+
+
+def lone_mission(folder: Path) -> Path:
+    """Eelume alone: its end effector steps 0.3 m north through a reference model, base pitch level;
+    AGSTA with the gains of config/missions/paper.yaml's Eelume."""
+    paper = yaml.safe_load((ROOT / "config" / "missions" / "paper.yaml").read_text())
+    mission = {
+        "name": "lone_eelume",
+        "simulation": {"dt": 0.001, "duration": LONE_DURATION, "log_every": 10},
+        "robots": {"eelume": {
+            "path": str(ROOT / "robots" / "eelume"),
+            "initial": {"rpy_deg": [0.0, 0.0, 0.0], "joints_deg": [10.0, 10.0, -10.0, -10.0],
+                        "end_effector_position": [0.0, 0.0, 5.0]},
+            "tasks": [[{"type": "end_effector_configuration", "gain": [0.5, 0.5, 0.5, 0.2, 0.2, 0.2],
+                        "position": {"reference_model": {"natural_frequency": 2.0, "damping": 1.0},
+                                     "schedule": [{"t": 0.0, "initial": True},
+                                                  {"t": 0.1, "target": [0.3, 0.0, 5.0]}]}}],
+                      [{"type": "base_attitude", "axes": ["pitch"], "gain": 0.3}]],
+            "weight": {"type": "joint_limits", "rule": "sarkar"},
+            "controller": paper["robots"]["eelume"]["controller"],
+        }},
+    }
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / "lone.yaml"
+    path.write_text(yaml.safe_dump(mission, sort_keys=False))
+    return path
+
+
+@pytest.fixture(scope="module")
+def lone_run(tmp_path_factory) -> Path:
+    """``uvms run lone.yaml --html``: the results folder (the first run compiles this mission's
+    loop, about half a minute; numba caches it)."""
+    base = tmp_path_factory.mktemp("lone")
+    out = base / "results"
+    assert main(["run", str(lone_mission(base)), "--out", str(out), "--html", "--no-plots"]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def lone_html(lone_run) -> Path:
+    return lone_run / "mission.html"
+
+
+def test_lone_robot_mission_is_recorded_by_run_html(lone_run, lone_html):
+    with np.load(lone_run / "log.npz") as f:
+        log = {k: f[k] for k in f.files}
+    assert not {"P", "L", "P_d", "L_d"} & set(log)  # what this case is about: no cooperation, no P/L
+    assert lone_html.is_file()
+    page = lone_html.read_text()
+    parser = _Resources()
+    parser.feed(page)
+    assert not [u for u in parser.urls if re.search(r"(https?:)?//", u)]
+    cmds = page_commands(page)
+    clips = {a["path"]: a["clip"] for a in animation(cmds)["animations"]}
+    base = clips[f"/meshcat/{viewer.ROOT}/robots/eelume/root_joint"]
+    keys = {t["name"]: t["keys"] for t in base["tracks"]}
+    n = int(LONE_DURATION * viewer.DEFAULT_FPS) + 1
+    assert len(keys[".position"]) == n and len(keys[".quaternion"]) == n
+    # the recording shows what the log says: first and last frame are the first and last samples
+    q = log["eelume.q"]
+    assert log["t"][-1] == pytest.approx(LONE_DURATION)
+    for key, q_k in ((keys[".position"][0], q[0]), (keys[".position"][-1], q[-1])):
+        np.testing.assert_allclose(key["value"], q_k[:3], atol=1e-5)  # NED, below the root node
+    quat = np.array(keys[".quaternion"][-1]["value"])  # x y z w, like q[3:7], up to the sign
+    np.testing.assert_allclose(quat * np.sign(quat @ q[-1, 3:7]), q[-1, 3:7], atol=1e-6)
+    assert np.linalg.norm(q[-1, :3] - q[0, :3]) > 0.05  # it moved, so the animation is not still
+    assert any(p.startswith(f"/meshcat/{viewer.ROOT}/traces/eelume/") for p in clips)
+    # no cooperation: the P/L markers and their references are hidden and never animated
+    for marker in ("P", "L", "P_d", "L_d"):
+        path = f"/meshcat/{viewer.ROOT}/{marker}"
+        assert last_visible(cmds, path) is False and path not in clips
+
+
+def test_view_of_a_lone_robot_mission_gives_the_same_recording(lone_run, lone_html, tmp_path, capsys):
+    """``uvms view`` on the results folder: the animation ``uvms run --html`` wrote, key for key."""
+    capsys.readouterr()
+    out = tmp_path / "again.html"
+    assert main(["view", str(lone_run), "--out", str(out)]) == 0
+    assert f"wrote {out}" in capsys.readouterr().out
+    assert animation(page_commands(out.read_text())) == animation(page_commands(lone_html.read_text()))
+    # and in place, replacing the run's page only when asked to
+    assert main(["view", str(lone_run)]) == 2
+    assert "--force" in _one_line_error(capsys)
+    assert main(["view", str(lone_run), "--force"]) == 0
+
+
+def test_lone_robot_legend_does_not_describe_absent_markers(lone_html):
+    page = lone_html.read_text()
+    assert "eelume: end-effector trace" in page
+    assert "P and L" not in page and "P_d and L_d" not in page
+
+
+def test_live_view_of_a_lone_robot_shows_no_cooperation_markers(lone_run, tmp_path, monkeypatch):
+    from uvms.app.runner import run_mission
+
+    shown = []
+
+    class Recorder:
+        url = "http://127.0.0.1:0"
+
+        def __init__(self, robots, **kw):
+            pass
+
+        def update(self, t, qs, *rho):
+            shown.append(rho)
+            return True
+
+    monkeypatch.setattr(viewer, "LiveView", Recorder)
+    run_mission(lone_mission(tmp_path), out=tmp_path / "r", duration=0.05, plots=False, live=True,
+                quiet=True)
+    assert shown and all(all(x is None for x in rho) for rho in shown)

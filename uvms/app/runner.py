@@ -97,14 +97,10 @@ def run_mission(mission_path: Path, out: Path | None = None, duration: float | N
 
 
 def _rho(sim: Simulation):
-    import numpy as np
-
+    """P, L, P_d, L_d of the last logged row, or None each (no operation point in this mission)."""
     lg = sim.log.data
     i = sim.log.n - 1
-    if "P" in lg:
-        return lg["P"][i], lg["L"][i], lg["P_d"][i], lg["L_d"][i]
-    z = np.zeros(3)
-    return z, z, z, z
+    return tuple(lg[k][i] if k in lg else None for k in ("P", "L", "P_d", "L_d"))
 
 
 class SimulationStopped(UvmsError):

@@ -429,14 +429,15 @@ var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
 """
 
 
-def _legend(names: list[str], floor_depth: float, floor_step: float) -> str:
+def _legend(names: list[str], floor_depth: float, floor_step: float, cooperation: bool = True) -> str:
     def swatch(c: int) -> str:
         return f'<span class="sw" style="background:#{c:06x}"></span>'
 
     rows = [f"{swatch(TRACE_COLORS[i % len(TRACE_COLORS)])}{name}: end-effector trace"
             for i, name in enumerate(names)]
-    rows.append(f"{swatch(P_COLOR)}P and L (from end effector to end effector)")
-    rows.append(f"{swatch(REF_COLOR)}references P_d and L_d")
+    if cooperation:  # the markers of the operation point and virtual line, when the log has them
+        rows.append(f"{swatch(P_COLOR)}P and L (from end effector to end effector)")
+        rows.append(f"{swatch(REF_COLOR)}references P_d and L_d")
     rows.append(f"sea-floor grid: {floor_step:g} m squares at {floor_depth:g} m depth; "
                 "axes at the NED origin (red N, green E, blue down)")
     rows.append("before playback the traces show the whole mission; "
@@ -614,7 +615,8 @@ def write_html(results_dir: str | Path, out: str | Path | None = None, fps: floa
     vis.set_animation(anim, play=False, repetitions=1)
 
     page = _html_page(window, f"uvms mission: {results_dir.resolve().name}",
-                      _legend(list(robots), floor_depth, scene.floor_step), t[0], t[idx[-1]])
+                      _legend(list(robots), floor_depth, scene.floor_step, refs[0] is not None),
+                      t[0], t[idx[-1]])
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp")
     try:
@@ -663,7 +665,7 @@ class LiveView:
     call it every step.
 
     Args:
-        robots: Name -> :class:`~uvms.robot.Robot`, in the mission's order.
+        robots: Name -> :class:`~uvms.model.robot.Robot`, in the mission's order.
         fps: Most frames drawn per wall-clock second.
         open_browser: Open the viewer's page in the default browser.
     """
@@ -674,10 +676,10 @@ class LiveView:
         self.fps = float(fps)
         self.scene = _Scene(robots)
         env = dict(os.environ)  # the child imports this very package, installed or not
-        paths = [str(Path(__file__).resolve().parents[1]), env.get("PYTHONPATH", "")]
+        paths = [str(Path(__file__).resolve().parents[2]), env.get("PYTHONPATH", "")]
         env["PYTHONPATH"] = os.pathsep.join(p for p in paths if p)
         self._server = subprocess.Popen(
-            [sys.executable, "-u", "-m", "uvms.viewer", "--serve"], env=env,
+            [sys.executable, "-u", "-m", "uvms.app.viewer", "--serve"], env=env,
             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, start_new_session=True)
         atexit.register(self.close)
         zmq_url = self._read_url("zmq_url=")

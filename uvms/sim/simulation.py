@@ -94,9 +94,9 @@ class Simulation:
         compiled_schemes = tuple(s.state for s in self.schemes if s.compiled)
         self.team = Team(compiled_schemes or (NoScheme(),), self.log.channels(team_sources, scalar=("t",)),
                          self.clock)
-        self.slow_path = [f"robot '{r.name}' runs stage by stage from Python (about a tenth of the speed): "
-                          f"{', '.join(r.python_parts)} has no compiled form" for r in self.robots.values()
-                          if r.staged]
+        self.slow_path = [f"robot '{r.name}' runs the loop stage by stage from Python, slower than the "
+                          f"compiled step (docs/extending.md): {', '.join(r.python_parts)} has no compiled form"
+                          for r in self.robots.values() if r.staged]
         self._mission = None  # MissionLoop and the compiled entry point, from prepare()
 
     def schedules(self) -> list:

@@ -228,15 +228,15 @@ def mission_step(ms, dt, row, mode):  # pragma: no cover - compiled
 def staged_step(sr, dt: float, row: int, mode: int) -> int:
     """:func:`robot_step` of a :class:`~uvms.sim.robot.SimRobot` with Python parts: the same
     compiled stages, one call each, with the Python tasks and controller in between."""
-    r = sr.loop.ref
+    r, signals = sr.loop.ref, sr.signals.ref
     sense(r)
     sr.stack.fill(sr.plant.kin, python_only=True)
-    plan(r.stack, r.signals)
+    plan(sr.stack.ref, signals)
     if sr.controller.compiled:
         control_stage(r, dt)
     else:
         sr.controller.control(sr.signals, dt)
-    actuate(r.plant, r.alloc, r.signals)
+    actuate(sr.plant.ref, sr.alloc.ref, signals)
     status = conclude(r, dt, row, mode)
     if mode == EULER_STEP and status == 0:
         for t in sr.tasks:

@@ -1,0 +1,282 @@
+"""The closed loop (uvms.sim) against the oracle loop of tests/oracles.py, and its paths.
+
+The oracle runs every stage independently in numpy/Pinocchio (SVD task priority and
+allocation, per-link hydrodynamics with frame Jacobians, pin.integrate, log3/exp3 reference
+models), so the two agree to round-off amplified by the closed loop. Measured over 2.5 s of the
+``fast`` mission below (set-point steps of every reference within the run): Phoenix q 4e-8 m,
+v 1.8e-6 m/s, u 0.03 N of 3.1 kN (its base loop gain k1 beta = 4e4 N s/m amplifies round-off);
+Eelume q 3e-14, v 1.1e-13, u 2.2e-10 N; P, L 5e-8, 9e-8 m. The lone PID Eelume (2 s): q 9e-15,
+v 1.1e-14, u 2.1e-12. The tolerances leave a factor of 10-30 above those figures. What they
+catch, measured: Eelume's added mass scaled by 1.001 moves its configuration by 1.0e-3 m in the
+``fast`` run, Phoenix's by 9.4e-6 m.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from oracles import OracleLoop
+
+from uvms.app.mission import load_mission
+from uvms.control.controllers import register_controller
+from uvms.control.controllers.base import CONTROLLER_TYPES, DynamicController
+from uvms.control.tasks import TASK_TYPES, register_task
+from uvms.control.tasks.base import Task
+from uvms.sim.simulation import Simulation
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = ROOT / "config/missions/paper.yaml"
+# per robot (q [m, rad], v [m/s, rad/s], u [N, Nm])
+TOL = {"phoenix": (1e-6, 5e-5, 1.0), "eelume": (1e-12, 5e-12, 1e-8)}
+EELUME_PID = {"type": "pid",
+              # M_ii(theta_0) omega^2, 2 M_ii omega, 0.1 omega K_p with omega = 1 rad/s (base), 2 (joints)
+              "K_p": [67.0, 125.0, 125.0, 4.8, 242.0, 241.0, 660.0, 280.0, 56.0, 7.1],
+              "K_d": [134.0, 250.0, 250.0, 9.6, 484.0, 482.0, 660.0, 280.0, 56.0, 7.1],
+              "K_i": [6.7, 12.5, 12.5, 0.48, 24.2, 24.1, 132.0, 56.0, 11.2, 1.4]}
+
+
+def paper_data() -> dict:
+    return yaml.safe_load(PAPER.read_text().replace("../../", f"{ROOT}/"))
+
+
+def fast_data() -> dict:
+    """The paper mission with every reference stepping within 2 s: the operation point and line,
+    both end-effector attitudes, Phoenix's base attitude and a third level for Eelume's joints."""
+    d = paper_data()
+    d["cooperation"]["reference_model"]["natural_frequency"] = 1.0
+    d["cooperation"]["schedule"] = [{"t": 0.0, "P": [0.0, 0.0, 0.0], "L_length": 2.0},
+                                    {"t": 0.4, "P": [0.2, 0.1, 0.05], "L_length": 2.2},
+                                    {"t": 1.2, "L_length": 1.9}]
+    ph, ee = d["robots"]["phoenix"], d["robots"]["eelume"]
+    ph["tasks"][0][0]["orientation"]["schedule"][1] = {"t": 0.6, "rpy_deg": [1.0, -2.0, 92.0]}
+    ph["tasks"][0][0]["orientation"]["reference_model"]["natural_frequency"] = 1.0
+    ph["tasks"][1][0].update({"reference_model": {"natural_frequency": 2.0},
+                              "schedule": [{"t": 0.0, "target": [0.0, 0.0]},
+                                           {"t": 0.8, "target_deg": [0.5, -0.5]}]})
+    ee["tasks"][0][0]["orientation"]["schedule"] = [{"t": 0.0, "initial": True},
+                                                    {"t": 0.7, "rpy_deg": [0.0, 3.0, 2.0]}]
+    ee["tasks"][0][0]["orientation"]["reference_model"]["natural_frequency"] = 1.0
+    ee["tasks"].append([{"type": "joint_posture", "gain": 0.2, "reference_model": {"natural_frequency": 2.0},
+                         "schedule": [{"t": 0.0, "initial": True},
+                                      {"t": 0.5, "target_deg": [12.0, 8.0, -10.0, -8.0]}]}])
+    return d
+
+
+def lone_pid_data() -> dict:
+    """Eelume alone with PID in a current: end-effector pose and base position set-points."""
+    d = paper_data()
+    del d["cooperation"], d["robots"]["phoenix"]
+    d["environment"]["current"] = [0.1, 0.05, 0.0]
+    ee = d["robots"]["eelume"]
+    ee["controller"] = dict(EELUME_PID)
+    ee["tasks"] = [
+        [{"type": "end_effector_configuration", "gain": [0.5, 0.5, 0.5, 0.2, 0.2, 0.2],
+          "position": {"reference_model": {"natural_frequency": 2.0},
+                       "schedule": [{"t": 0.0, "initial": True},
+                                    {"t": 0.3, "target": [-0.7, -0.05, -0.75]}]},
+          "orientation": {"reference_model": {"natural_frequency": 1.0},
+                          "schedule": [{"t": 0.0, "initial": True}, {"t": 0.6, "rpy_deg": [0.0, 4.0, 3.0]}]}}],
+        [{"type": "base_position", "gain": 0.3, "axes": ["north", "down"]}],
+        [{"type": "joint_posture", "gain": 0.1}],
+    ]
+    return d
+
+
+def write(tmp_path: Path, data: dict, name: str) -> Path:
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def run(path: Path, duration: float, **changes):
+    m = load_mission(path)
+    m.duration = duration
+    for k, v in changes.items():
+        setattr(m, k, v)
+    sim = Simulation(m)
+    return sim, sim.run()
+
+
+def compare(a: dict, b: dict, tol: dict) -> None:
+    for name, (tq, tv, tu) in tol.items():
+        np.testing.assert_allclose(a[f"{name}.q"], b[f"{name}.q"], rtol=0, atol=tq, err_msg=name)
+        np.testing.assert_allclose(a[f"{name}.v"], b[f"{name}.v"], rtol=0, atol=tv, err_msg=name)
+        np.testing.assert_allclose(a[f"{name}.u"], b[f"{name}.u"], rtol=0, atol=tu, err_msg=name)
+
+
+@pytest.mark.parametrize("case", ["fast", "lone_pid"])
+def test_the_loop_agrees_with_the_oracle_loop(tmp_path, case):
+    """Every stage in a closed loop: kinematics, four task types with moving references, task
+    priority on three levels, the cooperation scheme, AGSTA and PID, allocation (square and
+    base-actuated), hydrodynamics with a current, Euler integration."""
+    data, duration = (fast_data(), 2.5) if case == "fast" else (lone_pid_data(), 2.0)
+    path = write(tmp_path, data, case)
+    _, res = run(path, duration)
+    assert res.status == "completed"
+    ref = OracleLoop(load_mission(path)).run(duration)
+    tol = {n: TOL[n] for n in ("phoenix", "eelume") if f"{n}.q" in ref}
+    compare(res.log, ref, tol)
+    for name, (tq, tv, tu) in tol.items():
+        for key, atol in (("ee_pos", tq), ("ee_pos_d", tq), ("zeta_d", tv), ("tau", tu)):
+            np.testing.assert_allclose(res.log[f"{name}.{key}"], ref[f"{name}.{key}"], rtol=0, atol=atol,
+                                       err_msg=f"{name}.{key}")
+    if case == "fast":
+        np.testing.assert_allclose(res.log["P"], ref["P"], rtol=0, atol=5e-7)
+        np.testing.assert_allclose(res.log["L"], ref["L"], rtol=0, atol=1e-6)
+    # not vacuous: the references moved and the robots followed
+    for name in tol:
+        assert np.ptp(res.log[f"{name}.ee_pos_d"], axis=0).max() > 0.05, name
+        assert np.ptp(res.log[f"{name}.q"][:, 7:], axis=0).max() > 0.01, name
+
+
+class PythonJointPosture(Task):
+    """The built-in joint posture in numpy: a Python task (plugin) with a constant target."""
+
+    def __init__(self, name, gain, target) -> None:
+        super().__init__(name, target.size, gain)
+        self.target = target
+
+    def jacobian(self, kin):
+        J = np.zeros((self.dim, kin.v.size))
+        J[:, 6:] = np.eye(self.dim)
+        return J
+
+    def error(self, kin):
+        return self.target - kin.q[7:]
+
+    def command(self, kin):
+        return np.zeros(self.dim) + self.gain * (self.target - kin.q[7:])
+
+    @classmethod
+    def from_yaml(cls, sec, robot, kin):
+        return cls("py_posture", np.full(robot.n_joints, sec.number("gain")),
+                   sec.vector("target", robot.n_joints, [0.0] * robot.n_joints))
+
+
+class PythonPid(DynamicController):
+    """The built-in PID without anti-windup, in numpy: a Python controller (plugin)."""
+
+    def __init__(self, K_p, K_i, K_d) -> None:
+        self.K_p, self.K_i, self.K_d = K_p, K_i, K_d
+        self.integral = np.zeros(K_p.size)
+
+    def control(self, sig, dt):
+        self.integral += dt * sig.xi_err
+        sig.tau_c[:] = -self.K_p * sig.xi_err - self.K_d * (sig.v - sig.zeta_d) - self.K_i * self.integral
+
+    def signals(self):
+        return {"integral": self.integral}
+
+    @classmethod
+    def from_yaml(cls, sec, robot):
+        return cls(*(sec.vector(k, robot.nv) for k in ("K_p", "K_i", "K_d")))
+
+
+@pytest.fixture
+def python_plugins():
+    register_task("py_joint_posture_test")(PythonJointPosture)
+    register_controller("py_pid_test")(PythonPid)
+    yield
+    TASK_TYPES.pop("py_joint_posture_test")
+    CONTROLLER_TYPES.pop("py_pid_test")
+
+
+def test_python_task_and_controller_run_the_same_stages(tmp_path, python_plugins):
+    """A robot with a Python task and a Python controller runs the compiled stages one call at a
+    time with its Python parts in between; numpy twins of the built-in joint posture and PID
+    (with limits far away, so anti-windup never acts) give the built-ins' log to round-off, and
+    the run names the slow robot and why."""
+    base = lone_pid_data()
+    base["robots"]["eelume"]["controller"]["integral_limit"] = 1e9
+    for tasks in (base["robots"]["eelume"]["tasks"],):
+        tasks[2] = [{"type": "joint_posture", "gain": 0.1}]
+    plug = yaml.safe_load(yaml.safe_dump(base))
+    plug["robots"]["eelume"]["tasks"][2] = [{"type": "py_joint_posture_test", "gain": 0.1}]
+    plug["robots"]["eelume"]["controller"] = {"type": "py_pid_test", **{
+        k: v for k, v in EELUME_PID.items() if k != "type"}}
+    sim_a, a = run(write(tmp_path, base, "builtin"), 1.0)
+    sim_b, b = run(write(tmp_path, plug, "plugin"), 1.0)
+    assert not sim_a.slow_path
+    assert len(sim_b.slow_path) == 1 and "eelume" in sim_b.slow_path[0]
+    assert "py_posture" in sim_b.slow_path[0] and "py_pid_test" in sim_b.slow_path[0]
+    assert a.status == b.status == "completed"
+    for key in ("q", "v", "u", "zeta_d"):
+        np.testing.assert_allclose(a.log[f"eelume.{key}"], b.log[f"eelume.{key}"], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a.log["eelume.integral"], b.log["eelume.integral"], rtol=0, atol=1e-12)
+    assert np.abs(b.log["eelume.integral"][-1]).max() > 1e-4  # the plugin's signal is logged
+
+
+def test_rk4_is_a_different_integrator_of_the_same_loop(tmp_path):
+    """rk4 and Euler differ by the Euler error, O(dt) per unit time: halving dt halves it."""
+    path = write(tmp_path, lone_pid_data(), "lone")
+    diffs = []
+    for dt in (2e-3, 1e-3):
+        _, e = run(path, 0.4, dt=dt)
+        _, r = run(path, 0.4, dt=dt, integrator="rk4")
+        assert e.status == r.status == "completed"
+        diffs.append(np.abs(e.log["eelume.v"][-1] - r.log["eelume.v"][-1]).max())
+    assert diffs[1] > 1e-9  # rk4 is not Euler in disguise
+    assert 1.5 < diffs[0] / diffs[1] < 2.7, diffs
+
+
+def test_divergence_names_time_robot_and_quantity(tmp_path):
+    m = load_mission(PAPER)
+    m.duration = 2.0
+    m.robots["eelume"].v0[3] = 150.0  # a roll rate beyond MAX_ANGULAR_SPEED after the first step
+    res = Simulation(m).run()
+    assert res.status == "diverged"
+    assert "eelume" in res.message and "rad/s" in res.message and "t = 0.001" in res.message
+    assert res.log["t"].size == 1  # the instant before the divergence was logged
+
+
+def test_a_mission_runs_once():
+    m = load_mission(PAPER)
+    Simulation(m)
+    with pytest.raises(RuntimeError, match="runs once"):
+        Simulation(m)
+
+
+def test_three_robots_with_a_thruster_rov_and_a_wide_allocation(tmp_path):
+    """A third robot of another kind (8 thrusters and a 6-joint arm: B is 12 x 14, a minimum-norm
+    allocation) joins the paper mission; the loop composes three robot types in one call.
+
+    The ROV starts exactly on its references, where AGSTA's |sigma|^1/2 has an infinite slope:
+    the oracle's end-effector position (Pinocchio's frame placement) differs from the package's
+    by round-off (1e-16 m), which the square root turns into 1e-8 at once. Measured over 0.5 s:
+    q 1.2e-6, u 5.8e-3 N; the tolerances are about 40 times that."""
+    data = paper_data()
+    data["robots"]["rov"] = {
+        "path": str(ROOT / "robots/examples/box_rov_so100"),
+        "initial": {"base_position": [10.0, 0.0, 2.0], "joints_deg": [0.0, 90.0, -90.0, 0.0, 0.0, 0.0]},
+        "tasks": [[{"type": "end_effector_configuration", "gain": 0.5}],
+                  [{"type": "base_attitude", "axes": ["roll", "pitch"], "gain": 1.0}]],
+        "weight": {"type": "joint_limits", "rule": "smooth"},
+        # the SO-100's links weigh 20-160 g: joint gains within k1 beta dt / M_ii < 2 (docs/control.md)
+        "controller": {"type": "agsta", "beta": 20.0, "lambda": [1.0] * 6 + [1e-3] * 6, "gamma1": 1.0,
+                       "omega1": 2.0, "gamma2": 1e-8, "omega2": 2.0, "alpha_m": 1.0,
+                       "k1_initial": [10.0] * 6 + [0.002] * 6, "K_p": 1.0, "K_o": 1.0, "K_theta": 1.0},
+    }
+    path = write(tmp_path, data, "three")
+    sim, res = run(path, 0.5)
+    assert res.status == "completed" and set(sim.robots) == {"phoenix", "eelume", "rov"}
+    ref = OracleLoop(load_mission(path)).run(0.5)
+    np.testing.assert_allclose(res.log["rov.q"], ref["rov.q"], rtol=0, atol=5e-5)
+    np.testing.assert_allclose(res.log["rov.u"], ref["rov.u"], rtol=0, atol=0.2)
+    assert np.abs(res.log["rov.u"][-1, :8]).max() > 0.1  # the thrusters are working
+
+
+def test_prepare_compiles_without_stepping():
+    """Simulation.prepare loads the compiled step before run's clock starts and moves nothing."""
+    m = load_mission(PAPER)
+    m.duration = 0.05
+    sim = Simulation(m)
+    before = {n: (r.q.copy(), r.v.copy()) for n, r in sim.robots.items()}
+    sim.prepare()
+    for n, r in sim.robots.items():
+        np.testing.assert_array_equal(r.q, before[n][0])
+        np.testing.assert_array_equal(r.v, before[n][1])
+    assert sim.log.n == 0 and sim.prepare() == 0.0
+    assert sim.run().status == "completed" and sim.log.n == 6
