@@ -98,7 +98,7 @@ def strip_wrench(lh, nu: np.ndarray) -> np.ndarray:
     return out
 
 
-def dynamics_terms(robot, q: np.ndarray, v: np.ndarray, vc=np.zeros(3), ac=np.zeros(3)) -> dict:
+def dynamics_terms(robot, q: np.ndarray, v: np.ndarray, vc=(0.0, 0.0, 0.0), ac=(0.0, 0.0, 0.0)) -> dict:
     """M, M_RB, coriolis, damping, restoring of eq. (2), each link in its own hydrodynamic frame.
 
     Rigid terms from Pinocchio; per link l with hydrodynamic frame h (fixed on its body j):
@@ -146,7 +146,7 @@ def dynamics_terms(robot, q: np.ndarray, v: np.ndarray, vc=np.zeros(3), ac=np.ze
     return {"M": M, "M_RB": M_RB, "coriolis": cor, "damping": dmp, "restoring": res}
 
 
-def forward_dynamics(robot, q, v, tau, vc=np.zeros(3), ac=np.zeros(3)) -> np.ndarray:
+def forward_dynamics(robot, q, v, tau, vc=(0.0, 0.0, 0.0), ac=(0.0, 0.0, 0.0)) -> np.ndarray:
     t = dynamics_terms(robot, q, v, vc, ac)
     return np.linalg.solve(t["M"], tau - t["coriolis"] - t["damping"] - t["restoring"])
 

@@ -78,7 +78,8 @@ def lone_pid_data() -> dict:
                        "schedule": [{"t": 0.0, "initial": True},
                                     {"t": 0.3, "target": [-0.7, -0.05, -0.75]}]},
           "orientation": {"reference_model": {"natural_frequency": 1.0},
-                          "schedule": [{"t": 0.0, "initial": True}, {"t": 0.6, "rpy_deg": [0.0, 4.0, 3.0]}]}}],
+                          "schedule": [{"t": 0.0, "initial": True},
+                                       {"t": 0.6, "rpy_deg": [0.0, 4.0, 3.0]}]}}],
         [{"type": "base_position", "gain": 0.3, "axes": ["north", "down"]}],
         [{"type": "joint_posture", "gain": 0.1}],
     ]

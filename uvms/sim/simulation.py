@@ -95,8 +95,8 @@ class Simulation:
         self.team = Team(compiled_schemes or (NoScheme(),), self.log.channels(team_sources, scalar=("t",)),
                          self.clock)
         self.slow_path = [f"robot '{r.name}' runs the loop stage by stage from Python, slower than the "
-                          f"compiled step (docs/extending.md): {', '.join(r.python_parts)} has no compiled form"
-                          for r in self.robots.values() if r.staged]
+                          f"compiled step (docs/extending.md): {', '.join(r.python_parts)} "
+                          "has no compiled form" for r in self.robots.values() if r.staged]
         self._mission = None  # MissionLoop and the compiled entry point, from prepare()
 
     def schedules(self) -> list:
