@@ -195,7 +195,7 @@ def base_rpy(q: np.ndarray) -> np.ndarray:
 
 
 def ee_task(p, q_e, J_world, R_e, p_d, v_d, feedback_included, q_d, w_d, gain):
-    """J and c of the end-effector task (eq. 14-18); q_e with q_e . q_d >= 0."""
+    """J and c of the end-effector task (eq. 14-18); q_d with eta_d >= 0, q_e with q_e . q_d >= 0."""
     J = np.vstack((J_world[:3], T_eps(q_e) @ R_e.T @ J_world[3:]))
     lin = v_d if feedback_included else v_d + gain[:3] * (p_d - p)
     ang = T_eps(q_d) @ w_d + gain[3:] * quat_error_world(q_d, q_e)
@@ -490,7 +490,7 @@ class OracleRobot:
         for level in self.levels:
             for kind, gain, a, b in level:
                 if kind == "ee":
-                    q_d = b.out
+                    q_d = b.out if b.out[0] >= 0 else -b.out  # eq. (14) holds for eta_d >= 0
                     q_e = self.quat_e if self.quat_e @ q_d >= 0 else -self.quat_e
                     if self.coop is not None:
                         p_d, v_d, fb = self.coop[0], self.coop[1], True

@@ -23,8 +23,8 @@ from conftest import (
 )
 
 from uvms import load_robot
-from uvms.conventions import rpy_to_quat, skew
-from uvms.integrate import step
+from uvms.model.conventions import rpy_to_quat, skew
+from uvms.sim.integrate import step
 
 RK4_DT = 5e-3  # [s]
 RK4_T = 3.0  # [s]
@@ -222,7 +222,7 @@ def test_power_is_zero_without_damping_gravity_and_inputs(gravity_free, name, rn
 
 @pytest.mark.parametrize("name", ["phoenix", "eelume"])
 def test_rk4_conserves_kinetic_energy(gravity_free, name, rng, record_property):
-    """RK4 at dt = 5 ms over 3 s: |E(t) - E(0)| / E(0) < 1e-6 (measured: 5e-11 Phoenix, 8e-9 Eelume)."""
+    """RK4 at dt = 5 ms over 3 s: |E(t) - E(0)| / E(0) < 1e-6 (measured: 2.1e-11 Phoenix, 2.2e-9 Eelume)."""
     robot = gravity_free(name, damping=False)
     q = random_configuration(robot, rng)
     v = random_velocity(robot, rng, linear=0.5, angular=0.3, joints=0.3)
@@ -260,16 +260,18 @@ def test_rk4_conserves_momentum(gravity_free, name, rng, record_property):
     and entrained water are constant in the world frame (Kirchhoff). This catches errors of the
     added-mass Coriolis term that the energy cannot see (C_A(nu) nu does no work whatever its sign).
 
-    Bound 1e-5 relative over 1 s at dt = 5 ms: uvms' rk4 moves the attitude with second-order
-    accuracy (see test_rk4_is_fourth_order_in_the_configuration), measured 1.5e-7 (Phoenix) and
-    7e-7 (Eelume); a wrong sign of the added-mass Coriolis term gives O(1e-2) or more.
+    Bound 1e-8 relative over 1 s at dt = 5 ms: uvms' rk4 is fourth order on the manifold (see
+    test_rk4_is_fourth_order_in_the_configuration), measured 7.7e-13 (Phoenix) and 1.6e-11
+    (Eelume); classical RK4 with the stage velocities taken as tangent vectors at q (no dexp^-1,
+    second order on the manifold) gives 1.5e-7 and 1.6e-7, a wrong sign of the added-mass
+    Coriolis term O(1e-2) or more.
     """
     robot = gravity_free(name, damping=False)
     q = random_configuration(robot, rng)
     v = random_velocity(robot, rng, linear=0.5, angular=0.3, joints=0.3)
     drift = momentum_drift(robot, q, v, RK4_DT, 1.0)
     record_property("rk4_momentum_drift", float(drift))
-    assert drift < 1e-5
+    assert drift < 1e-8
     # ... while the base-frame momentum does change (the base rotates): the check is not trivial
     qs, vs = rk4_run(robot, q, v, np.zeros(robot.nv), 2e-2, 50)
     h_b0, h_b1 = robot.mass_matrix(q)[:6] @ v, robot.mass_matrix(qs[-1])[:6] @ vs[-1]
@@ -479,18 +481,27 @@ def test_damping_depends_on_the_relative_velocity_only(robot, rng):
 
 
 def test_body_drifting_with_the_current_feels_nothing(robot, rng):
+    """Zero velocity relative to the water: no drag.
+
+    The zero is relative to the drag the same velocity meets in still water: the relative velocity
+    is R^T v_c (here, numpy) minus R^T v_c (the compiled code, summed in another order), a round-off
+    of 1e-16 that Phoenix's hull pitch damping (13749 N m s) turns into 1e-12 N m. Measured over 200
+    random states: |D(zeta; v_c)| / |D(zeta; 0)| <= 4.7e-15 (Phoenix), 3.6e-16 (Eelume), 1.5e-16
+    (box ROV); the bound is 1e-13 (the former absolute 1e-12 N failed on Phoenix: 1.1e-12 N m).
+    """
     for _ in range(5):
         q = random_configuration(robot, rng)
         vc = rng.normal(scale=0.5, size=3)
         v = with_current_velocity(robot, q, vc)
-        np.testing.assert_allclose(robot.damping(q, v, current=vc), 0.0, atol=1e-12)
+        d_still = robot.damping(q, v)
+        # (the same velocity in still water is damped: the zero below is not trivial)
+        assert np.abs(d_still).max() > 1e-6
+        np.testing.assert_allclose(robot.damping(q, v, current=vc), 0.0, atol=1e-13 * np.abs(d_still).max())
         # hence it keeps drifting: the same acceleration as at rest in still water (gravity only)
         zero = np.zeros(robot.nv)
         a_drift = robot.forward_dynamics(q, v, zero, current=vc)
         a_rest = robot.forward_dynamics(q, zero, zero)
         np.testing.assert_allclose(a_drift, a_rest, atol=1e-9 * max(1.0, np.abs(a_rest).max()))
-        # (the same velocity in still water would be damped: the zero above is not trivial)
-        assert np.abs(robot.damping(q, v)).max() > 1e-6
 
 
 def test_body_at_rest_is_pushed_along_the_current(robot, rng):

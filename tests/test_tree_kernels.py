@@ -1,28 +1,34 @@
-"""The compiled tree recursions and the Weyl-tracked s_min bounds of uvms.kernels, against their
-definitions.
+"""The compiled tree recursions, the Weyl-tracked s_min bounds and the allocation kernel, against
+their definitions.
 
-* composite_inertia_matrix, generalized_forces and thrust_columns walk the body tree instead of
-  forming body Jacobians; they must equal sum_i J_i^T I_i J_i, sum_i J_i^T f_i and J_b^T w with
-  Pinocchio's LOCAL joint Jacobians, on the shipped robots and on a branched tree with unaligned
-  revolute and prismatic joints (the shipped robots are chains). (The whole hydrodynamic kernel
-  against the numpy reference: tests/test_kernels_and_validation.py.)
-* _smin_sq_lower_bound must never claim more than the SVD shows, and must spare the exact bound
-  when the matrix has barely moved.
-* The square allocation (Eelume's B = [[B_1, 0], [B_2, I]]) must give the SVD reference's
-  answer, undamped and, near a singularity, damped.
+* :func:`uvms.model.kinematics.body_kinematics` must give Pinocchio's placements (``oMi``,
+  ``liMi``), body velocities (``data.v``) and Jdot zeta (``data.a`` at zero joint accelerations).
+* :func:`~uvms.model.tree.composite_inertia_matrix`, :func:`~uvms.model.tree.generalized_forces`
+  and :func:`uvms.model.actuators.thrust_matrix` walk the body tree instead of forming body
+  Jacobians; they must equal sum_i J_i^T I_i J_i, sum_i J_i^T f_i and J_b^T w with Pinocchio's
+  LOCAL joint Jacobians, on the shipped robots and on a branched tree with unaligned revolute and
+  prismatic joints (the shipped robots are chains). (The whole dynamics against the oracle:
+  tests/test_kernels_and_validation.py.)
+* :func:`~uvms.model.linalg.smin_sq_lower_bound` must never claim more than the SVD shows, and
+  must spare the exact bound when the matrix has barely moved.
+* The allocation's special paths, Eelume's square B = [[B_1, 0], [B_2, I]] and Phoenix's B = I,
+  must give the SVD oracle's answer (``oracles.allocate``), undamped and, near a singularity,
+  damped.
 """
 
 from __future__ import annotations
 
 import numpy as np
+import oracles
 import pinocchio as pin
 import pytest
 from conftest import random_configuration
 
-from uvms import kernels
-from uvms.allocation import AllocationRule, allocate_reference
-from uvms.robot import kinematic_tree
-from uvms.simulation import _square_block
+from uvms.control.allocation import Allocation, AllocationRule, allocate_step
+from uvms.model.actuators import Actuators, thrust_matrix
+from uvms.model.kinematics import Kinematics, body_kinematics
+from uvms.model.linalg import gram_cholesky, smin_sq_lower_bound
+from uvms.model.tree import composite_inertia_matrix, generalized_forces, kinematic_tree
 
 
 def _branched_model(rng) -> pin.Model:
@@ -56,32 +62,38 @@ def _state(model, rng):
 
 
 def _tree_pass(model, q, v):
-    """kernels.body_kinematics on the tree of ``model``: (tree, Rl, pl) and Pinocchio's data with
-    the joint Jacobians at q."""
+    """The compiled body kinematics on the tree of ``model`` at (q, v): the :class:`Kinematics`
+    (its Rw, pw, Rl, pl, Vb, A0) and Pinocchio's data with the joint Jacobians at q."""
     tree = kinematic_tree(model)
-    nb = model.njoints - 1
-    Rw, pw, Rl, pl = np.zeros((nb, 3, 3)), np.zeros((nb, 3)), np.zeros((nb, 3, 3)), np.zeros((nb, 3))
-    A0, V = np.zeros((nb, 6)), np.zeros((nb, 6))
-    kernels.body_kinematics(q, v, tree["parent"], tree["kind"], tree["S"], tree["R0"], tree["p0"],
-                            tree["iq"], tree["iv"], Rw, pw, Rl, pl, A0, V)
     d = model.createData()
     pin.computeJointJacobians(model, d, q)
-    return tree, Rl, pl, d
+    kin = Kinematics.build(tree, d.J, tree.n_bodies - 1, np.eye(3), np.zeros(3), q, v)
+    body_kinematics(kin.ref, q, v)
+    return kin, d
 
 
 def _models(robot, rng):
     return [("robot", robot.model), ("branched", _branched_model(rng))]
 
 
-def test_body_placements_in_the_parent_are_pinocchios_liMi(robot, rng):
-    for _, model in _models(robot, rng):
-        q, v = _state(model, rng)
-        tree, Rl, pl, _ = _tree_pass(model, q, v)
-        d = model.createData()
-        pin.forwardKinematics(model, d, q)
-        for i in range(1, model.njoints - 1):
-            np.testing.assert_allclose(Rl[i], d.liMi[i + 1].rotation, atol=1e-13)
-            np.testing.assert_allclose(pl[i], d.liMi[i + 1].translation, atol=1e-13)
+def test_body_kinematics_are_pinocchios(robot, rng):
+    """Placements in the world (oMi) and in the parent (liMi), body velocities J_i zeta (data.v)
+    and Jdot_i zeta (data.a with zero joint accelerations), all in the body frames."""
+    for label, model in _models(robot, rng):
+        for _ in range(3):
+            q, v = _state(model, rng)
+            kin, _ = _tree_pass(model, q, v)
+            d = model.createData()
+            pin.forwardKinematics(model, d, q, v, np.zeros(model.nv))
+            for i in range(model.njoints - 1):
+                j = i + 1
+                np.testing.assert_allclose(kin.Rw[i], d.oMi[j].rotation, atol=1e-13, err_msg=label)
+                np.testing.assert_allclose(kin.pw[i], d.oMi[j].translation, atol=1e-12, err_msg=label)
+                np.testing.assert_allclose(kin.Vb[i], d.v[j].vector, atol=1e-12, err_msg=label)
+                np.testing.assert_allclose(kin.A0[i], d.a[j].vector, atol=1e-11, err_msg=label)
+                if i > 0:
+                    np.testing.assert_allclose(kin.Rl[i], d.liMi[j].rotation, atol=1e-13, err_msg=label)
+                    np.testing.assert_allclose(kin.pl[i], d.liMi[j].translation, atol=1e-13, err_msg=label)
 
 
 def test_composite_inertia_recursion_is_the_sum_of_congruences(robot, rng):
@@ -91,7 +103,8 @@ def test_composite_inertia_recursion_is_the_sum_of_congruences(robot, rng):
         nb, nv = model.njoints - 1, model.nv
         for _ in range(3):
             q, v = _state(model, rng)
-            tree, Rl, pl, d = _tree_pass(model, q, v)
+            kin, d = _tree_pass(model, q, v)
+            t = kin.tree
             G = rng.normal(size=(nb, 6, 6))
             inertia = G @ G.transpose(0, 2, 1) + rng.normal(size=(nb, 1, 1)) * np.eye(6)
             has = rng.random(nb) < 0.7
@@ -99,8 +112,8 @@ def test_composite_inertia_recursion_is_the_sum_of_congruences(robot, rng):
             M0 = rng.normal(size=(nv, nv))
             M0 = M0 + M0.T
             M = M0.copy()
-            kernels.composite_inertia_matrix(tree["parent"], tree["iv"], tree["S"], Rl, pl, inertia, has, M,
-                                             np.zeros((nb, 6, 6)), np.zeros(6))
+            composite_inertia_matrix(t.parent, t.iv, t.S, kin.Rl, kin.pl, inertia, has, M,
+                                     np.zeros((nb, 6, 6)), np.zeros(6))
             want = M0.copy()
             for i in range(nb):
                 if has[i]:
@@ -112,27 +125,34 @@ def test_composite_inertia_recursion_is_the_sum_of_congruences(robot, rng):
 
 
 def test_generalized_forces_and_thrust_columns_are_jacobian_transposes(robot, rng):
+    """h += sum_i J_i^T F_i, and thruster column k of B = J_b(k)^T w_k for a unit wrench w_k on body
+    b(k); the other columns of B (base actuation, joint torques) are left as they are."""
     for label, model in _models(robot, rng):
         nb, nv = model.njoints - 1, model.nv
         q, v = _state(model, rng)
-        tree, Rl, pl, d = _tree_pass(model, q, v)
+        kin, d = _tree_pass(model, q, v)
+        t = kin.tree
         Js = [pin.getJointJacobian(model, d, i + 1, pin.LOCAL) for i in range(nb)]
         F = rng.normal(size=(nb, 6))
         h0 = rng.normal(size=nv)
         h = h0.copy()
-        kernels.generalized_forces(tree["parent"], tree["iv"], tree["S"], Rl, pl, F.copy(), h)
+        generalized_forces(t.parent, t.iv, t.S, kin.Rl, kin.pl, F.copy(), h)
         want = h0 + sum(J.T @ f for J, f in zip(Js, F, strict=True))
         np.testing.assert_allclose(h, want, rtol=0, atol=1e-12 * np.abs(want).max(), err_msg=label)
-        bodies = rng.integers(0, nb, size=5)
-        wrench = rng.normal(size=(5, 6))
-        col0 = 2
-        B = rng.normal(size=(nv, col0 + 5))  # columns before col0 must stay as they are
+
+        nt, col0, n_after = 5, 2, 3
+        bodies = rng.integers(0, nb, size=nt).astype(np.int64)
+        bodies[0] = 0  # one on the base
+        wrench = rng.normal(size=(nt, 6))
+        B = rng.normal(size=(nv, col0 + nt + n_after))  # columns outside the thrusters' stay as they are
         B_in = B.copy()
-        kernels.thrust_columns(tree["parent"], tree["iv"], tree["S"], Rl, pl, bodies, wrench, B, col0,
-                               np.zeros(6))
+        act = Actuators(bodies, wrench, col0, np.ones(B.shape[1]), B, np.zeros(12),
+                        names=tuple(f"a{k}" for k in range(B.shape[1])), n_thrusters=nt)
+        thrust_matrix(act.ref, kin.ref)
         np.testing.assert_array_equal(B[:, :col0], B_in[:, :col0])
-        for t, (b, w) in enumerate(zip(bodies, wrench, strict=True)):
-            np.testing.assert_allclose(B[:, col0 + t], Js[b].T @ w, rtol=0, atol=1e-12, err_msg=label)
+        np.testing.assert_array_equal(B[:, col0 + nt:], B_in[:, col0 + nt:])
+        for k, (b, w) in enumerate(zip(bodies, wrench, strict=True)):
+            np.testing.assert_allclose(B[:, col0 + k], Js[b].T @ w, rtol=0, atol=1e-12, err_msg=label)
 
 
 def test_weyl_tracked_bound_is_proven_and_spares_the_exact_one(rng):
@@ -146,8 +166,8 @@ def test_weyl_tracked_bound_is_proven_and_spares_the_exact_one(rng):
     for k in range(400):
         J += 1e-3 * rng.normal(size=(m, n)) if k % 100 else 0.3 * rng.normal(size=(m, n))  # and jumps
         before = sbound[0]
-        assert kernels._gram_cholesky(J, m, n, L, A)
-        lb = kernels._smin_sq_lower_bound(J, m, n, L, x, ref, sbound, 0, eps)
+        assert gram_cholesky(J, m, n, L, A)
+        lb = smin_sq_lower_bound(J, m, n, L, x, ref, sbound, 0, eps)
         s_min = np.linalg.svd(J, compute_uv=False)[-1]
         assert lb <= s_min**2 * (1.0 + 1e-12)
         if sbound[0] != before:
@@ -161,50 +181,62 @@ def test_weyl_tracked_bound_is_proven_and_spares_the_exact_one(rng):
     sbound[0] = -1.0
     for _ in range(3):
         J += 1e-6 * rng.normal(size=(m, n))
-        assert kernels._gram_cholesky(J, m, n, L, A)
-        assert kernels._smin_sq_lower_bound(J, m, n, L, x, ref, sbound, 0, eps) < eps**2
+        assert gram_cholesky(J, m, n, L, A)
+        assert smin_sq_lower_bound(J, m, n, L, x, ref, sbound, 0, eps) < eps**2
         np.testing.assert_array_equal(ref[0], J)
 
 
-def _allocate(B, tau, lim, n_square, ref, sbound, Bs):
-    """allocate_into with scratch Bs, which only the general (Gram or SVD) path writes."""
-    rule = AllocationRule()
-    nv, na = B.shape
-    out = np.zeros(na), np.zeros(na), np.zeros(nv)
-    kernels.allocate_into(B, tau, lim, rule.epsilon, rule.lambda_max, n_square, Bs,
-                          np.zeros((nv, nv)), np.zeros((nv, nv)), np.zeros(2 * nv), ref, sbound, *out)
-    return out
+def _check_against_oracle(al: Allocation, B, tau, lim, rule: AllocationRule) -> None:
+    want = oracles.allocate(B, tau, lim, rule.epsilon, rule.lambda_max)
+    for got, w in zip((al.u_cmd, al.u, al.tau), want, strict=True):
+        np.testing.assert_allclose(got, w, rtol=0, atol=1e-9 * max(1.0, np.abs(w).max()))
 
 
 def test_square_allocation_is_b_inverse_and_keeps_the_damping_rule(eelume, rng):
     robot = eelume
-    n_square = _square_block(robot)
-    assert n_square == robot.n_joints == 4
-    nv, na = robot.nv, robot.n_actuators
+    rule = AllocationRule()
+    al = Allocation.build(robot.actuators, rule)  # as the simulation builds it
+    assert al.square == robot.n_joints == 4
+    assert not al.identity
     lim = robot.actuator_limits
-    ref, sbound, Bs = np.zeros((1, nv, na)), np.full(1, -1.0), np.zeros((nv, na))
     q = random_configuration(robot, rng)
     used_block = 0
     for _ in range(30):
-        q = pin.integrate(robot.model, q, 1e-3 * rng.normal(size=nv))  # 1 kHz-like motion
-        B = robot.thrust_matrix(q).copy()
-        tau = rng.normal(scale=50.0, size=nv)
-        Bs[:] = np.nan
-        got = _allocate(B, tau, lim, n_square, ref, sbound, Bs)
-        used_block += bool(np.isnan(Bs).all())  # the general path would have written B L into Bs
-        want = allocate_reference(B, tau, lim)
-        for g, w in zip(got, want, strict=True):
-            np.testing.assert_allclose(g, w, rtol=0, atol=1e-9 * max(1.0, np.abs(w).max()))
-        np.testing.assert_allclose(B @ got[0], tau, rtol=0, atol=1e-9 * np.abs(tau).max())
+        q = pin.integrate(robot.model, q, 1e-3 * rng.normal(size=robot.nv))  # 1 kHz-like motion
+        B = robot.thrust_matrix(q)
+        tau = rng.normal(scale=50.0, size=robot.nv)
+        al.Bs[:] = np.nan
+        allocate_step(al.ref, B, tau, lim)
+        used_block += bool(np.isnan(al.Bs).all())  # the general path would have written B L into Bs
+        _check_against_oracle(al, B, tau, lim, rule)
+        np.testing.assert_allclose(B @ al.u_cmd, tau, rtol=0, atol=1e-9 * np.abs(tau).max())
     assert used_block == 29  # the block solve did every step but the first (no reference yet)
     # near a singularity the damped SVD answer, as without the block form
-    B = robot.thrust_matrix(q).copy()
+    B = robot.thrust_matrix(q)
     B[:, 1] = B[:, 0] * (1.0 + 1e-9)  # two thrusters alike: s_min(B L) ~ 0
-    tau = rng.normal(scale=50.0, size=nv)
-    for g, w in zip(_allocate(B, tau, lim, n_square, ref, sbound, Bs), allocate_reference(B, tau, lim),
-                    strict=True):
-        np.testing.assert_allclose(g, w, rtol=0, atol=1e-9 * max(1.0, np.abs(w).max()))
+    tau = rng.normal(scale=50.0, size=robot.nv)
+    allocate_step(al.ref, B, tau, lim)
+    _check_against_oracle(al, B, tau, lim, rule)
+    # bounded by the damping: |L^-1 u_cmd| <= |tau| / (2 lambda) (each s / (s^2 + lambda^2) <= 1 / (2 lambda))
+    s_min = np.linalg.svd(B * lim, compute_uv=False)[-1]
+    lam = np.sqrt(1.0 - (s_min / rule.epsilon) ** 2) * rule.lambda_max
+    assert np.linalg.norm(al.u_cmd / lim) <= np.linalg.norm(tau) / (2.0 * lam) * (1.0 + 1e-12)
 
 
-def test_base_actuation_does_not_take_the_square_block(phoenix):
-    assert _square_block(phoenix) == -1  # base actuation and joint torques: B = I, its own path
+def test_base_actuation_allocation_is_the_identity(phoenix, rng):
+    """Phoenix (base actuation and joint torques, B = I): no square block, the identity path, which
+    must be the SVD oracle's answer, saturation included."""
+    assert phoenix.actuators.square_joints == -1
+    rule = AllocationRule()
+    al = Allocation.build(phoenix.actuators, rule)
+    assert al.identity
+    lim = phoenix.actuator_limits
+    B = phoenix.thrust_matrix(random_configuration(phoenix, rng))
+    np.testing.assert_array_equal(B, np.eye(phoenix.nv))
+    saturated = 0
+    for _ in range(20):
+        tau = rng.normal(size=phoenix.nv) * lim * 0.8
+        allocate_step(al.ref, B, tau, lim)
+        _check_against_oracle(al, B, tau, lim, rule)
+        saturated += int(np.sum(np.abs(tau) > lim))
+    assert saturated > 0  # the clip was exercised

@@ -38,6 +38,7 @@ class EndEffectorState:
     external: np.ndarray  # (1,) int64
     p_d: np.ndarray  # (3,)
     v_d: np.ndarray  # (3,)
+    q_d: np.ndarray  # (4,) the attitude reference with eta_d >= 0
     q_e: np.ndarray  # (4,) end-effector attitude with q_e . q_d >= 0
     log_q: np.ndarray  # (4,) logged attitude (eta >= 0) and reference (same hemisphere)
     log_qd: np.ndarray
@@ -56,20 +57,32 @@ def _attitude_error(q_e, q_d):  # pragma: no cover - compiled
 
 @njit(cache=True, fastmath=False)
 def _prepare(t, kin):  # pragma: no cover - compiled
-    """References of this instant into p_d, v_d; q_e with the sign of q_d; the logged pair."""
+    """References of this instant into p_d, v_d; q_d with eta_d >= 0 and q_e with its sign; the
+    logged pair.
+
+    Why both signs matter: the error of eq. (14) is the vector part of q_d (x) q_e^*, unchanged
+    when both quaternions change sign, while the rows T_eps(q_e) J_ang of eq. (16) change sign
+    with q_e. Eq. (14) approximates eps_d - eps_e where eta_d, eta_e > 0, so q_d is taken with
+    eta_d >= 0 and q_e in its hemisphere (a set-point given with eta < 0 would otherwise push the
+    attitude away from it).
+    """
     if t.external[0] == 0:
         pos = t.position
         for a in range(3):
             t.p_d[a] = pos.out[a]
             t.v_d[a] = pos.xd[a]
-    qd, qa = t.attitude.out, kin.ee_quat
+    qr, qa = t.attitude.out, kin.ee_quat
+    s0 = -1.0 if qr[0] < 0.0 else 1.0
+    qd = t.q_d
+    for a in range(4):
+        qd[a] = s0 * qr[a]
     sg = -1.0 if qa[0] * qd[0] + qa[1] * qd[1] + qa[2] * qd[2] + qa[3] * qd[3] < 0.0 else 1.0
     sl = 1.0 if qa[0] >= 0.0 else -1.0
-    sd = 1.0 if sl * (qd[0] * qa[0] + qd[1] * qa[1] + qd[2] * qa[2] + qd[3] * qa[3]) >= 0.0 else -1.0
+    sd = 1.0 if sl * (qr[0] * qa[0] + qr[1] * qa[1] + qr[2] * qa[2] + qr[3] * qa[3]) >= 0.0 else -1.0
     for a in range(4):
         t.q_e[a] = sg * qa[a]
         t.log_q[a] = sl * qa[a]
-        t.log_qd[a] = sd * qd[a]
+        t.log_qd[a] = sd * qr[a]
 
 
 @njit(cache=True, fastmath=False)
@@ -77,7 +90,7 @@ def _fill(t, kin, J, c):  # pragma: no cover - compiled
     """J_a = [J_lin (world axes); T_eps(q_e) J_ang (end-effector axes)] (eq. 16-18) and
     c = [v_d + K_p (p_d - p); T_eps(q_d) w_d + K_o eps_err] (eq. 13-14), into J and c."""
     _prepare(t, kin)
-    q_e, q_d, w_d, gain, J_world, R_e = t.q_e, t.attitude.out, t.attitude.omega, t.gain, kin.ee_J, kin.ee_R
+    q_e, q_d, w_d, gain, J_world, R_e = t.q_e, t.q_d, t.attitude.omega, t.gain, kin.ee_J, kin.ee_R
     nv = J_world.shape[1]
     eta, e1, e2, e3 = q_e[0], q_e[1], q_e[2], q_e[3]
     # T_eps(q_e) = 1/2 (eta I + S(eps)), in scalars (no temporary array in the loop)
@@ -114,7 +127,7 @@ def _error(t, kin, e):  # pragma: no cover - compiled
     _prepare(t, kin)
     for i in range(3):
         e[i] = t.p_d[i] - kin.ee_pos[i]
-    e[3], e[4], e[5] = _attitude_error(t.q_e, t.attitude.out)
+    e[3], e[4], e[5] = _attitude_error(t.q_e, t.q_d)
 
 
 @njit(cache=True, fastmath=False)
@@ -149,7 +162,8 @@ class EndEffectorConfiguration(CompiledTask):
         super().__init__(name, 6, gain)
         self.position_given = position_given
         self.state = EndEffectorState(self.gain, position, attitude, np.zeros(1, dtype=np.int64),
-                                      np.zeros(3), np.zeros(3), np.zeros(4), np.zeros(4), np.zeros(4))
+                                      np.zeros(3), np.zeros(3), np.zeros(4), np.zeros(4), np.zeros(4),
+                                      np.zeros(4))
 
     def attach_cooperation(self) -> tuple[np.ndarray, np.ndarray]:
         """Let a cooperation scheme provide the position reference: returns the (p_d, v_d)
