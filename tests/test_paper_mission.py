@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uvms.plots import FIGURES
-from uvms.runner import run_mission
+from uvms.app.plots import FIGURES
+from uvms.app.runner import run_mission
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "config/missions/paper.yaml"
@@ -90,3 +90,37 @@ def test_sliding_surfaces_inside_alpha_most_of_the_time_and_no_chattering(paper_
         # total variation per second of each input, relative to its limit: a chattering input
         # (sign flips at the sampling rate) would give O(1000)/s
         assert r["input_total_variation_per_s"]["max_relative_to_limit"] < 1.0
+
+
+@pytest.fixture(scope="module")
+def pid_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper_pid") / "results"
+    out, summary = run_mission(ROOT / "config/missions/paper_pid.yaml", out, quiet=True, plots=False)
+    return out, summary
+
+
+def test_the_pid_baseline_completes_and_tracks(pid_run):
+    """config/missions/paper_pid.yaml: the paper mission with PID on both robots (gains from
+    tools/tune_pid.py, omega = 2 / 4 rad/s). Measured: end-effector errors after the transient
+    4.4 mm (Phoenix) and 3.0 mm (Eelume), against AGSTA's 5.0 and 2.7 mm."""
+    _, summary = pid_run
+    assert summary["status"] == "completed"
+    for name in ("phoenix", "eelume"):
+        r = summary["robots"][name]
+        assert r["controller"] == "pid" and "integrator_frozen_fraction" in r
+        assert r["ee_position_error"]["max"] <= 6e-3
+        assert r["min_joint_limit_distance_deg"] > 0.0
+
+
+def test_compare_tabulates_agsta_against_pid(paper_run, pid_run, tmp_path):
+    from uvms.app.compare import compare
+
+    text = compare([paper_run[0], pid_run[0]], tmp_path / "cmp")
+    assert (tmp_path / "cmp" / "comparison.png").stat().st_size > 10_000
+    assert (tmp_path / "cmp" / "comparison.md").read_text().endswith(text)
+    row = next(line for line in text.splitlines() if line.startswith("| ee max [mm]"))
+    cells = [c.strip() for c in row.split("|")[2:4]]
+    want = [paper_run[1]["robots"]["phoenix"]["ee_position_error"]["max"] * 1e3,
+            pid_run[1]["robots"]["phoenix"]["ee_position_error"]["max"] * 1e3]
+    assert [float(c) for c in cells] == pytest.approx(want, rel=1e-2)
+    assert "(agsta)" in text and "(pid)" in text

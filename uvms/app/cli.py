@@ -25,11 +25,13 @@ def build_parser() -> argparse.ArgumentParser:
     info = sub.add_parser("info", help="print a robot's summary")
     info.add_argument("robot", help="robot directory or robot.yaml")
     info.set_defaults(func=_info)
+    from .compare import register_cli as compare_cli
     from .runner import register_cli as run_cli
     from .viewer import register_cli as view_cli
 
     run_cli(sub)
     view_cli(sub)
+    compare_cli(sub)
     return p
 
 
