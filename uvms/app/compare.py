@@ -69,9 +69,8 @@ def table(runs: list[tuple[str, dict, dict]]) -> str:
     for name in robots:
         rows = [_row(name, log, s["robots"][name]) for _, log, s in runs]
         ctrl = [s["robots"][name].get("controller", "?") for _, _, s in runs]
-        lines += ["", f"**{name}**", "",
-                  "| | " + " | ".join(f"{label} ({c})" for (label, _, _), c in zip(runs, ctrl, strict=True)) + " |",
-                  "|---" * (len(runs) + 1) + "|"]
+        heads = [f"{label} ({c})" for (label, _, _), c in zip(runs, ctrl, strict=True)]
+        lines += ["", f"**{name}**", "", "| | " + " | ".join(heads) + " |", "|---" * (len(runs) + 1) + "|"]
         for key in rows[0]:
             lines.append(f"| {key} | " + " | ".join(_fmt(r[key]) for r in rows) + " |")
     return "\n".join(lines) + "\n"
