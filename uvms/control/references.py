@@ -123,7 +123,8 @@ class QuaternionReference:
     @classmethod
     def build(cls, times: list[float], values: list[np.ndarray],
               params: ReferenceModelParams | None) -> QuaternionReference:
-        q0 = np.array(normalize_quat(values[0]), dtype=float)
+        values = [np.array(normalize_quat(v), dtype=float) for v in values]
+        q0 = values[0]
         setpoint = q0.copy()
         q = q0.copy()
         p = params or ReferenceModelParams(0.0, 1.0)
@@ -219,11 +220,14 @@ def schedule_entries(sec: Section, key: str = "schedule") -> list[Section]:
     return out
 
 
-def _initial(s: Section) -> bool:
+def _initial(s: Section, value_keys: tuple[str, ...] = ("target",)) -> bool:
     if "initial" not in s:
         return False
     if not s.boolean("initial"):
         raise s.fail("initial", "only 'initial: true' is meaningful")
+    given = [k for k in value_keys if k in s]
+    if given:
+        raise s.fail("initial", f"give either 'initial: true' or '{given[0]}', not both")
     return True
 
 
@@ -263,7 +267,7 @@ def read_quaternion(s: Section, what: str, initial: np.ndarray) -> np.ndarray:
     if len(forms) != 1:
         raise s.fail("", f"give exactly one of 'rpy_deg', 'rpy', 'quaternion' or 'initial' for {what}")
     if forms[0] == "initial":
-        _initial(s)
+        _initial(s, ())
         return np.array(initial, dtype=float)
     if forms[0] == "rpy":
         return rpy_to_quat(s.vector("rpy", 3))
