@@ -6,6 +6,7 @@
     python tools/bench.py step       # per robot: one closed-loop step, with its breakdown
     python tools/bench.py mission    # the paper mission's wall time and real-time factor
     python tools/bench.py scaling    # step cost vs number of Eelume joints and of robots
+    python tools/bench.py plugin     # the plugin examples (staged path) against built-in twins
 
 Each prints a table and writes bench.json (merged with earlier subcommands' results).
 Timings are medians of repeated batches on one core; the machine's other load adds noise.
@@ -27,7 +28,7 @@ import pinocchio as pin
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from uvms.robot import load_robot  # noqa: E402
+from uvms.model.robot import load_robot  # noqa: E402
 
 ROBOTS = {"phoenix": ROOT / "robots/phoenix", "eelume": ROOT / "robots/eelume",
           "box_rov_so100": ROOT / "robots/examples/box_rov_so100"}
@@ -84,7 +85,7 @@ def bench_dynamics() -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("what", choices=["dynamics", "floor", "step", "mission", "scaling"])
+    p.add_argument("what", choices=["dynamics", "floor", "step", "mission", "scaling", "plugin"])
     p.add_argument("--out", type=Path, default=Path("bench.json"))
     args = p.parse_args(argv)
     if args.what == "dynamics":

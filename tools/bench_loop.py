@@ -1,4 +1,4 @@
-"""Closed-loop benchmarks for tools/bench.py: floor, step, mission, scaling."""
+"""Closed-loop benchmarks for tools/bench.py: floor, step, mission, scaling, plugin."""
 
 from __future__ import annotations
 
@@ -13,9 +13,13 @@ import yaml
 from bench import ROOT, timeit_us
 from numba import njit
 
-from uvms import kernels, step
-from uvms.mission import load_mission
-from uvms.simulation import Simulation
+from uvms.app.mission import load_mission
+from uvms.control.controllers.base import control
+from uvms.model.dynamics import acceleration
+from uvms.model.kinematics import integrate_configuration
+from uvms.sim import step
+from uvms.sim.log import record
+from uvms.sim.simulation import Simulation
 
 PAPER = ROOT / "config/missions/paper.yaml"
 # floor and step: best of 25 batches of 500 calls (see bench.timeit_us), so that the ratio
@@ -32,33 +36,31 @@ def _warm_simulation(mission_path: Path = PAPER, seconds: float = 2.0) -> Simula
     return sim
 
 
-def _pinocchio_pass(model, data, q, v):
-    """The Pinocchio calls of one compiled robot-step (uvms.simulation)."""
-    pin.crba(model, data, q, pin.Convention.WORLD)
-    pin.nonLinearEffects(model, data, q, v)
-
-
 def bench_floor() -> dict:
     """Pinocchio calls a step cannot avoid, per robot.
 
     floor: crba in the WORLD convention (M_RB, with the joint Jacobians data.J on the way) and
-    nonLinearEffects (C_RB zeta + g): what the compiled step calls, everything else being ours.
+    nonLinearEffects (C_RB zeta + g): the step's own Pinocchio pass, everything else being ours.
     For comparison: computeAllTerms alone, and the floor as first defined (computeAllTerms plus
     the end-effector frame Jacobian and pin.integrate).
     """
     sim = _warm_simulation()
     rows = {}
-    for name, r in sim.loops.items():
+    for name, r in sim.robots.items():
         m, d = r.robot.model, r.robot.model.createData()
         q, v = r.q.copy(), r.v.copy()
         fid = r.robot.ee_frame
+
+        def floor():
+            pin.crba(m, d, q, pin.Convention.WORLD)
+            pin.nonLinearEffects(m, d, q, v)
 
         def first_floor():
             pin.computeAllTerms(m, d, q, v)
             pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED)
             pin.integrate(m, q, v * 1e-3)
 
-        rows[name] = {"floor_us": timeit_us(lambda: _pinocchio_pass(m, d, q, v), **BEST),
+        rows[name] = {"floor_us": timeit_us(floor, **BEST),
                       "computeAllTerms_us": timeit_us(lambda: pin.computeAllTerms(m, d, q, v), **BEST),
                       "first_floor_us": timeit_us(first_floor, **BEST)}
     print(f"{'robot':<10}{'floor: crba+nle [us]':>22}{'computeAllTerms':>17}{'cAT+frameJ+integrate':>22}")
@@ -68,83 +70,80 @@ def bench_floor() -> dict:
 
 
 @njit
-def _repeat(st, n, which, dt):  # the stages of uvms.step.robot_step, n times, without call overhead
+def _repeat(r, n, which):  # a stage of uvms.sim.step.robot_step, n times, without call overhead
     for _ in range(n):
         if which == 0:
-            step.jacobians(st)
+            step.sense(r)
         elif which == 1:
-            step.tasks(st)
+            step.plan(r.stack, r.signals)
         elif which == 2:
-            step.dynamic_control(st, dt)
+            control(r.controller, r.signals, 0.0)  # dt = 0: the states stay put, repeatable
         elif which == 3:
-            step.allocation(st)
+            step.actuate(r.plant, r.alloc, r.signals)
         elif which == 4:
-            step.acceleration(st)
+            acceleration(r.plant, r.alloc.tau)
         elif which == 5:
-            kernels.integrate_configuration(st.q, st.v, 0.0, st.q)  # q unchanged: repeatable
-            step.finish_step(st, dt)
+            kin = r.plant.kin
+            integrate_configuration(kin.q, kin.v, 0.0, kin.q)  # q unchanged: repeatable
+            step.finish_step(r, 0.0)
         elif which == 6:
-            step.log_row(st, 0)
+            record(r.log, 0)
 
 
 @njit
-def _noop(st):
+def _noop(ms):
     return 0
 
 
-STAGES = ("end-effector Jacobian", "tasks and task priority", "sliding surface and AGSTA", "B and allocation",
-          "hydrodynamics and dynamics", "integration and placements", "logging")
+STAGES = ("sense: Jacobian and tasks", "plan: task priority, errors", "control (AGSTA)",
+          "actuate: B and allocation", "dynamics (hydro, M solve)", "integration and placements", "logging")
 
 
 def bench_step() -> dict:
     """One closed-loop step per robot, stage by stage.
 
     The Pinocchio pass and the call overhead (of a compiled entry point, as the loop calls it) are
-    timed from Python; every compiled stage of
-    uvms.step.robot_step is timed inside a compiled loop (no call overhead), on copies of a warm
-    state. ``measured_us`` times the real thing from Python: resetting q and v, the Pinocchio pass
-    and one robot_step call. All figures are the best of 25 batches, the floor's too.
+    timed from Python; every compiled stage of uvms.sim.step.robot_step is timed inside a compiled
+    loop (no call overhead) on a warm state, with dt = 0 so that repeating a stage changes nothing.
+    ``measured_us`` times the real thing from Python: resetting q and v, the Pinocchio pass and
+    one robot_step call. All figures are the best of 25 batches, the floor's too.
     """
     sim = _warm_simulation()
+    sim.prepare()
     floor = bench_floor()
-    n_rob = len(sim.loops)
-    ms = step.make_mission_state(sim.cs, [r.st for r in sim.loops.values()])
-    t_coop = timeit_us(lambda: step.cooperation_step(sim.cs, 0.0, -1), **BEST) - timeit_us(
-        lambda: _noop(sim.cs), **BEST)
-    # the loop calls compiled entry points (Simulation.prepare), not the dispatcher: so here too
-    noop = _noop.compile((numba.typeof(ms),))
+    _, ms, _ = sim._mission
+    n_rob = len(sim.robots)
+    noop = _noop.compile((numba.typeof(ms),))  # the loop calls compiled entry points, so here too
     t_call = timeit_us(lambda: noop(ms), **BEST) / n_rob
+    team = sim.team.ref
+    t_team = (timeit_us(lambda: step.team_references(team, -1), **BEST)
+              - timeit_us(lambda: _noop(team), **BEST)) / n_rob
     rows = {}
-    for name, r in sim.loops.items():
-        work = Simulation(_paper_short(0.0))  # a fresh state object to spoil, copied from the warm one
-        w = work.loops[name]
-        for key, arr in r.arrays.items():
-            if key not in ("M_rb", "nle", "Jw") and not key.startswith("lg_"):
-                w.arrays[key][...] = arr
-        m, d = w.robot.model, w.robot.data
-        q, v = w.q, w.v
-        _pinocchio_pass(m, d, q, v)
-        out = {"pinocchio_pass": timeit_us(lambda: _pinocchio_pass(m, d, q, v), **BEST),
-               "cooperative_layer": t_coop / n_rob, "call_overhead": t_call}
+    for name, r in sim.robots.items():
+        ref = r.loop.ref
+        p = r.plant
+        out = {"pinocchio_pass": timeit_us(p.pinocchio_pass, **BEST), "cooperation scheme": t_team,
+               "call_overhead": t_call}
         for i, stage in enumerate(STAGES):
-            _repeat(w.st, 10, i, 1e-3)
+            _repeat(ref, 10, i)
             batches = []
             for _ in range(BEST["repeat"]):
                 t0 = time.perf_counter()
-                _repeat(w.st, 2000, i, 1e-3)
+                _repeat(ref, 2000, i)
                 batches.append((time.perf_counter() - t0) / 2000 * 1e6)
             out[stage] = min(batches) / (10.0 if stage == "logging" else 1.0)
         out["total_us"] = sum(out.values())
-        q0, v0 = q.copy(), v.copy()
+        q0, v0 = r.q.copy(), r.v.copy()
         i64, f64 = numba.types.int64, numba.types.float64
-        robot_step = step.robot_step.compile((numba.typeof(w.st), f64, i64, i64))
+        robot_step = step.robot_step.compile((numba.typeof(ref), f64, i64, i64))
 
-        def real(w=w, m=m, d=d, robot_step=robot_step):
-            q[:], v[:] = q0, v0
-            _pinocchio_pass(m, d, q, v)
-            robot_step(w.st, 1e-3, -1, step.EULER_STEP)
+        def real(r=r, ref=ref, robot_step=robot_step):
+            r.q[:], r.v[:] = q0, v0
+            r.plant.pinocchio_pass()
+            robot_step(ref, 1e-3, -1, step.EULER_STEP)
 
         out["measured_us"] = timeit_us(real, **BEST)
+        r.q[:], r.v[:] = q0, v0
         out["floor_us"] = floor[name]["floor_us"]
         out["ratio_step_to_floor"] = out["total_us"] / out["floor_us"]
         out["ratio_to_first_floor"] = out["total_us"] / floor[name]["first_floor_us"]
@@ -158,29 +157,51 @@ def bench_step() -> dict:
     return rows
 
 
-def _paper_short(seconds: float):
-    m = load_mission(PAPER)
-    m.duration = max(seconds, m.dt)
-    return m
+def _timed_run(path: Path, duration: float | None = None) -> dict:
+    """A mission's loop (after prepare), timed around Simulation.run."""
+    m = load_mission(path)
+    if duration is not None:
+        m.duration = duration
+    sim = Simulation(m)
+    sim.prepare()
+    t0 = time.perf_counter()
+    res = sim.run()
+    wall = time.perf_counter() - t0
+    return {"simulated_s": res.simulated_time, "wall_s": wall, "real_time_factor": res.simulated_time / wall,
+            "status": res.status}
 
 
 def bench_mission(duration: float | None = None) -> dict:
-    """The paper mission (logging on) with the compiled loop, and for comparison with every
-    robot on the per-stage reference loop (``Simulation(mission, compiled=False)``)."""
+    """The paper mission (logging on), its loop alone (after the compiled step is loaded)."""
+    row = _timed_run(PAPER, duration)
+    print(f"paper mission: {row['simulated_s']:.1f} s simulated in {row['wall_s']:.2f} s wall, "
+          f"real-time factor {row['real_time_factor']:.2f}x ({row['status']})")
+    return {"compiled": row}
+
+
+def bench_plugin() -> dict:
+    """The plugin examples (a Python task, a Python controller: the staged path) against the same
+    missions with the plugin replaced by a built-in of the same size: ee_depth (one row) by
+    base_position along down (one row), pd by pid with K_i = 0."""
     rows = {}
-    for label, compiled in (("compiled", True), ("reference", False)):
-        m = load_mission(PAPER)
-        if duration is not None:
-            m.duration = duration
-        Simulation(_paper_short(0.01), compiled=compiled).run()  # loads the compiled kernels
-        sim = Simulation(m, compiled=compiled)
-        t0 = time.perf_counter()
-        res = sim.run()
-        wall = time.perf_counter() - t0
-        rows[label] = {"simulated_s": res.simulated_time, "wall_s": wall,
-                       "real_time_factor": res.simulated_time / wall, "status": res.status}
-        print(f"paper mission, {label} loop: {res.simulated_time:.1f} s simulated in {wall:.2f} s wall, "
-              f"real-time factor {res.simulated_time / wall:.2f}x ({res.status})")
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        for name in ("plugin_task", "plugin_controller"):
+            path = ROOT / "examples" / f"{name}.yaml"
+            data = yaml.safe_load(path.read_text().replace("../robots/", f"{ROOT}/robots/"))
+            data.pop("plugins")
+            e = data["robots"]["eelume"]
+            if name == "plugin_task":
+                e["tasks"][0] = [{"type": "base_position", "name": "depth", "axes": ["down"], "gain": 0.5}]
+            else:
+                e["controller"] = dict(e["controller"], type="pid", K_i=0.0)
+            twin = tmp / f"{name}_builtin.yaml"
+            twin.write_text(yaml.safe_dump(data))
+            rows[name] = {"plugin": _timed_run(path), "built-in": _timed_run(twin)}
+    print(f"{'mission (30 s)':<22}{'plugin (staged) RTF':>22}{'built-in RTF':>16}{'ratio':>8}")
+    for name, r in rows.items():
+        a, b = r["plugin"]["real_time_factor"], r["built-in"]["real_time_factor"]
+        print(f"{name:<22}{a:>22.1f}{b:>16.1f}{b / a:>8.2f}")
     return rows
 
 
@@ -253,14 +274,9 @@ def bench_scaling() -> dict:
 
 def _step_cost(path: Path) -> float:
     """Mean wall time of one closed-loop step of the whole mission [us] (1 s simulated)."""
-    warm = load_mission(path)
-    warm.duration = 0.2
-    Simulation(warm).run()  # first call of each kernel with these array types loads/compiles it
-    m = load_mission(path)
-    sim = Simulation(m)
-    t0 = time.perf_counter()
-    sim.run()
-    return (time.perf_counter() - t0) / sim.n_steps * 1e6
+    row = _timed_run(path)
+    return row["wall_s"] / (row["simulated_s"] / 1e-3) * 1e6
 
 
-BENCHES = {"floor": bench_floor, "step": bench_step, "mission": bench_mission, "scaling": bench_scaling}
+BENCHES = {"floor": bench_floor, "step": bench_step, "mission": bench_mission, "scaling": bench_scaling,
+           "plugin": bench_plugin}
