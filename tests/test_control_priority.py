@@ -1,6 +1,6 @@
 """Task priority (eq. 12, 13, 25) and the joint-limit weight W(theta) (eq. 25, Sarkar et al. 1999).
 
-The compiled solver (``uvms.control.priority``: :class:`TaskStack` and ``task_priority_into``)
+The compiled solver (``uvms.control.priority``: :class:`TaskStack` and ``task_priority``)
 and the compiled weights (``uvms.control.weights``) are checked against the SVD oracles of
 ``tests/oracles.py``, finite differences of H(theta), and the identities of weighted
 pseudoinverses and null-space projectors. The projector is never formed by the package: it is
@@ -17,7 +17,7 @@ import pytest
 from conftest import ROOT, random_configuration
 
 from uvms.app.mission import load_mission
-from uvms.control.priority import DampingRule, TaskStack, task_priority_into
+from uvms.control.priority import DampingRule, TaskStack
 from uvms.control.references import QuaternionReference, VectorReference
 from uvms.control.tasks.base_attitude import AXES, BaseAttitude
 from uvms.control.tasks.end_effector import EndEffectorConfiguration
@@ -36,17 +36,11 @@ def mission():
 
 # -- the compiled solver on given matrices ------------------------------------------------------
 def solve(J, c, bounds, w, rule: DampingRule = RULE) -> np.ndarray:
-    """zeta_d of the compiled ``task_priority_into`` on a fresh state (scratch as TaskStack.build)."""
-    J = np.ascontiguousarray(J, dtype=float)
-    rows, nv = J.shape
-    nlev = len(bounds) - 1
-    zeta = np.zeros(nv)
-    task_priority_into(J, np.ascontiguousarray(c, dtype=float), np.asarray(bounds, dtype=np.int64),
-                       np.ascontiguousarray(w, dtype=float), rule.epsilon, rule.lambda_max, rule.rank_tol,
-                       np.zeros(3 * nv + rows), np.zeros((rows, nv)), np.zeros((rows, nv)),
-                       np.zeros((rows, nv)), np.zeros((rows, rows)), np.zeros((rows, rows)),
-                       np.zeros((2 * nlev, rows, nv)), np.full(2 * nlev, -1.0), zeta)
-    return zeta
+    """zeta_d of the compiled ``task_priority`` on a fresh stack of the given rows."""
+    J = np.asarray(J, dtype=float)
+    stack = TaskStack.for_rows(list(bounds), J.shape[1], rule)
+    stack.J[:], stack.c[:], stack.w[:] = J, c, w
+    return stack.solve_rows().copy()
 
 
 def projector(J, w) -> np.ndarray:

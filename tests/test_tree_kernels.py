@@ -112,8 +112,7 @@ def test_composite_inertia_recursion_is_the_sum_of_congruences(robot, rng):
             M0 = rng.normal(size=(nv, nv))
             M0 = M0 + M0.T
             M = M0.copy()
-            composite_inertia_matrix(t.parent, t.iv, t.S, kin.Rl, kin.pl, inertia, has, M,
-                                     np.zeros((nb, 6, 6)), np.zeros(6))
+            composite_inertia_matrix(t.ref, kin.ref, inertia, has, M, np.zeros((nb, 6, 6)), np.zeros(6))
             want = M0.copy()
             for i in range(nb):
                 if has[i]:
@@ -136,7 +135,7 @@ def test_generalized_forces_and_thrust_columns_are_jacobian_transposes(robot, rn
         F = rng.normal(size=(nb, 6))
         h0 = rng.normal(size=nv)
         h = h0.copy()
-        generalized_forces(t.parent, t.iv, t.S, kin.Rl, kin.pl, F.copy(), h)
+        generalized_forces(t.ref, kin.ref, F.copy(), h)
         want = h0 + sum(J.T @ f for J, f in zip(Js, F, strict=True))
         np.testing.assert_allclose(h, want, rtol=0, atol=1e-12 * np.abs(want).max(), err_msg=label)
 

@@ -190,3 +190,28 @@ def as_vector(value: Any, fail, key: str, length: int | None = None, *, min: flo
     if min is not None and np.any(arr < min):
         raise fail(key, f"expected numbers >= {min}, found {arr.tolist()}")
     return arr
+
+
+def registrar(registry: dict, what: str):
+    """The decorator factory of a registry: ``@register("name")`` on a class stores it under
+    ``name`` and sets its ``type_name``."""
+    def register(name: str):
+        def deco(cls):
+            cls.type_name = name
+            registry[name] = cls
+            return cls
+
+        return deco
+
+    register.__doc__ = f"Class decorator: make a class the YAML {what} ``type`` ``name``."
+    return register
+
+
+def registered(sec: Section, registry: dict, what: str):
+    """The class a section's ``type`` names in ``registry``; an unknown one is a one-line error
+    with the closest name and the valid ones."""
+    kind = sec.string("type")
+    if kind not in registry:
+        raise sec.fail("type", f"unknown {what} type '{kind}'{closest(kind, registry)}; valid types: "
+                       f"{sorted(registry)}")
+    return registry[kind]

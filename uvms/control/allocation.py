@@ -88,16 +88,14 @@ def allocate_step(al, B, tau_c, limits):  # pragma: no cover - compiled
             al.u[i] = min(max(tau_c[i], -lim), lim)
             al.tau[i] = al.u[i]
         return
-    allocate_into(B, tau_c, limits, al.eps, al.lam_max, al.square, al.Bs, al.L, al.A, al.vec, al.B_ref,
-                  al.sbound, al.u_cmd, al.u, al.tau)
+    allocate_into(al, B, tau_c, limits)
 
 
 @njit(cache=True, fastmath=False)
-def allocate_into(B, tau_c, limits, eps, lam_max, n_square, Bs, L, A, vec, ref, sbound, u_cmd, u,
-                  tau):  # pragma: no cover - compiled
-    """u_cmd, u = clip(u_cmd) and tau = B u of :func:`allocate`, into the outputs.
+def allocate_into(al, B, tau_c, limits):  # pragma: no cover - compiled
+    """u_cmd, u = clip(u_cmd) and tau = B u of :func:`allocate`, into the outputs of ``al``.
 
-    As in :func:`uvms.control.priority.task_priority_into`: when s_min(B_s) >= eps is proven
+    As in :func:`uvms.control.priority.task_priority`: when s_min(B_s) >= eps is proven
     (B_s = B diag(limits); :func:`~uvms.model.linalg.smin_sq_lower_bound`, reference in ref[0],
     bound in sbound[0]), the undamped
     minimum-norm solution B_s^T (B_s B_s^T)^-1 tau_c is taken by a Cholesky solve; otherwise the
@@ -110,6 +108,8 @@ def allocate_into(B, tau_c, limits, eps, lam_max, n_square, Bs, L, A, vec, ref, 
     6 x 6 solve and u_j = tau_joints - B_2 u_t: no Gram matrix, no Cholesky factor of size nv.
     Scratch: Bs (nv x na), L and A (nv x nv), vec (2 nv).
     """
+    eps, lam_max, n_square, Bs, L, A, vec = al.eps, al.lam_max, al.square, al.Bs, al.L, al.A, al.vec
+    ref, sbound, u_cmd, u, tau = al.B_ref, al.sbound, al.u_cmd, al.u, al.tau
     nv, na = B.shape
     x = vec[0:nv]
     y = vec[nv:2 * nv]

@@ -59,7 +59,7 @@ class TaskStack:
     weight: JointLimitWeight
     w: np.ndarray  # (nv,) diagonal of W
     zeta_d: np.ndarray  # (nv,) the solution
-    vec: np.ndarray  # scratch of task_priority_into
+    vec: np.ndarray  # scratch of task_priority
     Qp: np.ndarray
     Js: np.ndarray
     Q: np.ndarray
@@ -86,6 +86,26 @@ class TaskStack:
                    np.zeros(3 * nv + rows), np.zeros((rows, nv)), np.zeros((rows, nv)), np.zeros((rows, nv)),
                    np.zeros((rows, rows)), np.zeros((rows, rows)), np.zeros((2 * nlev, rows, nv)),
                    np.full(2 * nlev, -1.0), levels)
+
+    @classmethod
+    def for_rows(cls, bounds, nv: int, rule: DampingRule = DampingRule()) -> TaskStack:
+        """A stack of levels with the given row bounds and no tasks, for J, c and w given by the
+        caller (then :meth:`solve_rows`)."""
+        class Rows:  # a level's rows, as TaskStack.build reads a task
+            compiled = False
+
+            def __init__(self, dim):
+                self.dim = dim
+
+        levels = [[Rows(int(b - a))] for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+        n = nv - 6
+        return cls.build(levels, nv, JointLimitWeight(0, np.zeros(n), np.zeros(n), 1e-3, np.ones(6),
+                                                      np.full(n, -1.0)), rule)
+
+    def solve_rows(self) -> np.ndarray:
+        """zeta_d of eq. (25) for the J, c and w set in this stack (no weights computed)."""
+        task_priority(self.ref)
+        return self.zeta_d
 
     @property
     def tasks(self) -> list:
@@ -119,8 +139,7 @@ class TaskStack:
 def solve(st, q):  # pragma: no cover - compiled
     """The weights W(theta) and zeta_d of eq. (25) into ``st.zeta_d``."""
     joint_limit_weights(st.weight, q[7:], st.w)
-    task_priority_into(st.J, st.c, st.bounds, st.w, st.eps, st.lam_max, st.rank_tol, st.vec, st.Qp, st.Js,
-                       st.Q, st.L, st.A, st.tp_ref, st.sbound, st.zeta_d)
+    task_priority(st)
 
 
 @njit(cache=True, fastmath=False)
@@ -162,25 +181,28 @@ def _rank_rows(s, Vt, rank_tol, Q):  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False)
-def task_priority_into(J, c, bounds, w, eps, lam_max, rank_tol, vec, Qp, Js, Q, L, A, ref, sbound,
-                       zeta):  # pragma: no cover - compiled
-    """zeta_d of eq. (25) for stacked level Jacobians ``J`` and commands ``c``, into ``zeta``.
+def task_priority(st):  # pragma: no cover - compiled
+    """zeta_d of eq. (25) for the stacked level Jacobians ``st.J``, commands ``st.c`` and weights
+    ``st.w`` of a :class:`TaskStack`, into ``st.zeta_d``.
 
-    Level i occupies rows bounds[i]:bounds[i+1]. Same algebra as
-    the SVD reference of ``tests/oracles.py`` (see the module doc for the damping rule),
-    arranged for speed. With J_s = J W^-1/2: when a lower bound of s_min(J_s)^2 (from the
-    Cholesky factor L of J_s J_s^T) is at least eps^2, no damping applies and J_s has full row
+    Level i occupies rows bounds[i]:bounds[i+1]. Same algebra as the SVD oracle of
+    ``tests/oracles.py`` (see the module doc for the damping rule), arranged for speed. With
+    J_s = J W^-1/2: when a lower bound of s_min(J_s)^2 (from the Cholesky factor L of
+    J_s J_s^T) is at least eps^2, no damping applies and J_s has full row
     rank, so with the orthonormal rows Q = L^-1 J_s, J_s^+ c = Q^T L^-1 c and the null-space
     projector is I - Q^T Q exactly. Otherwise (near a singularity, or an augmented Jacobian of
     lower rank) the SVD gives both, Q being the right singular vectors with s > rank_tol. The
     projector is applied to each level's step, never formed.
 
-    The s_min bounds come from :func:`~uvms.model.linalg.smin_sq_lower_bound`, with the reference matrices of
-    level i in ref[2 i] (its own rows) and ref[2 i + 1] (the augmented stack of levels 0..i), and
-    their bounds in sbound (state kept between steps; -1 forces an exact evaluation).
-
-    Scratch (rows = J.shape[0]): vec (3 nv + rows); Qp, Js, Q (rows x nv); L, A (rows x rows).
+    The s_min bounds come from :func:`~uvms.model.linalg.smin_sq_lower_bound`, with the reference
+    matrices of level i in tp_ref[2 i] (its own rows) and tp_ref[2 i + 1] (the augmented stack of
+    levels 0..i), and their bounds in sbound (state kept between steps; -1 forces an exact
+    evaluation). Scratch (rows = J.shape[0]): vec (3 nv + rows); Qp, Js, Q (rows x nv); L, A
+    (rows x rows).
     """
+    J, c, bounds, w, zeta = st.J, st.c, st.bounds, st.w, st.zeta_d
+    eps, lam_max, rank_tol = st.eps, st.lam_max, st.rank_tol
+    vec, Qp, Js, Q, L, A, ref, sbound = st.vec, st.Qp, st.Js, st.Q, st.L, st.A, st.tp_ref, st.sbound
     rows, nv = J.shape
     sih = vec[0:nv]
     sq = vec[nv:2 * nv]

@@ -22,7 +22,7 @@ Ocean current: irrotational, v_c(t) in NED. Added-mass forces act on the relativ
 nu_r_dot = nu_dot - a_c with a_c = [R^T vdot_c - omega x R^T v_c; 0] (Fossen 2011, sec. 10.3); the
 rigid body itself does not feel the current.
 
-Pinocchio computes the rigid-body terms (one pass per step: :meth:`Plant.pinocchio_pass`); the
+Pinocchio computes the rigid-body terms (one pass per step: :func:`pinocchio_pass`); the
 hydrodynamic terms are ours (:func:`uvms.model.hydrodynamics.hydro_terms`), summed over the same
 tree in compiled code.
 """
@@ -50,7 +50,7 @@ class Plant:
         kin: the kinematics (its q, v are the plant's state).
         hydro, act: the hydrodynamic data and the actuators (with the buffer of B(theta)).
         M_rb, nle: views of Pinocchio's data.M and data.nle (= C_RB zeta + g_RB), refreshed by
-            :meth:`pinocchio_pass`.
+            ``pinocchio_pass()`` (:func:`pinocchio_pass` at the state ``kin.q``, ``kin.v``).
         vc, ac: the current's velocity and acceleration in NED [m/s, m/s^2].
         parts: which hydrodynamic terms are included (all of them but in
             :meth:`uvms.model.robot.Robot.terms`).
@@ -73,6 +73,7 @@ class Plant:
     M_L: np.ndarray
     model: pin.Model = python_field()
     data: pin.Data = python_field()
+    pinocchio_pass: object = python_field()  # () -> None, at the state: see pinocchio_pass_at
 
     @classmethod
     def build(cls, model: pin.Model, kin: Kinematics, data: pin.Data, hydro: Hydro,
@@ -80,16 +81,33 @@ class Plant:
         nv = model.nv
         return cls(kin, hydro, act, HydroWork.build(hydro), data.M, data.nle, np.zeros(3), np.zeros(3),
                    np.array([ALL_PARTS], dtype=np.int64), np.zeros((nv, nv)), np.zeros(nv), np.zeros(nv),
-                   np.zeros(nv), np.zeros((nv, nv)), model, data)
+                   np.zeros(nv), np.zeros((nv, nv)), model, data, _state_pass(model, data, kin.q, kin.v))
 
-    def pinocchio_pass(self, q: np.ndarray | None = None, v: np.ndarray | None = None) -> None:
-        """Pinocchio's rigid-body work at (q, v) (default: the state ``kin.q``, ``kin.v``): M_RB
-        by ``crba`` in the WORLD convention, which fills the joint Jacobians data.J on the way,
-        and nle = C_RB zeta + g by ``nonLinearEffects``. One pass serves a whole step."""
-        q = self.kin.q if q is None else q
-        v = self.kin.v if v is None else v
-        pin.crba(self.model, self.data, q, pin.Convention.WORLD)
-        pin.nonLinearEffects(self.model, self.data, q, v)
+    def pinocchio_pass_at(self, q: np.ndarray, v: np.ndarray) -> None:
+        """:func:`pinocchio_pass` at another state (q, v) (the rk4 stages)."""
+        pinocchio_pass(self.model, self.data, q, v)
+
+
+def pinocchio_pass(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray) -> None:
+    """Pinocchio's rigid-body work at (q, v): M_RB by ``crba`` in the WORLD convention, which
+    fills the joint Jacobians data.J on the way, and nle = C_RB zeta + g by ``nonLinearEffects``.
+    One pass serves a whole step."""
+    pin.crba(model, data, q, pin.Convention.WORLD)
+    pin.nonLinearEffects(model, data, q, v)
+
+
+def _state_pass(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray):
+    """:func:`pinocchio_pass` at the state arrays (q, v), with every name bound in advance: the
+    loop calls it once per robot and step, where an attribute lookup costs as much as Pinocchio's
+    work on a small robot."""
+    crba, nle, world = pin.crba, pin.nonLinearEffects, pin.Convention.WORLD
+
+    def run() -> None:
+        crba(model, data, q, world)
+        nle(model, data, q, v)
+
+    run.__doc__ = pinocchio_pass.__doc__
+    return run
 
 
 @njit(cache=True, fastmath=False)

@@ -245,7 +245,7 @@ def hydro_terms(tree, kin, hy, w, vc, ac, parts, M, h):  # pragma: no cover - co
     :func:`~uvms.model.tree.generalized_forces`), on the placements of ``kin``; ``w`` is a
     :class:`HydroWork`; (vc, ac) the current's velocity and acceleration in NED.
     """
-    parent, iv, S, Rl, pl, Rw, A0, V = tree.parent, tree.iv, tree.S, kin.Rl, kin.pl, kin.Rw, kin.A0, kin.Vb
+    parent, Rw, A0, V = tree.parent, kin.Rw, kin.A0, kin.Vb
     MA, has_MA, h_body, X, up, cb = hy.MA, hy.has_MA, hy.body, hy.X, hy.up, hy.cb
     Vr, F, Vh, fh = w.Vr, w.F, w.Vh, w.fh
     added, damped, buoyant = parts & ADDED_MASS, parts & DAMPING, parts & BUOYANCY
@@ -282,7 +282,7 @@ def hydro_terms(tree, kin, hy, w, vc, ac, parts, M, h):  # pragma: no cover - co
         F[i, 4] = t4 + (b1 + c1)
         F[i, 5] = t5 + (b2 + c2)
     if added:
-        composite_inertia_matrix(parent, iv, S, Rl, pl, MA, has_MA, M, w.Ic, w.v12)
+        composite_inertia_matrix(tree, kin, MA, has_MA, M, w.Ic, w.v12)
     if damped:
         _damping_wrenches(hy, Vr, Vh, fh)
     for l in range(nl):
@@ -304,7 +304,7 @@ def hydro_terms(tree, kin, hy, w, vc, ac, parts, M, h):  # pragma: no cover - co
             F[j, 3] -= mx
             F[j, 4] -= my
             F[j, 5] -= mz
-    generalized_forces(parent, iv, S, Rl, pl, F, h)
+    generalized_forces(tree, kin, F, h)
 
 
 @njit(cache=True, fastmath=False)

@@ -4,7 +4,7 @@ base attitude, and the configuration manifold's exponential map.
 
 Per step the loop makes one Pinocchio pass (``crba`` in the WORLD convention, which fills the
 joint Jacobians ``data.J`` on the way, and ``nonLinearEffects``; see
-:meth:`uvms.model.dynamics.Plant.pinocchio_pass`); :func:`update` computes the body placements
+:func:`uvms.model.dynamics.pinocchio_pass`); :func:`update` computes the body placements
 (Pinocchio's recursion, in compiled code) and :func:`ee_jacobian` reads ``data.J``. The public
 functions of :class:`~uvms.model.robot.Robot` go through the same functions.
 """
@@ -78,14 +78,6 @@ class Kinematics:
 
 
 @njit(cache=True, fastmath=False)
-def body_kinematics(kin, q, v):  # pragma: no cover - compiled
-    """Body placements, velocities and Jdot zeta at (q, v) into ``kin`` (the other fields untouched)."""
-    t = kin.tree
-    _body_kinematics(q, v, t.parent, t.kind, t.S, t.R0, t.p0, t.iq, t.iv, kin.Rw, kin.pw, kin.Rl, kin.pl,
-                     kin.A0, kin.Vb)
-
-
-@njit(cache=True, fastmath=False)
 def update(kin):  # pragma: no cover - compiled
     """Everything at (kin.q, kin.v) but the end-effector Jacobian (which needs the Pinocchio
     pass): body placements, end-effector pose and attitude, base rpy."""
@@ -149,11 +141,11 @@ def _motion_to_child(X, pa, i, l00, l01, l02, l10, l11, l12, l20, l21, l22, px, 
 
 
 @njit(cache=True, fastmath=False)
-def _body_kinematics(q, v, parent, kind, S, R0, p0, iq, iv, Rw, pw, Rl, pl, A0,
-                     V):  # pragma: no cover - compiled
-    """Placements (Rw, pw), velocities (V = J_i zeta) and Jdot zeta (A0) of every body, in the body
-    frames, by Pinocchio's recursion; (Rl[i], pl[i]) is body i's placement in its parent (the
-    tree recursions of :func:`hydro_terms_into` and :func:`thrust_columns` walk with it).
+def body_kinematics(kin, q, v):  # pragma: no cover - compiled
+    """Placements (Rw, pw), velocities (Vb = J_i zeta) and Jdot zeta (A0) of every body at (q, v),
+    in the body frames, by Pinocchio's recursion, into ``kin`` (its other fields untouched);
+    (Rl[i], pl[i]) is body i's placement in its parent (the tree recursions of
+    :mod:`uvms.model.tree` walk with it).
 
     Body 0 is the free-flyer base; body i > 0 hangs from ``parent[i]`` through the constant
     placement (R0[i], p0[i]) and a one-DOF joint of ``kind`` 1 (revolute) or 2 (prismatic) with
@@ -162,6 +154,9 @@ def _body_kinematics(q, v, parent, kind, S, R0, p0, iq, iv, Rw, pw, Rl, pl, A0,
     The joint placement (Rl, pl) lives in scalars: a 3 x 3 temporary array would be a heap
     allocation, which costs more than this whole body's arithmetic.
     """
+    t = kin.tree
+    parent, kind, S, R0, p0, iq, iv = t.parent, t.kind, t.S, t.R0, t.p0, t.iq, t.iv
+    Rw, pw, Rl, pl, A0, V = kin.Rw, kin.pw, kin.Rl, kin.pl, kin.A0, kin.Vb
     nb = parent.shape[0]
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = quat_rotation(*base_quat(q))
     Rw[0, 0, 0], Rw[0, 0, 1], Rw[0, 0, 2] = r00, r01, r02

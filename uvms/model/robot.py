@@ -1,7 +1,7 @@
 """A UVMS on Pinocchio: its model, kinematics, the dynamics of eq. (1)-(2) and B(theta).
 
 :class:`Robot` is the model (built once from a description) and the public API. Every function
-of it runs the code the closed loop runs: one Pinocchio pass (:meth:`Plant.pinocchio_pass`),
+of it runs the code the closed loop runs: one Pinocchio pass (:func:`~uvms.model.dynamics.pinocchio_pass`),
 then the compiled kinematics (:mod:`uvms.model.kinematics`), hydrodynamics
 (:mod:`uvms.model.hydrodynamics`) and actuators (:mod:`uvms.model.actuators`), on a workspace of
 its own (:attr:`Robot.plant`). A simulation makes one workspace per robot

@@ -146,10 +146,12 @@ def add_inertia_to_parent(R, p, I, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False)
-def generalized_forces(parent, iv, S, Rl, pl, F, h):  # pragma: no cover - compiled
+def generalized_forces(tree, kin, F, h):  # pragma: no cover - compiled
     """h += sum_i J_i^T F[i] for body wrenches F[i] (body frames, at the origins), by the backward
     pass of the recursive Newton-Euler algorithm: each body's wrench is projected on its joint
-    axis and handed to its parent. O(bodies) instead of O(bodies x dofs); F is consumed."""
+    axis and handed to its parent (placements of ``kin``). O(bodies) instead of O(bodies x
+    dofs); F is consumed."""
+    parent, iv, S, Rl, pl = tree.parent, tree.iv, tree.S, kin.Rl, kin.pl
     for i in range(parent.shape[0] - 1, 0, -1):
         f = F[i]
         h[iv[i]] += (S[i, 0] * f[0] + S[i, 1] * f[1] + S[i, 2] * f[2]
@@ -163,7 +165,7 @@ def generalized_forces(parent, iv, S, Rl, pl, F, h):  # pragma: no cover - compi
 
 
 @njit(cache=True, fastmath=False)
-def composite_inertia_matrix(parent, iv, S, Rl, pl, I, has_I, M, Ic, f):  # pragma: no cover
+def composite_inertia_matrix(tree, kin, I, has_I, M, Ic, f):  # pragma: no cover - compiled
     """M += sum_i J_i^T I_i J_i for symmetric 6 x 6 body inertias I_i (body frames, at the
     origins; body i only if ``has_I[i]``), by the composite-rigid-body algorithm (Featherstone,
     ch. 6), which holds for any symmetric body inertia and so for added mass:
@@ -172,8 +174,10 @@ def composite_inertia_matrix(parent, iv, S, Rl, pl, I, has_I, M, Ic, f):  # prag
         M[k(i), k(j)] = S_j^T X^T ... Ic_i S_i for j = i and each ancestor j of i,
 
     the free-flyer base taking the 6 x 6 block Ic_0. O(bodies x depth) instead of O(bodies x
-    dofs^2), and no body Jacobian is formed. Scratch: Ic (nb x 6 x 6), f (6).
+    dofs^2), and no body Jacobian is formed (placements of ``kin``). Scratch: Ic (nb x 6 x 6),
+    f (6).
     """
+    parent, iv, S, Rl, pl = tree.parent, tree.iv, tree.S, kin.Rl, kin.pl
     nb = parent.shape[0]
     for i in range(nb):
         for a in range(6):

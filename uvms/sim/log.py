@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba.extending import overload
 
 from ..compiled import njit, struct
 
@@ -24,13 +25,31 @@ class Channels:
     dst: tuple
 
 
+def _copy_rows(ch, row):  # noqa: ARG001  (compiled only: see the overload below)
+    raise TypeError("compiled code only")
+
+
+@overload(_copy_rows)
+def _copy_rows_typer(ch, row):
+    """The copy of every channel unrolled, each tuple element taken at a constant index.
+
+    Why: indexing a tuple of arrays with a loop variable makes numba copy the whole tuple for
+    every access (measured: 4.4 us for the 16 channels of a paper robot, against 0.3 us unrolled).
+    """
+    n = ch.field_dict["src"].count
+    lines = ["def impl(ch, row):", "    src, dst = ch.src, ch.dst"]
+    for k in range(n):
+        lines += [f"    s, d = src[{k}], dst[{k}]", "    for i in range(s.shape[0]):",
+                  "        d[row, i] = s[i]"]
+    ns: dict = {}
+    exec("\n".join(lines) + "\n", ns)
+    return ns["impl"]
+
+
 @njit(cache=True, fastmath=False)
 def record(ch, row):  # pragma: no cover - compiled
     """Copy every source into row ``row`` of its log array."""
-    for k in range(len(ch.src)):
-        s, d = ch.src[k], ch.dst[k]
-        for i in range(s.shape[0]):
-            d[row, i] = s[i]
+    _copy_rows(ch, row)
 
 
 class Log:

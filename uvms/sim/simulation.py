@@ -139,7 +139,7 @@ class Simulation:
         pref = plant.ref
 
         def accel(q, v):
-            plant.pinocchio_pass(q, v)
+            plant.pinocchio_pass_at(q, v)
             acceleration_at(pref, q, v, tau)
             return plant.acc.copy()
 

@@ -23,14 +23,13 @@ A new controller is one module with a class decorated ``@register_controller("na
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
 
 from ...compiled import generic, njit, struct
-from ...config import Section, closest
+from ...config import Section, registered, registrar
 from ...model.conventions import base_quat, qmul, quat_rotation
 from ...model.kinematics import integrate_configuration
 from ...model.robot import Robot
@@ -101,14 +100,7 @@ def advance_reference(sig, dt):  # pragma: no cover - compiled
     integrate_configuration(sig.q_d, sig.zeta_d, dt, sig.q_d)
 
 
-def register_controller(name: str) -> Callable[[type[DynamicController]], type[DynamicController]]:
-    """Class decorator: make a :class:`DynamicController` subclass the YAML controller ``type``."""
-    def deco(cls: type[DynamicController]) -> type[DynamicController]:
-        cls.type_name = name
-        CONTROLLER_TYPES[name] = cls
-        return cls
-
-    return deco
+register_controller = registrar(CONTROLLER_TYPES, "controller")
 
 
 class DynamicController:
@@ -171,10 +163,6 @@ def dof_vector(sec: Section, key: str, robot: Robot, default=None, positive: boo
 
 def build_controller(sec: Section, robot: Robot) -> DynamicController:
     """The controller of a YAML ``controller`` section, by its ``type``."""
-    kind = sec.string("type")
-    if kind not in CONTROLLER_TYPES:
-        raise sec.fail("type", f"unknown controller type '{kind}'{closest(kind, CONTROLLER_TYPES)}; "
-                       f"valid types: {sorted(CONTROLLER_TYPES)}")
-    ctrl = CONTROLLER_TYPES[kind].from_yaml(sec, robot)
+    ctrl = registered(sec, CONTROLLER_TYPES, "controller").from_yaml(sec, robot)
     sec.finish()
     return ctrl

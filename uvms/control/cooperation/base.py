@@ -16,13 +16,12 @@ registered; a Python scheme implements :meth:`CooperationScheme.references` and
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable
 from typing import ClassVar
 
 import numpy as np
 
 from ...compiled import generic
-from ...config import Section, closest
+from ...config import Section, closest, registered, registrar
 from ..references import Schedule
 
 COOPERATION_TYPES: dict[str, type[CooperationScheme]] = {}
@@ -31,14 +30,7 @@ references = generic("references", 1)  # references(scheme): p_d, v_d of every r
 advance = generic("advance", 2)  # advance(scheme, dt): one step of the scheme's reference model
 
 
-def register_cooperation(name: str) -> Callable[[type[CooperationScheme]], type[CooperationScheme]]:
-    """Class decorator: make a :class:`CooperationScheme` subclass the YAML ``type`` ``name``."""
-    def deco(cls: type[CooperationScheme]) -> type[CooperationScheme]:
-        cls.type_name = name
-        COOPERATION_TYPES[name] = cls
-        return cls
-
-    return deco
+register_cooperation = registrar(COOPERATION_TYPES, "cooperation")
 
 
 class CooperationScheme(ABC):
@@ -114,10 +106,6 @@ def check_robots(sec: Section, names: list, ee_tasks: dict, minimum: int = 2) ->
 
 
 def build_cooperation(sec: Section, ee_tasks: dict) -> CooperationScheme:
-    kind = sec.string("type")
-    if kind not in COOPERATION_TYPES:
-        raise sec.fail("type", f"unknown cooperation type '{kind}'{closest(kind, COOPERATION_TYPES)}; "
-                       f"valid types: {sorted(COOPERATION_TYPES)}")
-    scheme = COOPERATION_TYPES[kind].from_yaml(sec, ee_tasks)
+    scheme = registered(sec, COOPERATION_TYPES, "cooperation").from_yaml(sec, ee_tasks)
     sec.finish()
     return scheme

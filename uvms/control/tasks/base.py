@@ -22,16 +22,15 @@ A new task type is one module with a class decorated ``@register_task("name")``.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable
 from typing import ClassVar
 
 import numpy as np
 
-from ...compiled import generic
-from ...config import Section, closest
+from ...compiled import generic, njit
+from ...config import Section, registered, registrar
 from ...model.kinematics import Kinematics
 from ...model.robot import Robot
-from ..references import Schedule
+from ..references import Schedule, vector_reference_step
 
 TASK_TYPES: dict[str, type[Task]] = {}
 
@@ -41,14 +40,7 @@ task_error = generic("task_error", 3)  # task_error(task, kin, e): x_tilde (dim)
 advance = generic("advance", 2)  # advance(task, dt): one step of the task's reference models
 
 
-def register_task(name: str) -> Callable[[type[Task]], type[Task]]:
-    """Class decorator: make a :class:`Task` subclass the YAML task ``type`` ``name``."""
-    def deco(cls: type[Task]) -> type[Task]:
-        cls.type_name = name
-        TASK_TYPES[name] = cls
-        return cls
-
-    return deco
+register_task = registrar(TASK_TYPES, "task")
 
 
 class Task(ABC):
@@ -140,6 +132,35 @@ class CompiledTask(Task):
         advance(self.state, dt)
 
 
+class ReferenceTask(CompiledTask):
+    """A compiled task whose state has one vector ``reference``
+    (:class:`~uvms.control.references.VectorReference`): its schedule, its log and its step
+    (register :func:`advance_reference` as the state's :func:`advance`)."""
+
+    def schedules(self) -> list[Schedule]:
+        return [self.state.reference.schedule]
+
+    def signals(self) -> dict[str, np.ndarray]:
+        return {f"{self.name}.x_d": self.state.reference.out}
+
+
+@njit(cache=True, fastmath=False)
+def advance_reference(t, dt):  # pragma: no cover - compiled
+    """:func:`advance` of a state with one vector ``reference``."""
+    vector_reference_step(t.reference, dt)
+
+
+def read_axes(sec: Section, names: tuple[str, ...], default: list[str] | None = None) -> list[int]:
+    """``axes``: distinct names among ``names`` (all of them by default, if ``default``), as indices."""
+    axes = sec.list("axes") if default is None else sec.list("axes", default)
+    for a in axes:
+        if a not in names:
+            raise sec.fail("axes", f"'{a}' is not one of {list(names)}")
+    if not axes or len(set(axes)) != len(axes):
+        raise sec.fail("axes", f"expected distinct axes among {list(names)}, found {axes}")
+    return [names.index(a) for a in axes]
+
+
 def read_gain(sec: Section, dim: int) -> np.ndarray:
     """``gain`` as a number (K = k I) or a list of ``dim`` numbers, all > 0."""
     raw = sec.raw("gain")
@@ -153,10 +174,6 @@ def read_gain(sec: Section, dim: int) -> np.ndarray:
 
 def build_task(sec: Section, robot: Robot, kin: Kinematics) -> Task:
     """The task of a YAML entry, by its ``type``; unknown keys are refused."""
-    kind = sec.string("type")
-    if kind not in TASK_TYPES:
-        raise sec.fail("type", f"unknown task type '{kind}'{closest(kind, TASK_TYPES)}; valid "
-                       f"types: {sorted(TASK_TYPES)}")
-    task = TASK_TYPES[kind].from_yaml(sec, robot, kin)
+    task = registered(sec, TASK_TYPES, "task").from_yaml(sec, robot, kin)
     sec.finish()
     return task

@@ -10,8 +10,17 @@ from ...compiled import njit, struct
 from ...config import Section
 from ...model.kinematics import Kinematics
 from ...model.robot import Robot
-from ..references import Schedule, VectorReference, read_vector_reference, vector_reference_step
-from .base import CompiledTask, advance, fill, read_gain, register_task, task_error
+from ..references import VectorReference, read_vector_reference
+from .base import (
+    ReferenceTask,
+    advance,
+    advance_reference,
+    fill,
+    read_axes,
+    read_gain,
+    register_task,
+    task_error,
+)
 
 AXES = ("roll", "pitch", "yaw")
 
@@ -53,18 +62,13 @@ def _fill(t, kin, J, c):  # pragma: no cover - compiled
         c[r] = t.reference.xd[r] + t.gain[r] * c[r]
 
 
-@njit(cache=True, fastmath=False)
-def _advance(t, dt):  # pragma: no cover - compiled
-    vector_reference_step(t.reference, dt)
-
-
 fill.register(BaseAttitudeState, _fill)
 task_error.register(BaseAttitudeState, _error)
-advance.register(BaseAttitudeState, _advance)
+advance.register(BaseAttitudeState, advance_reference)
 
 
 @register_task("base_attitude")
-class BaseAttitude(CompiledTask):
+class BaseAttitude(ReferenceTask):
     """x_b = S Theta_nb with S selecting rows of [phi, theta, psi] (eq. 19, 22).
 
     J_b = [0, S T_nb(Theta_nb), 0] (eq. 21, 24): Theta_dot = T_nb omega with omega in the base
@@ -79,22 +83,13 @@ class BaseAttitude(CompiledTask):
         self.state = BaseAttitudeState(np.array(self.axes, dtype=np.int64), self.gain, reference,
                                        np.zeros(self.dim))
 
-    def schedules(self) -> list[Schedule]:
-        return [self.state.reference.schedule]
-
     def signals(self) -> dict[str, np.ndarray]:
-        return {f"{self.name}.x": self.state.x, f"{self.name}.x_d": self.state.reference.out}
+        return {f"{self.name}.x": self.state.x, **super().signals()}
 
     @classmethod
     def from_yaml(cls, sec: Section, robot: Robot, kin: Kinematics) -> BaseAttitude:
-        axes = sec.list("axes")
-        for a in axes:
-            if a not in AXES:
-                raise sec.fail("axes", f"'{a}' is not one of {list(AXES)}")
-        if not axes or len(set(axes)) != len(axes):
-            raise sec.fail("axes", f"expected distinct axes among {list(AXES)}, found {axes}")
-        idx = [AXES.index(a) for a in axes]
+        idx = read_axes(sec, AXES)
         # no target: level (zero), as eq. (19)-(24) use the task; 'initial: true' holds the start
-        ref = read_vector_reference(sec, len(axes), kin.rpy[idx], True, "a base attitude",
-                                    default=np.zeros(len(axes)))
-        return cls(sec.string("name", "base_attitude"), read_gain(sec, len(axes)), axes, ref)
+        ref = read_vector_reference(sec, len(idx), kin.rpy[idx], True, "a base attitude",
+                                    default=np.zeros(len(idx)))
+        return cls(sec.string("name", "base_attitude"), read_gain(sec, len(idx)), [AXES[i] for i in idx], ref)

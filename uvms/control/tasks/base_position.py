@@ -10,8 +10,17 @@ from ...compiled import njit, struct
 from ...config import Section
 from ...model.kinematics import Kinematics
 from ...model.robot import Robot
-from ..references import Schedule, VectorReference, read_vector_reference, vector_reference_step
-from .base import CompiledTask, advance, fill, read_gain, register_task, task_error
+from ..references import VectorReference, read_vector_reference
+from .base import (
+    ReferenceTask,
+    advance,
+    advance_reference,
+    fill,
+    read_axes,
+    read_gain,
+    register_task,
+    task_error,
+)
 
 AXES = ("north", "east", "down")
 
@@ -42,18 +51,13 @@ def _fill(t, kin, J, c):  # pragma: no cover - compiled
         c[r] = t.reference.xd[r] + t.gain[r] * (t.reference.out[r] - kin.q[a])
 
 
-@njit(cache=True, fastmath=False)
-def _advance(t, dt):  # pragma: no cover - compiled
-    vector_reference_step(t.reference, dt)
-
-
 fill.register(BasePositionState, _fill)
 task_error.register(BasePositionState, _error)
-advance.register(BasePositionState, _advance)
+advance.register(BasePositionState, advance_reference)
 
 
 @register_task("base_position")
-class BasePosition(CompiledTask):
+class BasePosition(ReferenceTask):
     """x = S p_nb^n, the base origin's position in NED (``axes`` among north, east, down; all
     by default); p_dot = R_nb v, so J = S [R_nb, 0, 0]. The reference (``target`` or a schedule,
     [m]) defaults to the initial position: station keeping."""
@@ -63,20 +67,8 @@ class BasePosition(CompiledTask):
         self.axes = [AXES.index(a) for a in axes]
         self.state = BasePositionState(np.array(self.axes, dtype=np.int64), self.gain, reference)
 
-    def schedules(self) -> list[Schedule]:
-        return [self.state.reference.schedule]
-
-    def signals(self) -> dict[str, np.ndarray]:
-        return {f"{self.name}.x_d": self.state.reference.out}
-
     @classmethod
     def from_yaml(cls, sec: Section, robot: Robot, kin: Kinematics) -> BasePosition:
-        axes = sec.list("axes", list(AXES))
-        for a in axes:
-            if a not in AXES:
-                raise sec.fail("axes", f"'{a}' is not one of {list(AXES)}")
-        if not axes or len(set(axes)) != len(axes):
-            raise sec.fail("axes", f"expected distinct axes among {list(AXES)}, found {axes}")
-        idx = [AXES.index(a) for a in axes]
+        idx = read_axes(sec, AXES, list(AXES))
         ref = read_vector_reference(sec, len(idx), kin.q[idx], False, "a base position")
-        return cls(sec.string("name", "base_position"), read_gain(sec, len(idx)), axes, ref)
+        return cls(sec.string("name", "base_position"), read_gain(sec, len(idx)), [AXES[i] for i in idx], ref)

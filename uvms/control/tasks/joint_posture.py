@@ -10,8 +10,16 @@ from ...compiled import njit, struct
 from ...config import Section
 from ...model.kinematics import Kinematics
 from ...model.robot import Robot
-from ..references import Schedule, VectorReference, read_vector_reference, vector_reference_step
-from .base import CompiledTask, advance, fill, read_gain, register_task, task_error
+from ..references import VectorReference, read_vector_reference
+from .base import (
+    ReferenceTask,
+    advance,
+    advance_reference,
+    fill,
+    read_gain,
+    register_task,
+    task_error,
+)
 
 
 @struct
@@ -39,18 +47,13 @@ def _fill(t, kin, J, c):  # pragma: no cover - compiled
         c[r] = t.reference.xd[r] + t.gain[r] * (t.reference.out[r] - kin.q[7 + j])
 
 
-@njit(cache=True, fastmath=False)
-def _advance(t, dt):  # pragma: no cover - compiled
-    vector_reference_step(t.reference, dt)
-
-
 fill.register(JointPostureState, _fill)
 task_error.register(JointPostureState, _error)
-advance.register(JointPostureState, _advance)
+advance.register(JointPostureState, advance_reference)
 
 
 @register_task("joint_posture")
-class JointPosture(CompiledTask):
+class JointPosture(ReferenceTask):
     """x = theta (all joints, or those named in ``joints``), J = [0, I]; the reference is
     ``target`` (or ``target_deg``; default the neutral, zero) or a schedule."""
 
@@ -58,12 +61,6 @@ class JointPosture(CompiledTask):
         super().__init__(name, len(joints), gain)
         self.joints = list(joints)
         self.state = JointPostureState(np.array(joints, dtype=np.int64), self.gain, reference)
-
-    def schedules(self) -> list[Schedule]:
-        return [self.state.reference.schedule]
-
-    def signals(self) -> dict[str, np.ndarray]:
-        return {f"{self.name}.x_d": self.state.reference.out}
 
     @classmethod
     def from_yaml(cls, sec: Section, robot: Robot, kin: Kinematics) -> JointPosture:
