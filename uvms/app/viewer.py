@@ -230,11 +230,10 @@ class _Scene:
 
     def __init__(self, robots: dict) -> None:
         self.robots = dict(robots)
-        self.geom, self.data, self.bodies = {}, {}, {}
+        self.geom, self.bodies = {}, {}
         for name, robot in self.robots.items():
             geom = visual_geometry(robot.model, robot.description.urdf_path)
             self.geom[name] = geom
-            self.data[name] = robot.model.createData()
             self.bodies[name] = sorted({go.parentJoint for go in geom.geometryObjects})
 
     def body_path(self, name: str, joint: int) -> str:
@@ -296,16 +295,21 @@ class _Scene:
         self.floor_step = step
 
     # per frame
+    def _placements(self, name: str, q: np.ndarray) -> list[pin.SE3]:
+        """Every joint's placement in NED at q (joint 0, the universe, at the origin), from the
+        robot's own kinematics (the loop's)."""
+        R, p = self.robots[name].body_placements(np.asarray(q, dtype=float))
+        return [pin.SE3.Identity()] + [pin.SE3(R[i], p[i]) for i in range(len(p))]
+
     def extent_points(self, name: str, q: np.ndarray) -> np.ndarray:
         """Corners (NED) of boxes around each of the robot's visuals at q, for framing the view."""
-        model, data = self.robots[name].model, self.data[name]
-        pin.forwardKinematics(model, data, np.asarray(q, dtype=float))
-        pts = [data.oMi[1].translation] if model.njoints > 1 else [np.zeros(3)]
+        oMi = self._placements(name, q)
+        pts = [oMi[1].translation] if len(oMi) > 1 else [np.zeros(3)]
         for go in self.geom[name].geometryObjects:
             g = go.geometry
             g.computeLocalAABB()
             scale = np.asarray(go.meshScale, dtype=float)
-            oMg = data.oMi[go.parentJoint] * go.placement
+            oMg = oMi[go.parentJoint] * go.placement
             c = oMg.act(np.asarray(g.aabb_center, dtype=float) * scale)
             r = float(g.aabb_radius) * float(np.max(np.abs(scale)))
             pts += [c - r, c + r]
@@ -314,10 +318,9 @@ class _Scene:
     def pose(self, target, qs: dict, P=None, L=None, P_d=None, L_d=None) -> None:
         """Place robots (configurations in Pinocchio layout) and the P/L markers."""
         for name, q in qs.items():
-            model, data = self.robots[name].model, self.data[name]
-            pin.forwardKinematics(model, data, np.asarray(q, dtype=float))
+            oMi = self._placements(name, q)
             for j in self.bodies[name]:
-                M = data.oMi[j]
+                M = oMi[j]
                 target.put(self.body_path(name, j), M.rotation, M.translation)
         for key, p, line in (("", P, L), ("_d", P_d, L_d)):
             if p is not None and np.all(np.isfinite(p)):

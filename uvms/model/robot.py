@@ -189,6 +189,14 @@ class Robot:
         ee_jacobian(p.kin.ref)
         return p.kin
 
+    def body_placements(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Every body's placement in NED at q: rotations (nb x 3 x 3) and positions (nb x 3), body
+        i being Pinocchio's joint i + 1 (copies)."""
+        p = self.plant
+        p.kin.q[:] = self.check_configuration(q)
+        body_kinematics(p.kin.ref, p.kin.q, p.kin.v)
+        return p.kin.Rw.copy(), p.kin.pw.copy()
+
     def end_effector_pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """End-effector position in NED [m] and rotation R_ne."""
         kin = self._at(q).kin
