@@ -120,6 +120,8 @@ BAD = [
      "cooperation.robots", ["phoenix", "comes from the cooperation scheme"]),
     ("model-without-schedule", _set(P_TASKS + [1, 0, "reference_model"], {"natural_frequency": 1.0}),
      "robots.phoenix.tasks[1][0].reference_model", ["schedule"]),
+    ("two-end-effector-tasks", _set(P_TASKS + [1], [{"type": "end_effector_configuration", "gain": 0.5}]),
+     "robots.phoenix.tasks[1][0].type", ["one end_effector_configuration task"]),
     ("plugin-missing", _set(["plugins"], ["nowhere.py"]), "plugins[0]", ["nowhere.py", "does not exist"]),
     ("plugin-module", _set(["plugins"], ["no_such_module_xyz"]), "plugins[0]", ["no_such_module_xyz"]),
     ("unknown-key-task", _typo(P_TASKS + [1, 0], "taget"), "robots.phoenix.tasks[1][0].taget",

@@ -13,7 +13,7 @@ import numpy as np
 from ..config import Section, load_yaml
 from ..control.controllers import build_controller
 from ..control.cooperation import CooperationScheme, build_cooperation
-from ..control.tasks import build_task
+from ..control.tasks import EndEffectorConfiguration, build_task
 from ..control.weights import JointLimitWeight
 from ..exceptions import ConfigError, MissionError, StateError
 from ..model.conventions import normalize_quat, quat_to_pin, rpy_to_quat
@@ -81,6 +81,10 @@ def _levels(sec: Section, robot: Robot, q0: np.ndarray, v0: np.ndarray) -> list[
         for j, entry in enumerate(level):
             entry_sec = Section(entry, sec.file, sec.path(f"tasks[{i}][{j}]"), MissionError)
             task = build_task(entry_sec, robot, kin)
+            if isinstance(task, EndEffectorConfiguration) and any(
+                    isinstance(t, EndEffectorConfiguration) for lv in levels + [tasks] for t in lv):
+                raise sec.fail(f"tasks[{i}][{j}].type", "a robot has one end effector: one "
+                               "end_effector_configuration task at the most")
             if task.name in names:
                 raise sec.fail(f"tasks[{i}][{j}].name", f"duplicate task name '{task.name}'")
             names.add(task.name)

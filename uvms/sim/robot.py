@@ -17,6 +17,7 @@ from ..control.allocation import Allocation
 from ..control.controllers.base import ControlSignals, DynamicController, control
 from ..control.priority import TaskStack
 from ..control.tasks.base import Task, advance, fill, task_error
+from ..control.tasks.end_effector import EndEffectorConfiguration
 from ..control.weights import JointLimitWeight
 from ..model.dynamics import Plant
 from ..model.kinematics import update
@@ -106,10 +107,8 @@ class RobotSetup:
         return [t for level in self.levels for t in level]
 
     @property
-    def ee_task(self):
+    def ee_task(self) -> EndEffectorConfiguration | None:
         """The end-effector configuration task, or None."""
-        from ..control.tasks.end_effector import EndEffectorConfiguration
-
         return next((t for t in self.tasks if isinstance(t, EndEffectorConfiguration)), None)
 
 
@@ -120,7 +119,7 @@ class SimRobot:
         q, v: the state (the arrays the compiled stages advance).
         plant, stack, signals, alloc: the stages' states (see :class:`RobotLoop`).
         python_parts: names of the tasks and controller that have no compiled form; if any,
-            :meth:`step_python` runs the stages one by one (the slower path).
+            :func:`uvms.sim.step.staged_step` runs the stages one by one (the slower path).
     """
 
     def __init__(self, setup: RobotSetup, log: Log, current: np.ndarray) -> None:
