@@ -3,8 +3,10 @@
 The six figures of the paper's section 6 when the mission has them: the cooperation scheme's
 signals (Fig. 1), end-effector orientation (Fig. 2), base attitude (Fig. 3), joint angles
 (Fig. 4), the controller's signals (Fig. 5: AGSTA's sliding surfaces, PID's configuration
-error; each controller says what in summary.json) and the actuators (Fig. 6). A figure is drawn
-only for what the mission has (no cooperation, no joints, no end-effector task: no figure).
+error; each controller says what in summary.json) and the actuators (Fig. 6); then each robot's
+end-effector position against its reference and the error (Fig. 7, not in the paper). A figure
+is drawn only for what the mission has (no cooperation, no joints, no end-effector task: no
+figure).
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from .results import TRANSIENT, atomic_write, read_log  # noqa: E402
 
 FIGURES = ("fig1_operation_point_virtual_line.png", "fig2_end_effector_orientation.png",
            "fig3_base_attitude.png", "fig4_joint_angles.png", "fig5_controller_signals.png",
-           "fig6_actuators.png")
+           "fig6_actuators.png", "fig7_end_effector_tracking.png")
 XYZ = ("x", "y", "z")
 
 
@@ -169,12 +171,40 @@ def fig_actuators(log, summary, path: Path) -> bool:
     return True
 
 
+def fig_tracking(log, summary, path: Path) -> bool:
+    """Per robot with an end-effector task: p_e against p_d (NED), and |p_e - p_d| (log scale)."""
+    names = [n for n in summary["robots"] if f"{n}.ee_pos_d" in log]
+    if not names:
+        return False
+    t = log["t"]
+    fig, axes = plt.subplots(len(names), 2, figsize=(12, 3 * len(names)), sharex=True, squeeze=False)
+    for r, name in enumerate(names):
+        p, pd = log[f"{name}.ee_pos"], log[f"{name}.ee_pos_d"]
+        for i, c in enumerate(("C0", "C1", "C2")):
+            axes[r, 0].plot(t, p[:, i], c, lw=0.9, label=f"p_{XYZ[i]}")
+            axes[r, 0].plot(t, pd[:, i], c + "--", lw=0.9, label=f"p_d,{XYZ[i]}")
+        axes[r, 0].set_ylabel(f"{name}: end effector [m] (NED)", fontsize=8)
+        axes[r, 0].legend(ncol=3, fontsize=7)
+        e = np.linalg.norm(p - pd, axis=1) * 1e3
+        axes[r, 1].semilogy(t, np.maximum(e, 1e-4), lw=0.8)
+        axes[r, 1].axvline(TRANSIENT, color="k", ls=":", lw=0.8)
+        axes[r, 1].set_ylabel(f"{name}: |p_e - p_d| [mm]", fontsize=8)
+        for ax in axes[r]:
+            ax.grid(alpha=0.3, which="both")
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    fig.suptitle("End-effector position and its tracking error (dotted: the end of the transient)")
+    _save(fig, path)
+    return True
+
+
 def make_figures(folder: Path) -> list[Path]:
     """Draw the figures this mission has into ``folder`` from its log.npz and summary.json."""
     folder = Path(folder)
     log = read_log(folder)
     summary = json.loads((folder / "summary.json").read_text())
-    funcs = (fig_cooperation, fig_orientation, fig_base_attitude, fig_joints, fig_controller, fig_actuators)
+    funcs = (fig_cooperation, fig_orientation, fig_base_attitude, fig_joints, fig_controller, fig_actuators,
+             fig_tracking)
     paths = []
     for func, name in zip(funcs, FIGURES, strict=True):
         if func(log, summary, folder / name):

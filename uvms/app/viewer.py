@@ -51,7 +51,8 @@ ROOT = "uvms"  # meshcat node that carries NED_TO_MESHCAT; the whole scene lives
 DEFAULT_FPS = 25.0
 BACKGROUND_TOP = [58, 110, 165]  # the HTML page's background gradient, RGB 0-255 (water)
 BACKGROUND_BOTTOM = [8, 22, 45]
-TRACE_COLORS = [0x40E0FF, 0xE040FB, 0x9EFF6E, 0xFFFFFF]  # one per robot, in mission order
+# one per robot, in mission order: none of them the references' green, nor the sea's blue
+TRACE_COLORS = [0x40E0FF, 0xE040FB, 0xFFB020, 0xFFFFFF, 0xFF5050, 0xB090FF, 0xFFFF60, 0x60FFD0]
 P_COLOR = 0xFFFFFF
 REF_COLOR = 0x5CFF5C
 FLOOR_COLOR = 0x7D9BB3
@@ -432,15 +433,19 @@ var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
 """
 
 
-def _legend(names: list[str], floor_depth: float, floor_step: float, cooperation: bool = True) -> str:
+def _legend(names: list[str], floor_depth: float, floor_step: float, cooperation: bool = True,
+            line: bool = True) -> str:
     def swatch(c: int) -> str:
         return f'<span class="sw" style="background:#{c:06x}"></span>'
 
     rows = [f"{swatch(TRACE_COLORS[i % len(TRACE_COLORS)])}{name}: end-effector trace"
             for i, name in enumerate(names)]
     if cooperation:  # the markers of the operation point and virtual line, when the log has them
-        rows.append(f"{swatch(P_COLOR)}P and L (from end effector to end effector)")
-        rows.append(f"{swatch(REF_COLOR)}references P_d and L_d")
+        if line:
+            rows.append(f"{swatch(P_COLOR)}P and L (from end effector to end effector)")
+            rows.append(f"{swatch(REF_COLOR)}references P_d and L_d")
+        else:
+            rows.append(f"{swatch(P_COLOR)}operation point P; {swatch(REF_COLOR)}its reference P_d")
     rows.append(f"sea-floor grid: {floor_step:g} m squares at {floor_depth:g} m depth; "
                 "axes at the NED origin (red N, green E, blue down)")
     rows.append("before playback the traces show the whole mission; "
@@ -618,7 +623,8 @@ def write_html(results_dir: str | Path, out: str | Path | None = None, fps: floa
     vis.set_animation(anim, play=False, repetitions=1)
 
     page = _html_page(window, f"uvms mission: {results_dir.resolve().name}",
-                      _legend(list(robots), floor_depth, scene.floor_step, refs[0] is not None),
+                      _legend(list(robots), floor_depth, scene.floor_step, refs[0] is not None,
+                              refs[1] is not None),
                       t[0], t[idx[-1]])
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp")

@@ -8,48 +8,11 @@ array, so that :func:`record` copies a whole row in one compiled pass, whatever 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
-from numba.extending import overload
 
-from ..compiled import njit, struct
+from ..compiled import Channels, record
 
-
-@struct
-@dataclass(frozen=True)
-class Channels:
-    """Sources (1-D float64 arrays, read in place) and their log arrays (rows x size)."""
-
-    src: tuple
-    dst: tuple
-
-
-def _copy_rows(ch, row):  # noqa: ARG001  (compiled only: see the overload below)
-    raise TypeError("compiled code only")
-
-
-@overload(_copy_rows)
-def _copy_rows_typer(ch, row):
-    """The copy of every channel unrolled, each tuple element taken at a constant index.
-
-    Why: indexing a tuple of arrays with a loop variable makes numba copy the whole tuple for
-    every access (measured: 4.4 us for the 16 channels of a paper robot, against 0.3 us unrolled).
-    """
-    n = ch.field_dict["src"].count
-    lines = ["def impl(ch, row):", "    src, dst = ch.src, ch.dst"]
-    for k in range(n):
-        lines += [f"    s, d = src[{k}], dst[{k}]", "    for i in range(s.shape[0]):",
-                  "        d[row, i] = s[i]"]
-    ns: dict = {}
-    exec("\n".join(lines) + "\n", ns)
-    return ns["impl"]
-
-
-@njit(cache=True, fastmath=False)
-def record(ch, row):  # pragma: no cover - compiled
-    """Copy every source into row ``row`` of its log array."""
-    _copy_rows(ch, row)
+__all__ = ["Channels", "Log", "record"]
 
 
 class Log:

@@ -1,9 +1,10 @@
 """Cooperation schemes (end effectors of a team -> each robot's end-effector references), one
 module per type, and their registry (:mod:`uvms.control.cooperation.base`)."""
 
-from . import virtual_line  # noqa: F401  (register the types)
+from . import virtual_line, virtual_lines  # noqa: F401  (register the types)
 from .base import COOPERATION_TYPES, CooperationScheme, build_cooperation, register_cooperation
 from .virtual_line import OperationPointVirtualLine
+from .virtual_lines import OperationPointVirtualLines
 
-__all__ = ["COOPERATION_TYPES", "CooperationScheme", "OperationPointVirtualLine", "build_cooperation",
-           "register_cooperation"]
+__all__ = ["COOPERATION_TYPES", "CooperationScheme", "OperationPointVirtualLine",
+           "OperationPointVirtualLines", "build_cooperation", "register_cooperation"]

@@ -21,6 +21,8 @@ from ..references import (
 )
 from .base import CompiledTask, advance, fill, read_gain, register_task, task_error
 
+ETA_MIN = 0.1  # |eta| of an attitude set-point: farther than 168.5 deg from the NED axes is refused
+
 
 @struct
 @dataclass(frozen=True)
@@ -192,5 +194,11 @@ class EndEffectorConfiguration(CompiledTask):
         ps.finish()
         os_ = sec.section("orientation", {})
         attitude = read_quaternion_reference(os_, kin.ee_quat, "an end-effector attitude")
+        for t, q in zip(attitude.schedule.times, attitude.schedule.values, strict=True):
+            if abs(q[0]) < ETA_MIN:
+                angle = np.degrees(2 * np.arccos(min(1.0, abs(q[0]))))
+                raise sec.fail("orientation", f"the end-effector attitude at t = {t:g} s is {angle:.0f} deg "
+                               "from the NED axes, near the half-turn where T_eps of eq. (18) is singular "
+                               f"(|eta| = {abs(q[0]):.3f} < {ETA_MIN}): turn the robot's heading by 90 deg")
         os_.finish()
         return cls(sec.string("name", "end_effector"), gain, position, attitude, pos_given)
