@@ -489,13 +489,13 @@ def test_paper_end_effector_attitude_schedules(mission):
     """The ``orientation`` sections of config/missions/paper.yaml: Phoenix's rpy_deg set-points,
     Eelume's ``initial: true`` (its end effector's attitude at q0), both through omega = 0.2."""
     to_quat = lambda deg: oracles.R_to_quat(pin.rpy.rpyToMatrix(np.radians(deg)))  # noqa: E731
-    ph = mission.robots["phoenix"].ee_task.state.attitude
+    ph = mission.robots["phoenix"].cooperative_task.state.attitude
     assert ph.filtered and ph.w == 0.2 and ph.zeta == 1.0
     assert ph.schedule.times == [0.0, 60.0] and ph.schedule.events == [60.0]
     for v, deg in zip(ph.schedule.values, ([0.0, 0.0, 90.0], [5.0, -20.0, 100.0]), strict=True):
         np.testing.assert_allclose(v * np.sign(v @ to_quat(deg)), to_quat(deg), atol=1e-12)
     ee = mission.robots["eelume"]
-    att = ee.ee_task.state.attitude
+    att = ee.cooperative_task.state.attitude
     assert att.schedule.times == [0.0, 60.0, 120.0]
     q_e0 = oracles.R_to_quat(oracles.ee_kinematics(ee.robot, ee.q0)[1])
     v0 = att.schedule.values[0]

@@ -25,7 +25,6 @@ import uvms.app.runner  # noqa: F401  (imported now, at collection: see test_pro
 from uvms.app.cli import main
 from uvms.app.mission import load_mission
 from uvms.app.plots import FIGURES
-from uvms.control.controllers import CONTROLLER_TYPES
 from uvms.control.tasks import TASK_TYPES
 from uvms.exceptions import ConfigError, MissionError
 
@@ -90,8 +89,8 @@ P_TASKS = ["robots", "phoenix", "tasks"]
 BAD = [
     ("unknown-task-type", _set(P_TASKS + [1, 0, "type"], "base_atitude"),
      "robots.phoenix.tasks[1][0].type", ["base_atitude", "did you mean 'base_attitude'", *TASK_TYPES]),
-    ("unknown-controller", _set(["robots", "eelume", "controller", "type"], "pdi"),
-     "robots.eelume.controller.type", ["'pdi'", "did you mean 'pid'", *CONTROLLER_TYPES]),
+    ("unknown-controller", _set(["robots", "eelume", "controller", "type"], "agtsa"),
+     "robots.eelume.controller.type", ["'agtsa'", "did you mean 'agsta'", "'pid'"]),
     ("ee-gain-length", _set(P_TASKS + [0, 0, "gain"], [0.5] * 5),
      "robots.phoenix.tasks[0][0].gain", ["6", "5"]),
     ("base-gain-length", _set(P_TASKS + [1, 0, "gain"], [3.0, 3.0, 3.0]),

@@ -376,7 +376,7 @@ def test_an_attitude_set_point_is_reached_whichever_sign_it_is_given_with(paper,
     set-point given with eta_d < 0 exactly as towards its twin with eta_d > 0 (eq. 14 holds for
     eta_d >= 0; the task takes that sign). Kinematic loop: 3 s of zeta = zeta_d, 17 deg away."""
     setup = paper.robots[name]
-    robot, ee = setup.robot, setup.ee_task
+    robot, ee = setup.robot, setup.cooperative_task
     angles = {}
     for sign in (1.0, -1.0):
         q = setup.q0.copy()

@@ -66,9 +66,12 @@ def _set_cache_dir() -> None:
         d = cache_dir()
         d.mkdir(parents=True, exist_ok=True)
         os.utime(d)
-        _prune(d.parent, d)
     except OSError:
         return  # not writable: numba's default (__pycache__ next to the sources)
+    try:
+        _prune(d.parent, d)
+    except OSError:
+        pass  # another process pruning at the same moment, or a folder in use: next time
     os.environ["NUMBA_CACHE_DIR"] = str(d)
     if "numba" in sys.modules:
         sys.modules["numba"].config.CACHE_DIR = str(d)

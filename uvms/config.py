@@ -197,6 +197,10 @@ def registrar(registry: dict, what: str):
     ``name`` and sets its ``type_name``."""
     def register(name: str):
         def deco(cls):
+            if name in registry and registry[name] is not cls:
+                old = registry[name]
+                raise ValueError(f"{what} type '{name}' is registered already (by {old.__module__}."
+                                 f"{old.__qualname__}); choose another name")
             cls.type_name = name
             registry[name] = cls
             return cls

@@ -41,8 +41,8 @@ class LeaderFollower(CooperationScheme):
         return {"follower_error_max": float(e.max()) if e.size else None}
 
     @classmethod
-    def from_yaml(cls, sec, ee_tasks):
-        robots = check_robots(sec, sec.list("robots"), ee_tasks)
+    def from_yaml(cls, sec, tasks):
+        robots = check_robots(sec, sec.list("robots"), tasks)
         if len(robots) != 2:
             raise sec.fail("robots", f"expected [leader, follower], found {robots}")
         return cls(robots, sec.vector("target", 3), sec.vector("offset", 3),

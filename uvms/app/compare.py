@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import ConfigError
+from ..model.actuators import joint_mask
 from .results import TRANSIENT, atomic_write, read_log
 
 
@@ -34,7 +35,7 @@ def _row(name: str, log: dict, info: dict) -> dict:
     t = log["t"]
     after = t > TRANSIENT
     u = np.abs(log[f"{name}.u"][after])
-    is_joint = np.array([a.startswith("joint ") for a in info["actuator_names"]])
+    is_joint = joint_mask(info["actuator_names"])
     lim = np.array([info["actuator_limits"][a] for a in info["actuator_names"]])
 
     def part(mask):
@@ -92,7 +93,7 @@ def figure(runs: list[tuple[str, dict, dict]], path: Path) -> None:
             if f"{name}.ee_pos_d" in log:
                 e = np.linalg.norm(log[f"{name}.ee_pos"] - log[f"{name}.ee_pos_d"], axis=1)
                 axes[i, 0].semilogy(t, np.maximum(e * 1e3, 1e-4), lw=0.8, label=f"{label} ({ctrl})")
-            is_joint = np.array([a.startswith("joint ") for a in info["actuator_names"]])
+            is_joint = joint_mask(info["actuator_names"])
             u = np.abs(log[f"{name}.u"])
             if (~is_joint).any():
                 axes[i, 1].semilogy(t, np.maximum(u[:, ~is_joint].max(axis=1), 1e-6), lw=0.8, label=label)

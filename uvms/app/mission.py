@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 
 from ..config import Section, load_yaml
-from ..control.controllers import build_controller
+from ..control.controllers import DynamicController, build_controller
 from ..control.cooperation import CooperationScheme, build_cooperation
-from ..control.tasks import EndEffectorConfiguration, build_task
+from ..control.tasks import build_task
 from ..control.weights import JointLimitWeight
 from ..exceptions import ConfigError, MissionError, StateError
 from ..model.conventions import normalize_quat, quat_to_pin, rpy_to_quat
@@ -69,7 +69,7 @@ def _initial_state(sec: Section, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _levels(sec: Section, robot: Robot, q0: np.ndarray, v0: np.ndarray) -> list[list]:
-    kin = robot.kinematics(q0, v0)  # the initial kinematics, for references that hold it
+    kin = robot.kinematics(q0, v0).copy()  # the initial kinematics, for references that hold it
     levels_raw = sec.list("tasks")
     if not levels_raw:
         raise sec.fail("tasks", "expected at least one priority level")
@@ -81,8 +81,7 @@ def _levels(sec: Section, robot: Robot, q0: np.ndarray, v0: np.ndarray) -> list[
         for j, entry in enumerate(level):
             entry_sec = Section(entry, sec.file, sec.path(f"tasks[{i}][{j}]"), MissionError)
             task = build_task(entry_sec, robot, kin)
-            if isinstance(task, EndEffectorConfiguration) and any(
-                    isinstance(t, EndEffectorConfiguration) for lv in levels + [tasks] for t in lv):
+            if task.cooperative and any(t.cooperative for lv in levels + [tasks] for t in lv):
                 raise sec.fail(f"tasks[{i}][{j}].type", "a robot has one end effector: one "
                                "end_effector_configuration task at the most")
             if task.name in names:
@@ -113,6 +112,9 @@ def _robot_setup(sec: Section, name: str, mission_dir: Path, rho: float) -> tupl
     weight = JointLimitWeight.from_yaml(sec.section("weight"), robot) if "weight" in sec \
         else JointLimitWeight.none(robot)
     controller = build_controller(sec.section("controller"), robot)
+    if not controller.compiled and type(controller).control is DynamicController.control:
+        raise sec.fail("controller.type", f"controller type '{controller.type_name}' has neither a compiled "
+                       "state nor a control(signals, dt) method (docs/extending.md)")
     sec.finish()
     return RobotSetup(name, robot, q0, v0, levels, weight, controller), str(path)
 
@@ -151,8 +153,8 @@ def load_mission(path: str | Path) -> Mission:
 
     schemes = []
     if "cooperation" in top:
-        ee_tasks = {n: s.ee_task for n, s in robots.items()}
-        schemes.append(build_cooperation(top.section("cooperation"), ee_tasks))
+        tasks = {n: s.cooperative_task for n, s in robots.items()}
+        schemes.append(build_cooperation(top.section("cooperation"), tasks))
     for key in data:
         if str(key).startswith("x-"):
             top.raw(str(key))

@@ -20,6 +20,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ..model.actuators import joint_mask
 from .results import TRANSIENT, atomic_write, read_log  # noqa: E402
 
 FIGURES = ("fig1_operation_point_virtual_line.png", "fig2_end_effector_orientation.png",
@@ -155,7 +156,7 @@ def fig_actuators(log, summary, path: Path) -> bool:
     for r, name in enumerate(names):
         u = log[f"{name}.u"]
         act = summary["robots"][name]["actuator_names"]
-        is_joint = np.array([a.startswith("joint ") for a in act])
+        is_joint = joint_mask(act)
         for col, mask, unit in ((0, ~is_joint, "thrust [N] / base [N, Nm]"), (1, is_joint, "torque [Nm]")):
             ax = axes[r, col]
             for i in np.flatnonzero(mask):

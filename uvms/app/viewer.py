@@ -42,6 +42,7 @@ from meshcat.servers.tree import SceneTree, find_node, walk
 
 from ..config import load_yaml
 from ..exceptions import ConfigError, OutputExistsError, UrdfError
+from ..model.conventions import matrix_to_quat, quat_to_pin
 
 # The one NED -> meshcat (z-up) conversion: rotation of pi about x (north stays north, east -> -y,
 # down -> -z, i.e. up is +z). Proper rotation, so nothing is mirrored.
@@ -183,7 +184,8 @@ class _Sprite(mg.Object):
 
 # -- drawing targets --------------------------------------------------------------------------------
 def _quat_xyzw(R: np.ndarray) -> list[float]:
-    return [float(c) for c in pin.Quaternion(np.asarray(R)).normalized().coeffs()]  # x y z w
+    """meshcat's (three.js') quaternion order, x y z w, of a rotation matrix."""
+    return [float(c) for c in quat_to_pin(matrix_to_quat(R))]
 
 
 class _LiveTarget:

@@ -43,16 +43,13 @@ class DampingRule:
 class TaskStack:
     """The stacked Jacobians and commands of a robot's tasks and the solver's state.
 
-    Task k occupies rows ``row0[k]:row0[k] + dims[k]`` of J and c (tasks in stack order);
-    level i the rows ``bounds[i]:bounds[i + 1]``. ``compiled_rows`` lists the tasks with a
-    compiled form, in order (their row0 and dim), for the compiled stage that fills them.
+    The tasks' rows of J and c follow the stack order (:meth:`rows`); level i takes the rows
+    ``bounds[i]:bounds[i + 1]``.
     """
 
     J: np.ndarray  # (rows, nv)
     c: np.ndarray  # (rows,)
     bounds: np.ndarray  # (levels + 1,) int64
-    compiled_row0: np.ndarray  # (n compiled tasks,) int64
-    compiled_dim: np.ndarray
     eps: float
     lam_max: float
     rank_tol: float
@@ -72,16 +69,12 @@ class TaskStack:
     @classmethod
     def build(cls, levels: list[list], nv: int, weight: JointLimitWeight,
               rule: DampingRule = DampingRule()) -> TaskStack:
-        """For priority levels of tasks (each with ``dim`` and ``compiled``)."""
+        """For priority levels of tasks (each with a ``dim``)."""
         tasks = [t for level in levels for t in level]
-        dims = [t.dim for t in tasks]
-        row0 = np.cumsum([0] + dims)[:-1]
-        rows = int(sum(dims))
+        rows = int(sum(t.dim for t in tasks))
         nlev = len(levels)
-        comp = [k for k, t in enumerate(tasks) if t.compiled]
         return cls(np.zeros((rows, nv)), np.zeros(rows),
                    np.cumsum([0] + [sum(t.dim for t in lv) for lv in levels]).astype(np.int64),
-                   row0[comp].astype(np.int64), np.array(dims, dtype=np.int64)[comp],
                    rule.epsilon, rule.lambda_max, rule.rank_tol, weight, np.ones(nv), np.zeros(nv),
                    np.zeros(3 * nv + rows), np.zeros((rows, nv)), np.zeros((rows, nv)), np.zeros((rows, nv)),
                    np.zeros((rows, rows)), np.zeros((rows, rows)), np.zeros((2 * nlev, rows, nv)),
@@ -92,8 +85,6 @@ class TaskStack:
         """A stack of levels with the given row bounds and no tasks, for J, c and w given by the
         caller (then :meth:`solve_rows`)."""
         class Rows:  # a level's rows, as TaskStack.build reads a task
-            compiled = False
-
             def __init__(self, dim):
                 self.dim = dim
 

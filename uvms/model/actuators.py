@@ -19,6 +19,12 @@ from .tree import force_to_parent
 BASE_ACTUATOR_NAMES = tuple(f"base {n}" for n in ("X", "Y", "Z", "K", "M", "N"))
 
 
+def joint_mask(names) -> np.ndarray:
+    """True for the actuators that are joint motors (named "joint NAME"), by their names (which
+    is what a results folder keeps)."""
+    return np.array([n.startswith("joint ") for n in names], dtype=bool)
+
+
 @struct
 @dataclass(frozen=True)
 class Actuators:
@@ -82,7 +88,7 @@ class Actuators:
     @property
     def is_joint(self) -> np.ndarray:
         """True for the joint-torque columns."""
-        return np.array([n.startswith("joint ") for n in self.names])
+        return joint_mask(self.names)
 
     @property
     def base_identity(self) -> bool:

@@ -118,8 +118,7 @@ def dynamics(plant):  # pragma: no cover - compiled
         plant.h[i] = plant.nle[i]
         for k in range(nv):
             plant.M[i, k] = plant.M_rb[i, k]
-    hydro_terms(plant.kin.tree, plant.kin, plant.hydro, plant.work, plant.vc, plant.ac, plant.parts[0],
-                plant.M, plant.h)
+    hydro_terms(plant.kin, plant.hydro, plant.work, plant.vc, plant.ac, plant.parts[0], plant.M, plant.h)
 
 
 @njit(cache=True, fastmath=False)

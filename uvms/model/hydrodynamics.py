@@ -235,7 +235,7 @@ class HydroWork:
 
 
 @njit(cache=True, fastmath=False)
-def hydro_terms(tree, kin, hy, w, vc, ac, parts, M, h):  # pragma: no cover - compiled
+def hydro_terms(kin, hy, w, vc, ac, parts, M, h):  # pragma: no cover - compiled
     """Add the added-mass matrix sum_i J_i^T M_A,i J_i to ``M`` and the generalized hydrodynamic
     forces sum_i J_i^T (f_cor,i + f_dmp,i - f_buo,i) to ``h`` (see :mod:`uvms.model.dynamics`).
 
@@ -245,6 +245,7 @@ def hydro_terms(tree, kin, hy, w, vc, ac, parts, M, h):  # pragma: no cover - co
     :func:`~uvms.model.tree.generalized_forces`), on the placements of ``kin``; ``w`` is a
     :class:`HydroWork`; (vc, ac) the current's velocity and acceleration in NED.
     """
+    tree = kin.tree
     parent, Rw, A0, V = tree.parent, kin.Rw, kin.A0, kin.Vb
     MA, has_MA, h_body, X, up, cb = hy.MA, hy.has_MA, hy.body, hy.X, hy.up, hy.cb
     Vr, F, Vh, fh = w.Vr, w.F, w.Vh, w.fh

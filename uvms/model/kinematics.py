@@ -71,6 +71,12 @@ class Kinematics:
                    np.zeros(3), np.zeros((3, 3)), np.array([1.0, 0.0, 0.0, 0.0]), np.zeros((6, nv)),
                    np.zeros(3), np.zeros(4))
 
+    def copy(self) -> Kinematics:
+        """A snapshot: the same tree and Pinocchio view, copies of every other array."""
+        kw = {f: (getattr(self, f).copy() if f not in ("tree", "Jw", "ee_body") else getattr(self, f))
+              for f in self.__dataclass_fields__}
+        return Kinematics(**kw)
+
     @property
     def R_base(self) -> np.ndarray:
         """R_nb of the base."""

@@ -18,6 +18,7 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
+from ..compiled import njit
 from ..model.kinematics import integrate_configuration
 
 METHODS = ("euler", "rk4")
@@ -31,6 +32,15 @@ def exp(q: np.ndarray, u: np.ndarray, h: float = 1.0) -> np.ndarray:
     return out
 
 
+@njit(cache=True, fastmath=False)
+def euler_step(q, v, a, dt):  # pragma: no cover - compiled
+    """Explicit Euler on the manifold, in place: q <- q (+) v dt, then v <- v + a dt (eq. 1-2,
+    the paper's ODE1)."""
+    integrate_configuration(q, v, dt, q)
+    for i in range(v.shape[0]):
+        v[i] += a[i] * dt
+
+
 def step(model: pin.Model, q: np.ndarray, v: np.ndarray, accel: Accel, dt: float,
          method: str = "euler", a0: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Advance (q, v) by dt [s] with ``accel(q, v) -> zeta_dot``.
@@ -40,7 +50,9 @@ def step(model: pin.Model, q: np.ndarray, v: np.ndarray, accel: Accel, dt: float
     """
     k1 = accel(q, v) if a0 is None else a0
     if method == "euler":
-        return exp(q, v, dt), v + k1 * dt
+        q1, v1 = np.array(q, dtype=float), np.array(v, dtype=float)
+        euler_step(q1, v1, np.asarray(k1, dtype=float), float(dt))
+        return q1, v1
     if method != "rk4":
         raise ValueError(f"unknown integration method '{method}'; expected one of {METHODS}")
     # Runge-Kutta-Munthe-Kaas: stages live in the tangent space at q. A stage at

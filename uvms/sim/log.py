@@ -11,8 +11,17 @@ from __future__ import annotations
 import numpy as np
 
 from ..compiled import Channels, record
+from ..exceptions import UvmsError
 
-__all__ = ["Channels", "Log", "record"]
+__all__ = ["Channels", "Log", "LogKeyError", "record"]
+
+
+class LogKeyError(UvmsError):
+    """A component's logged signal cannot be logged: ``key`` and why."""
+
+    def __init__(self, key: str, why: str) -> None:
+        self.key, self.why = key, why
+        super().__init__(f"log key '{key}': {why}")
 
 
 class Log:
@@ -30,12 +39,12 @@ class Log:
         src, dst = [], []
         for key, a in sources.items():
             if key in self.data:
-                raise KeyError(f"log key '{key}' is defined twice")
+                raise LogKeyError(key, "this log key is given twice (two components log the same name)")
             if not (isinstance(a, np.ndarray) and a.ndim == 1 and a.dtype == np.float64
                     and a.flags.c_contiguous and a.flags.writeable):
-                raise TypeError(f"log key '{key}': a source must be a writable, contiguous 1-D float64 "
-                                f"array, found {type(a).__name__} {getattr(a, 'dtype', '')}"
-                                f"{getattr(a, 'shape', '')}")
+                raise LogKeyError(key, "a logged signal must be a writable, contiguous 1-D float64 array, "
+                                  f"found {type(a).__name__} {getattr(a, 'dtype', '')}"
+                                  f"{getattr(a, 'shape', '')}")
             self.data[key] = np.full((self.rows, a.size), np.nan)
             src.append(a)
             dst.append(self.data[key])

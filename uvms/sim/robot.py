@@ -17,7 +17,6 @@ from ..control.allocation import Allocation
 from ..control.controllers.base import ControlSignals, DynamicController, control
 from ..control.priority import TaskStack
 from ..control.tasks.base import Task, advance, fill, task_error
-from ..control.tasks.end_effector import EndEffectorConfiguration
 from ..control.weights import JointLimitWeight
 from ..model.dynamics import Plant
 from ..model.kinematics import update
@@ -107,9 +106,9 @@ class RobotSetup:
         return [t for level in self.levels for t in level]
 
     @property
-    def ee_task(self) -> EndEffectorConfiguration | None:
-        """The end-effector configuration task, or None."""
-        return next((t for t in self.tasks if isinstance(t, EndEffectorConfiguration)), None)
+    def cooperative_task(self) -> Task | None:
+        """The task that takes a cooperation scheme's references (the end-effector task), or None."""
+        return next((t for t in self.tasks if t.cooperative), None)
 
 
 class SimRobot:

@@ -17,10 +17,11 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from ..exceptions import SimulationDiverged
+from ..control.cooperation.base import CooperationScheme
+from ..exceptions import MissionError, SimulationDiverged
 from ..model.dynamics import acceleration_at
 from . import integrate
-from .log import Log
+from .log import Log, LogKeyError
 from .robot import SimRobot
 from .step import (
     ANGULAR_SPEED,
@@ -81,12 +82,29 @@ class Simulation:
         self.n_steps = int(round(mission.duration / mission.dt))
         self.n_log = self.n_steps // mission.log_every + 1
         self.log = Log(self.n_log)
+        try:
+            self._build(mission)
+        except LogKeyError as exc:
+            robot = exc.key.split(".")[0] if exc.key.split(".")[0] in mission.robots else None
+            where = f"robots.{robot}" if robot else "cooperation"
+            raise MissionError(mission.file, where, f"{exc.why} ('{exc.key}')") from None
+        self.slow_path = [f"robot '{r.name}' runs the loop stage by stage from Python, slower than the "
+                          f"compiled step (docs/extending.md): {', '.join(r.python_parts)} "
+                          "has no compiled form" for r in self.robots.values() if r.staged]
+        self._mission = None  # MissionLoop and the compiled entry point, from prepare()
+
+    def _build(self, mission) -> None:
+        """Every robot's compiled state, the schemes bound to their robots, the log channels."""
         self.robots = {name: SimRobot(s, self.log, mission.current) for name, s in mission.robots.items()}
         self.schemes = list(mission.schemes)
         for scheme in self.schemes:
             ee = [self.robots[n].plant.kin.ee_pos for n in scheme.robots]
-            targets = [mission.robots[n].ee_task.attach_cooperation() for n in scheme.robots]
+            targets = [mission.robots[n].cooperative_task.attach_cooperation() for n in scheme.robots]
             scheme.attach(ee, targets)
+            if not scheme.compiled and type(scheme).references is CooperationScheme.references:
+                raise MissionError(mission.file, "cooperation.type", f"cooperation type "
+                                   f"'{scheme.type_name}' has neither a compiled state nor a references() "
+                                   "method (docs/extending.md)")
         self.clock = np.zeros(1)
         team_sources = {"t": self.clock}
         for s in self.schemes:
@@ -94,10 +112,6 @@ class Simulation:
         compiled_schemes = tuple(s.state for s in self.schemes if s.compiled)
         self.team = Team(compiled_schemes or (NoScheme(),), self.log.channels(team_sources, scalar=("t",)),
                          self.clock)
-        self.slow_path = [f"robot '{r.name}' runs the loop stage by stage from Python, slower than the "
-                          f"compiled step (docs/extending.md): {', '.join(r.python_parts)} "
-                          "has no compiled form" for r in self.robots.values() if r.staged]
-        self._mission = None  # MissionLoop and the compiled entry point, from prepare()
 
     def schedules(self) -> list:
         out = [s for r in self.robots.values() for s in r.schedules()]
@@ -110,31 +124,34 @@ class Simulation:
     def prepare(self) -> float:
         """Compile, or load from numba's cache, the loop's compiled step for this mission's
         robots, without stepping anything; returns the seconds it took (a minute or two on the
-        first run after installation, a fraction of a second afterwards). :meth:`run` calls it
-        before its clock starts, so wall time and real-time factor measure the simulation."""
+        first run after installation, some seconds for a new combination of robot, task and
+        controller types, a fraction of a second afterwards). :meth:`run` calls it before its
+        clock starts, so wall time and real-time factor measure the simulation."""
         if self._mission is not None:
             return 0.0
         t0 = time.perf_counter()
+        i64, f64 = numba.types.int64, numba.types.float64
         compiled = [r for r in self.robots.values() if not r.staged]
-        entry = None
-        ms = None
+        entry = ms = None
         if compiled:
             ms = MissionLoop(self.team, tuple(r.loop for r in compiled)).ref
-            i64, f64 = numba.types.int64, numba.types.float64
             # compile() returns the compiled overload's own entry point: calling it skips the
             # dispatcher's type resolution, which for a StructRef argument is Python code costing
             # about a microsecond per call, a few percent of a whole mission step
             entry = mission_step.compile((numba.typeof(ms), f64, i64, i64))
         else:
-            team_references(self.team.ref, -1)
+            team = numba.typeof(self.team.ref)
+            team_references.compile((team, i64))
+            team_advance.compile((team, f64))
         for r in self.robots.values():
             if r.staged or self.mission.integrator != "euler":
-                finish_step.compile((numba.typeof(r.loop.ref), numba.types.float64))
+                finish_step.compile((numba.typeof(r.loop.ref), f64))
         self._mission = (compiled, ms, entry)
         return time.perf_counter() - t0
 
-    def _rk4(self, r: SimRobot, dt: float) -> None:
-        """The rk4 step of one robot after its control step left zeta_dot in ``plant.acc``."""
+    def _rk4(self, r: SimRobot, dt: float) -> int:
+        """The rk4 step of one robot after its control step left zeta_dot in ``plant.acc``,
+        then :func:`~uvms.sim.step.finish_step`; returns its status."""
         plant, tau = r.plant, r.alloc.tau
         pref = plant.ref
 
@@ -146,6 +163,46 @@ class Simulation:
         q, v = integrate.step(plant.model, r.q, r.v, accel, dt, "rk4", a0=plant.acc.copy())
         r.q[:] = q
         r.v[:] = v
+        return finish_step(r.loop.ref, dt)
+
+    def _step(self, t: float, row: int, mode: int) -> SimulationDiverged | None:
+        """Control (and, with Euler, the whole step) of every robot at instant t: the Pinocchio
+        passes, the Python schemes' references, the one compiled call, the staged robots."""
+        compiled, ms, entry = self._mission
+        dt = self.dt
+        for p in self._passes:
+            p()
+        for s in self._python_schemes:
+            s.references()
+        failed = None
+        if entry is not None:
+            code = entry(ms, dt, row, mode)
+            if code >= 0:
+                failed = self._diverged(compiled[code // 16], code % 16, t + dt)
+        else:
+            team_references(self.team.ref, row)
+        for r in self._staged:
+            code = staged_step(r, dt, row, mode)
+            if code and failed is None:
+                failed = self._diverged(r, code, t + dt)
+        return failed
+
+    def _advance(self, t: float) -> None:
+        """After the control step: rk4 (if chosen), the Python parts' references, the schemes
+        without a compiled robot to step them."""
+        dt = self.dt
+        if self.mission.integrator != "euler":
+            for r in self.robots.values():
+                code = self._rk4(r, dt)
+                if code:
+                    raise self._diverged(r, code, t + dt)
+                for task in r.tasks:
+                    if not task.compiled:
+                        task.step(dt)
+        for s in self._python_schemes:
+            s.step(dt)
+        if self._mission[2] is None:
+            team_advance(self.team.ref, dt)
 
     def run(self, progress: Callable[[float, float], None] | None = None,
             on_sample: Callable[[float, Simulation], None] | None = None) -> SimulationResult:
@@ -155,19 +212,18 @@ class Simulation:
         the log's last row (``sim.log.data[key][sim.log.n - 1]``): the robots' state arrays
         have by then already advanced to t + dt.
         """
-        m = self.mission
-        dt, log_every, n_steps = self.dt, m.log_every, self.n_steps
-        euler = m.integrator == "euler"
         self.prepare()
-        compiled, ms, entry = self._mission
-        staged = [r for r in self.robots.values() if r.staged]
-        python_schemes = [s for s in self.schemes if not s.compiled]
-        passes = [r.plant.pinocchio_pass for r in self.robots.values()]
-        schedules = self.schedules()
-        team = self.team.ref
+        self._passes = [r.plant.pinocchio_pass for r in self.robots.values()]
+        self._staged = [r for r in self.robots.values() if r.staged]
+        self._python_schemes = [s for s in self.schemes if not s.compiled]
+        euler = self.mission.integrator == "euler"
+        # anything beyond the Pinocchio passes and the one compiled call per step
+        extra = bool(self._staged or self._python_schemes or not euler or self._mission[2] is None)
         mode = EULER_STEP if euler else CONTROL_AND_ACCELERATION
+        schedules = self.schedules()
         next_event = min(sc.next_t for sc in schedules) if schedules else np.inf
-        clock, lg = self.clock, self.log
+        clock, lg, log_every, n_steps, dt = (self.clock, self.log, self.mission.log_every, self.n_steps,
+                                             self.dt)
         status, message = "completed", ""
         start = time.perf_counter()
         t = 0.0
@@ -177,27 +233,9 @@ class Simulation:
                 last = k == n_steps
                 row = lg.n if k % log_every == 0 else -1
                 clock[0] = t
-                step_mode = CONTROL_ONLY if last else mode
                 if t + 1e-12 >= next_event:
-                    for sc in schedules:
-                        if t + 1e-12 >= sc.next_t:
-                            sc.update(t)
-                    next_event = min(sc.next_t for sc in schedules)
-                for p in passes:
-                    p()
-                for s in python_schemes:
-                    s.references()
-                failed = None
-                if entry is not None:
-                    code = entry(ms, dt, row, step_mode)
-                    if code >= 0:
-                        failed = self._diverged(compiled[code // 16], code % 16, t + dt)
-                else:
-                    team_references(team, row)
-                for r in staged:
-                    code = staged_step(r, dt, row, step_mode)
-                    if code and failed is None:
-                        failed = self._diverged(r, code, t + dt)
+                    next_event = _update_schedules(schedules, t)
+                failed = self._step(t, row, CONTROL_ONLY if last else mode)
                 if row >= 0:
                     lg.n += 1
                     if on_sample is not None:
@@ -206,19 +244,8 @@ class Simulation:
                     raise failed
                 if last:
                     break
-                if not euler:
-                    for r in self.robots.values():
-                        self._rk4(r, dt)
-                        code = finish_step(r.loop.ref, dt)
-                        for task in r.tasks:
-                            if not task.compiled:
-                                task.step(dt)
-                        if code:
-                            raise self._diverged(r, code, t + dt)
-                for s in python_schemes:
-                    s.step(dt)
-                if entry is None:
-                    team_advance(team, dt)
+                if extra:
+                    self._advance(t)
                 if progress is not None and k % 1000 == 0:
                     progress(t, time.perf_counter() - start)
         except SimulationDiverged as exc:
@@ -233,6 +260,14 @@ class Simulation:
     @staticmethod
     def _diverged(r: SimRobot, status: int, t: float) -> SimulationDiverged:
         return SimulationDiverged(t, r.name, divergence_message(status, float(r.diag[0])))
+
+
+def _update_schedules(schedules: list, t: float) -> float:
+    """Set-points that change at t; returns the time of the next change."""
+    for sc in schedules:
+        if t + 1e-12 >= sc.next_t:
+            sc.update(t)
+    return min(sc.next_t for sc in schedules)
 
 
 def ee_attitude_error_deg(quat: np.ndarray, quat_d: np.ndarray) -> np.ndarray:

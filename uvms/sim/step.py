@@ -41,7 +41,8 @@ from ..control.priority import solve
 from ..control.tasks.base import advance, fill
 from ..model.actuators import thrust_matrix
 from ..model.dynamics import acceleration
-from ..model.kinematics import ee_jacobian, integrate_configuration, update
+from ..model.kinematics import ee_jacobian, update
+from .integrate import euler_step
 from .log import record
 
 # robot_step modes
@@ -166,10 +167,7 @@ def conclude(r, dt, row, mode):  # pragma: no cover - compiled
     acceleration(plant, r.alloc.tau)
     if mode == CONTROL_AND_ACCELERATION:
         return 0
-    kin = plant.kin
-    integrate_configuration(kin.q, kin.v, dt, kin.q)
-    for i in range(kin.v.shape[0]):
-        kin.v[i] += plant.acc[i] * dt
+    euler_step(plant.kin.q, plant.kin.v, plant.acc, dt)
     return finish_step(r, dt)
 
 

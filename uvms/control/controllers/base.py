@@ -120,6 +120,9 @@ class DynamicController:
     def control(self, sig: ControlSignals, dt: float) -> None:
         """Write tau_c into ``sig.tau_c`` from the errors of this step, advancing the states by
         dt [s]. A Python controller implements this; a compiled one runs its compiled form."""
+        if self.state is None:
+            raise NotImplementedError(f"controller type '{self.type_name}': a controller without a "
+                                      "compiled state implements control(signals, dt)")
         control(self.state, sig, dt)
 
     def signals(self) -> dict[str, np.ndarray]:

@@ -59,11 +59,16 @@ class CooperationScheme(ABC):
     def references(self) -> None:
         """Write every robot's p_d and v_d for this instant (a compiled scheme runs its
         compiled form)."""
+        if self.state is None:
+            raise NotImplementedError(f"cooperation type '{self.type_name}': a scheme without a "
+                                      "compiled state implements references()")
         references(self.state)
 
     def step(self, dt: float) -> None:
-        """Advance the scheme's reference by dt [s], after the step's control."""
-        advance(self.state, dt)
+        """Advance the scheme's reference by dt [s], after the step's control (nothing, for a
+        Python scheme that does not override it)."""
+        if self.state is not None:
+            advance(self.state, dt)
 
     def schedules(self) -> list[Schedule]:
         return []
@@ -82,30 +87,32 @@ class CooperationScheme(ABC):
         return None
 
     @classmethod
-    def from_yaml(cls, sec: Section, ee_tasks: dict) -> CooperationScheme:
-        """Build from the mission's ``cooperation`` section; ``ee_tasks`` maps every robot name
-        to its end-effector task (or None if it has none)."""
+    def from_yaml(cls, sec: Section, tasks: dict) -> CooperationScheme:
+        """Build from the mission's ``cooperation`` section; ``tasks`` maps every robot name to
+        its cooperative task (:attr:`uvms.control.tasks.Task.cooperative`: the end-effector
+        task), or None if it has none."""
         raise NotImplementedError(f"cooperation type '{cls.type_name}' cannot be built from YAML")
 
 
-def check_robots(sec: Section, names: list, ee_tasks: dict, minimum: int = 2) -> list[str]:
-    """The scheme's ``robots``: distinct, defined, each with an end-effector task."""
+def check_robots(sec: Section, names: list, tasks: dict, minimum: int = 2) -> list[str]:
+    """The scheme's ``robots``: distinct, defined, each with a cooperative task (the
+    end-effector task) that has no position reference of its own."""
     if len(names) < minimum or len(set(map(str, names))) != len(names):
         raise sec.fail("robots", f"expected at least {minimum} different robot names, found {names}")
     for r in names:
-        if r not in ee_tasks:
-            raise sec.fail("robots", f"robot '{r}' is not defined under 'robots'{closest(str(r), ee_tasks)}; "
-                           f"defined: {sorted(ee_tasks)}")
-        if ee_tasks[r] is None:
+        if r not in tasks:
+            raise sec.fail("robots", f"robot '{r}' is not defined under 'robots'{closest(str(r), tasks)}; "
+                           f"defined: {sorted(tasks)}")
+        if tasks[r] is None:
             raise sec.fail("robots", f"robot '{r}' has no end_effector_configuration task to receive "
                            "the cooperative references")
-        if ee_tasks[r].position_given:
+        if tasks[r].position_given:
             raise sec.fail("robots", f"robot '{r}': its end-effector task has a 'position' reference, but "
                            "a cooperating robot's position reference comes from the cooperation scheme")
     return [str(r) for r in names]
 
 
-def build_cooperation(sec: Section, ee_tasks: dict) -> CooperationScheme:
-    scheme = registered(sec, COOPERATION_TYPES, "cooperation").from_yaml(sec, ee_tasks)
+def build_cooperation(sec: Section, tasks: dict) -> CooperationScheme:
+    scheme = registered(sec, COOPERATION_TYPES, "cooperation").from_yaml(sec, tasks)
     sec.finish()
     return scheme

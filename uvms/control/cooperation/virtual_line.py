@@ -119,11 +119,11 @@ class OperationPointVirtualLine(CooperationScheme):
                 "pairs": [["P", "P_d"], ["L", "L_d"]]}
 
     @classmethod
-    def from_yaml(cls, sec: Section, ee_tasks: dict) -> OperationPointVirtualLine:
+    def from_yaml(cls, sec: Section, tasks: dict) -> OperationPointVirtualLine:
         names = sec.list("robots")
         if len(names) != 2 or names[0] == names[1]:
             raise sec.fail("robots", f"expected two different robot names, found {names}")
-        robots = check_robots(sec, names, ee_tasks)
+        robots = check_robots(sec, names, tasks)
         gain_P = sec.vector("gain_P", 3, broadcast=True, min=0.0)
         gain_L = sec.vector("gain_L", 3, broadcast=True, min=0.0)
         d = sec.vector("line_direction", 3)

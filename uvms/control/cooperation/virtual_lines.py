@@ -174,8 +174,8 @@ class OperationPointVirtualLines(CooperationScheme):
                 "pairs": [[key, f"{key}_d"] for key in ["P"] + self.lines]}
 
     @classmethod
-    def from_yaml(cls, sec: Section, ee_tasks: dict) -> OperationPointVirtualLines:
-        robots = check_robots(sec, sec.list("robots"), ee_tasks)
+    def from_yaml(cls, sec: Section, tasks: dict) -> OperationPointVirtualLines:
+        robots = check_robots(sec, sec.list("robots"), tasks)
         n = len(robots)
         graph = sec.string("graph", "chain", choices=GRAPHS)
         w = sec.vector("weights", n, [1.0] * n, min=0.0)

@@ -55,6 +55,8 @@ class Task(ABC):
 
     type_name: ClassVar[str] = "task"
     state = None
+    cooperative: ClassVar[bool] = False  # a cooperation scheme can give its position reference
+    position_given = False  # it has a position reference of its own (which a scheme would override)
 
     def __init__(self, name: str, dim: int, gain: np.ndarray) -> None:
         self.name = name
@@ -90,6 +92,12 @@ class Task(ABC):
         """Write J and c into this task's rows (the Python path of the loop)."""
         J[:] = self.jacobian(kin)
         c[:] = self.command(kin)
+
+    def attach_cooperation(self) -> tuple[np.ndarray, np.ndarray]:
+        """For a ``cooperative`` task: let a cooperation scheme provide the position reference;
+        returns the (p_d, v_d) arrays the scheme writes, NED [m, m/s], v_d with the scheme's
+        position feedback included (eq. 9)."""
+        raise NotImplementedError(f"task type '{self.type_name}' takes no cooperation references")
 
     def schedules(self) -> list[Schedule]:
         """The set-point schedules the loop updates."""

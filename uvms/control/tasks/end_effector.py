@@ -159,6 +159,8 @@ class EndEffectorConfiguration(CompiledTask):
     :mod:`uvms.control.references`); without one, the initial value is held.
     """
 
+    cooperative = True
+
     def __init__(self, name: str, gain: np.ndarray, position: VectorReference,
                  attitude: QuaternionReference, position_given: bool = False) -> None:
         super().__init__(name, 6, gain)
@@ -168,8 +170,6 @@ class EndEffectorConfiguration(CompiledTask):
                                       np.zeros(4))
 
     def attach_cooperation(self) -> tuple[np.ndarray, np.ndarray]:
-        """Let a cooperation scheme provide the position reference: returns the (p_d, v_d)
-        arrays it writes (v_d with the position feedback included)."""
         self.state.external[0] = 1
         return self.state.p_d, self.state.v_d
 

@@ -64,7 +64,7 @@ class JointPosture(ReferenceTask):
 
     @classmethod
     def from_yaml(cls, sec: Section, robot: Robot, kin: Kinematics) -> JointPosture:
-        names = sec.list("joints") if "joints" in sec.data else list(robot.joint_names)
+        names = sec.list("joints", list(robot.joint_names))
         for n in names:
             if n not in robot.joint_names:
                 raise sec.fail("joints", f"'{n}' is not a joint of {robot.name}; joints: {robot.joint_names}")
