@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from test_viewer import animation, has_object, page_commands
 
 from uvms.app.cli import main
 from uvms.app.mission import load_mission
@@ -127,7 +128,11 @@ def test_three_robots_figures_and_recording(three):
     page = (out / "mission.html").read_text()
     for name in ("phoenix", "eelume", "rov"):
         assert f"{name}: end-effector trace" in page
-    assert page.count('class="sw"') >= 4  # three traces and the operation point, each its swatch
+    assert page.count('class="sw"') >= 5  # three traces, the markers and their references
+    cmds = page_commands(page)
+    clips = {a["path"] for a in animation(cmds)["animations"]}
+    for key in ("P", "P_d", "L1", "L1_d", "L2", "L2_d"):  # the scheme's markers, drawn and animated
+        assert has_object(cmds, f"/meshcat/uvms/{key}") and f"/meshcat/uvms/{key}" in clips, key
 
 
 @pytest.mark.parametrize("mission, robot", [("eelume_alone", "eelume"), ("box_rov_alone", "rov")])

@@ -96,6 +96,11 @@ def last_visible(cmds: list[dict], path: str) -> bool | None:
     return values[-1] if values else None
 
 
+def has_object(cmds: list[dict], path: str) -> bool:
+    """Whether the page creates an object at the node."""
+    return any(c["type"] == "set_object" and c["path"] == path for c in cmds)
+
+
 def animation(cmds: list[dict]) -> dict:
     anim = [c for c in cmds if c["type"] == "set_animation"]
     assert len(anim) == 1
@@ -177,9 +182,10 @@ def test_html_is_self_contained_and_animated(mission_html):
     assert keys[".position"][-1]["time"] == pytest.approx(DURATION * viewer.DEFAULT_FPS)
     # the robots move: Eelume's base is not where it started
     assert np.linalg.norm(np.subtract(keys[".position"][-1]["value"], keys[".position"][0]["value"])) > 0.3
-    for marker in ("P", "L", "P_d", "L_d"):  # the log has them: shown, and animated
+    for marker in ("P", "L", "P_d", "L_d"):  # the log has them: drawn, and animated
         assert f"/meshcat/{viewer.ROOT}/{marker}" in clips
-        assert last_visible(page_commands(page), f"/meshcat/{viewer.ROOT}/{marker}") is True
+        assert has_object(page_commands(page), f"/meshcat/{viewer.ROOT}/{marker}")
+        assert last_visible(page_commands(page), f"/meshcat/{viewer.ROOT}/{marker}") is not False
     assert any("/traces/phoenix/" in p for p in clips)  # traces appear as playback reaches them
     assert "uvms-time" in page  # the simulated-time caption
 
@@ -284,7 +290,7 @@ def test_live_view_binds_loopback_and_throttles(results, phoenix, eelume):
         calls = 0
         for i in range(0, log["t"].size, 2):  # as fast as the loop goes
             view.update(log["t"][i], {"phoenix": log["phoenix.q"][i], "eelume": log["eelume.q"][i]},
-                        log["P"][i], log["L"][i], log["P_d"][i], log["L_d"][i])
+                        {k: log[k][i] for k in ("P", "L", "P_d", "L_d")})
             calls += 1
         assert 1 <= view.frames_drawn < calls
     finally:
@@ -441,10 +447,10 @@ def test_lone_robot_mission_is_recorded_by_run_html(lone_run, lone_html):
     np.testing.assert_allclose(quat * np.sign(quat @ q[-1, 3:7]), q[-1, 3:7], atol=1e-6)
     assert np.linalg.norm(q[-1, :3] - q[0, :3]) > 0.05  # it moved, so the animation is not still
     assert any(p.startswith(f"/meshcat/{viewer.ROOT}/traces/eelume/") for p in clips)
-    # no cooperation: the P/L markers and their references are hidden and never animated
+    # no cooperation: no P/L markers nor references are drawn or animated
     for marker in ("P", "L", "P_d", "L_d"):
         path = f"/meshcat/{viewer.ROOT}/{marker}"
-        assert last_visible(cmds, path) is False and path not in clips
+        assert not has_object(cmds, path) and path not in clips
 
 
 def test_view_of_a_lone_robot_mission_gives_the_same_recording(lone_run, lone_html, tmp_path, capsys):
@@ -477,11 +483,11 @@ def test_live_view_of_a_lone_robot_shows_no_cooperation_markers(lone_run, tmp_pa
         def __init__(self, robots, **kw):
             pass
 
-        def update(self, t, qs, *rho):
-            shown.append(rho)
+        def update(self, t, qs, values=None):
+            shown.append(values)
             return True
 
     monkeypatch.setattr(viewer, "LiveView", Recorder)
     run_mission(lone_mission(tmp_path), out=tmp_path / "r", duration=0.05, plots=False, live=True,
                 quiet=True)
-    assert shown and all(all(x is None for x in rho) for rho in shown)
+    assert shown and all(not values for values in shown)  # no marker values: nothing to draw

@@ -125,7 +125,8 @@ def summarize(result: SimulationResult, sim: Simulation) -> dict:
                  "dt": mission.dt, "integrator": mission.integrator,
                  "transient": TRANSIENT, "cooperation": [], "robots": {}}
     for s in sim.schemes:
-        out["cooperation"].append({"type": s.type_name, "robots": s.robots, "figure": s.figure()})
+        out["cooperation"].append({"type": s.type_name, "robots": s.robots, "figure": s.figure(),
+                                   "markers": s.markers()})
         out.update(s.summary(log, after))
     events = sim.event_times()
     for name, sr in sim.robots.items():

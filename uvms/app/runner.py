@@ -67,15 +67,18 @@ def run_mission(mission_path: Path, out: Path | None = None, duration: float | N
     sim = Simulation(mission)
     on_sample = None
     if live:
-        from .viewer import LiveView
-        view = LiveView({n: s.robot for n, s in mission.robots.items()})
+        from .viewer import LiveView, marker_keys
+        markers = _markers(sim)
+        keys = marker_keys(markers)
+        view = LiveView({n: s.robot for n, s in mission.robots.items()}, markers=markers)
         if not quiet:
             print(f"live view: {view.url}", file=sys.stderr)
 
         def on_sample(t, s, view=view):
             # the logged row of instant t: a compiled robot's live q has already moved to t + dt
             i = s.log.n - 1
-            view.update(t, {n: s.log.data[f"{n}.q"][i] for n in s.robots}, *_rho(s))
+            lg = s.log.data
+            view.update(t, {n: lg[f"{n}.q"][i] for n in s.robots}, {k: lg[k][i] for k in keys if k in lg})
     if not quiet:
         for line in sim.slow_path:
             print(f"uvms: {line}", file=sys.stderr)
@@ -96,11 +99,14 @@ def run_mission(mission_path: Path, out: Path | None = None, duration: float | N
     return out, summary
 
 
-def _rho(sim: Simulation):
-    """P, L, P_d, L_d of the last logged row, or None each (no operation point in this mission)."""
-    lg = sim.log.data
-    i = sim.log.n - 1
-    return tuple(lg[k][i] if k in lg else None for k in ("P", "L", "P_d", "L_d"))
+def _markers(sim: Simulation) -> dict:
+    """Every cooperation scheme's markers of the 3-D view, together."""
+    m: dict = {"points": [], "lines": []}
+    for s in sim.schemes:
+        spec = s.markers()
+        m["points"] += spec.get("points", [])
+        m["lines"] += spec.get("lines", [])
+    return m
 
 
 class SimulationStopped(UvmsError):

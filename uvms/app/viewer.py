@@ -1,7 +1,8 @@
 """3-D view of a mission: a meshcat live view and a self-contained HTML recording.
 
-The scene (both robots from their URDF visual geometry, end-effector traces, the operation point
-P and virtual line L, their references P_d and L_d, a sea-floor grid and a time caption) is built
+The scene (every robot from its URDF visual geometry, end-effector traces, the cooperation
+schemes' markers such as the operation point P and the virtual lines with their references, a
+sea-floor grid and a time caption) is built
 by one class, :class:`_Scene`, and drawn either into a live meshcat server (:class:`LiveView`) or
 into a recording that becomes one HTML page (:func:`write_html`).
 
@@ -223,16 +224,46 @@ class _AnimationTarget:
 
 
 # -- the scene --------------------------------------------------------------------------------------
+def default_markers(keys) -> dict:
+    """The markers of a log without a cooperation scheme's own list: the paper's P and L (an old
+    results folder, or one written by hand), if the log has them."""
+    m: dict = {"points": [], "lines": []}
+    if "P" in keys:
+        m["points"].append(["P", "P_d"])
+        if "L" in keys:
+            m["lines"].append({"key": "L", "key_d": "L_d", "at": "P", "at_d": "P_d"})
+    return m
+
+
+def marker_keys(markers: dict) -> list[str]:
+    """Every log key the markers read (their values and anchors; robots' end effectors as
+    ``R.ee_pos``, ``R.ee_pos_d``)."""
+    keys = [k for pair in markers["points"] for k in pair]
+    for line in markers["lines"]:
+        keys += [line["key"], line["key_d"]]
+        if "between" in line:
+            keys += [f"{r}.{k}" for r in line["between"] for k in ("ee_pos", "ee_pos_d")]
+        else:
+            keys += [line["at"], line["at_d"]]
+    return list(dict.fromkeys(keys))
+
+
 class _Scene:
     """Objects and per-frame poses of a mission scene, the same for the live view and the HTML.
 
     Args:
         robots: Name -> robot (anything with ``.model`` and ``.description.urdf_path``), in the
             mission's order (which picks the trace colours).
+        markers: the cooperation schemes' markers (:meth:`CooperationScheme.markers
+            <uvms.control.cooperation.base.CooperationScheme.markers>`): ``points``, pairs of
+            log keys (actual, desired) drawn as spheres; ``lines``, each a log key of a vector and
+            its reference, drawn as a cylinder centred at an anchor (``at``/``at_d`` log keys, or
+            ``between`` two robots: the midpoint of their end effectors, actual or desired).
     """
 
-    def __init__(self, robots: dict) -> None:
+    def __init__(self, robots: dict, markers: dict | None = None) -> None:
         self.robots = dict(robots)
+        self.markers = markers or {"points": [], "lines": []}
         self.geom, self.bodies = {}, {}
         for name, robot in self.robots.items():
             geom = visual_geometry(robot.model, robot.description.urdf_path)
@@ -261,15 +292,16 @@ class _Scene:
                 node.set_transform(go.placement.homogeneous @ fix)
         self._floor(vis, lo, hi, floor_depth)
         vis[f"{ROOT}/ned_axes"].set_object(mg.triad(1.0))
-        # L and L_d: cylinders of unit length along y, stretched to |L| by their node's scale
-        vis[f"{ROOT}/P"].set_object(mg.Sphere(0.07), mg.MeshPhongMaterial(color=P_COLOR))
-        vis[f"{ROOT}/L"].set_object(mg.Cylinder(1.0, 0.025), mg.MeshPhongMaterial(color=P_COLOR))
-        vis[f"{ROOT}/P_d"].set_object(mg.Sphere(0.11), mg.MeshPhongMaterial(
-            color=REF_COLOR, opacity=0.45, transparent=True))
-        vis[f"{ROOT}/L_d"].set_object(mg.Cylinder(1.0, 0.045), mg.MeshPhongMaterial(
-            color=REF_COLOR, opacity=0.35, transparent=True))
-        for key in ("P", "L", "P_d", "L_d"):  # hidden until the caller shows those it has
-            vis[f"{ROOT}/{key}"].set_property("visible", False)
+        ref = {"opacity": 0.45, "transparent": True}
+        for key, key_d in self.markers["points"]:
+            vis[f"{ROOT}/{key}"].set_object(mg.Sphere(0.07), mg.MeshPhongMaterial(color=P_COLOR))
+            vis[f"{ROOT}/{key_d}"].set_object(mg.Sphere(0.11), mg.MeshPhongMaterial(color=REF_COLOR, **ref))
+        # lines: cylinders of unit length along y, stretched to |L| by their node's scale
+        for line in self.markers["lines"]:
+            vis[f"{ROOT}/{line['key']}"].set_object(mg.Cylinder(1.0, 0.025),
+                                                    mg.MeshPhongMaterial(color=P_COLOR))
+            vis[f"{ROOT}/{line['key_d']}"].set_object(mg.Cylinder(1.0, 0.045), mg.MeshPhongMaterial(
+                color=REF_COLOR, opacity=0.35, transparent=True))
 
     def _camera(self, vis, lo: np.ndarray, hi: np.ndarray) -> None:
         """Orbit camera about the mission's centre (the origin), from the south-east, above."""
@@ -318,21 +350,36 @@ class _Scene:
             pts += [c - r, c + r]
         return np.array(pts).reshape(-1, 3)
 
-    def pose(self, target, qs: dict, P=None, L=None, P_d=None, L_d=None) -> None:
-        """Place robots (configurations in Pinocchio layout) and the P/L markers."""
+    def pose(self, target, qs: dict, values: dict | None = None) -> None:
+        """Place robots (configurations in Pinocchio layout) and the markers (``values``: log
+        key -> NED vector at this instant; a missing or non-finite one is not moved)."""
         for name, q in qs.items():
             oMi = self._placements(name, q)
             for j in self.bodies[name]:
                 M = oMi[j]
                 target.put(self.body_path(name, j), M.rotation, M.translation)
-        for key, p, line in (("", P, L), ("_d", P_d, L_d)):
-            if p is not None and np.all(np.isfinite(p)):
-                target.put(f"{ROOT}/P{key}", np.eye(3), p)
-                if line is not None and np.all(np.isfinite(line)):
-                    length = float(np.linalg.norm(line))
-                    R = (pin.Quaternion.FromTwoVectors(_E_Y, line / length).toRotationMatrix()
+        values = values or {}
+
+        def ok(*keys):
+            return all(k in values and np.all(np.isfinite(values[k])) for k in keys)
+
+        for pair in self.markers["points"]:
+            for key in pair:
+                if ok(key):
+                    target.put(f"{ROOT}/{key}", np.eye(3), values[key])
+        for line in self.markers["lines"]:
+            for key, which in ((line["key"], "ee_pos"), (line["key_d"], "ee_pos_d")):
+                if "between" in line:
+                    ends = [f"{r}.{which}" for r in line["between"]]
+                else:
+                    ends = [line["at"] if which == "ee_pos" else line["at_d"]]
+                if ok(key, *ends):
+                    centre = np.mean([values[e] for e in ends], axis=0)
+                    vec = np.asarray(values[key], dtype=float)
+                    length = float(np.linalg.norm(vec))
+                    R = (pin.Quaternion.FromTwoVectors(_E_Y, vec / length).toRotationMatrix()
                          if length > 1e-9 else np.eye(3))
-                    target.put(f"{ROOT}/L{key}", R, p, scale=[1.0, max(length, 1e-6), 1.0])
+                    target.put(f"{ROOT}/{key}", R, centre, scale=[1.0, max(length, 1e-6), 1.0])
 
 
 def _trace_object(points: np.ndarray, color: int) -> mg.Line:
@@ -435,19 +482,21 @@ var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
 """
 
 
-def _legend(names: list[str], floor_depth: float, floor_step: float, cooperation: bool = True,
-            line: bool = True) -> str:
+def _legend(names: list[str], floor_depth: float, floor_step: float, markers: dict | None = None) -> str:
     def swatch(c: int) -> str:
         return f'<span class="sw" style="background:#{c:06x}"></span>'
 
     rows = [f"{swatch(TRACE_COLORS[i % len(TRACE_COLORS)])}{name}: end-effector trace"
             for i, name in enumerate(names)]
-    if cooperation:  # the markers of the operation point and virtual line, when the log has them
-        if line:
-            rows.append(f"{swatch(P_COLOR)}P and L (from end effector to end effector)")
-            rows.append(f"{swatch(REF_COLOR)}references P_d and L_d")
-        else:
-            rows.append(f"{swatch(P_COLOR)}operation point P; {swatch(REF_COLOR)}its reference P_d")
+    markers = markers or {"points": [], "lines": []}
+    pts = [p[0] for p in markers["points"]]
+    lines = [ln["key"] for ln in markers["lines"]]
+    if pts or lines:  # the cooperation schemes' markers, and only those
+        between = " (from end effector to end effector)" if lines else ""
+        rows.append(f"{swatch(P_COLOR)}{' and '.join(filter(None, [', '.join(pts), ', '.join(lines)]))}"
+                    f"{between}")
+        refs = [p[1] for p in markers["points"]] + [ln["key_d"] for ln in markers["lines"]]
+        rows.append(f"{swatch(REF_COLOR)}references {' and '.join(refs)}")
     rows.append(f"sea-floor grid: {floor_step:g} m squares at {floor_depth:g} m depth; "
                 "axes at the NED origin (red N, green E, blue down)")
     rows.append("before playback the traces show the whole mission; "
@@ -522,9 +571,28 @@ def frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
     return np.unique(np.append(i, len(t) - 1))
 
 
+def _markers(results_dir: Path, keys) -> dict:
+    """The cooperation schemes' markers from summary.json, or :func:`default_markers`; only
+    those whose log keys the log has."""
+    path = results_dir / "summary.json"
+    specs = []
+    if path.is_file():
+        try:
+            specs = [c["markers"] for c in json.loads(path.read_text()).get("cooperation", [])
+                     if isinstance(c, dict) and c.get("markers")]
+        except (ValueError, KeyError, TypeError):
+            raise ConfigError(path, "cooperation", "expected the summary uvms run writes") from None
+    m: dict = {"points": [], "lines": []}
+    for spec in specs or [default_markers(keys)]:
+        m["points"] += [p for p in spec.get("points", []) if all(k in keys for k in p)]
+        m["lines"] += [ln for ln in spec.get("lines", [])
+                       if all(k in keys for k in marker_keys({"points": [], "lines": [ln]}))]
+    return m
+
+
 def _read_results(results_dir: Path):
-    """Robots, times, P/L/P_d/L_d (None where absent: a mission without the paper's cooperation
-    scheme), configurations and end-effector positions."""
+    """Robots, times, the markers and their log arrays (NaN rows filled from the nearest finite
+    one), configurations and end-effector positions."""
     log_path = results_dir / "log.npz"
     robots = _mission_robots(results_dir)
     with np.load(log_path) as log:
@@ -532,8 +600,8 @@ def _read_results(results_dir: Path):
         n = len(t)
         if n == 0:
             raise ConfigError(log_path, "t", "expected at least one sample")
-        refs = [_log_array(log, log_path, k, (3,), n) if k in log.files else None
-                for k in ("P", "L", "P_d", "L_d")]
+        markers = _markers(results_dir, set(log.files))
+        values = {k: _log_array(log, log_path, k, (3,), n) for k in marker_keys(markers)}
         qs = {name: _log_array(log, log_path, f"{name}.q", (r.nq,), n) for name, r in robots.items()}
         ee = {name: (_log_array(log, log_path, f"{name}.ee_pos", (3,), n)
                      if f"{name}.ee_pos" in log.files else None) for name in robots}
@@ -541,7 +609,8 @@ def _read_results(results_dir: Path):
         if ee[name] is None:
             ee[name] = np.array([r.end_effector_pose(q)[0] if np.all(np.isfinite(q)) else np.full(3, np.nan)
                                  for q in qs[name]])
-    return robots, t, [None if a is None else _fill_nan(a) for a in refs], qs, ee
+    values = {k: a for k, a in ((k, _fill_nan(a)) for k, a in values.items()) if a is not None}
+    return robots, t, markers, values, qs, ee
 
 
 def write_html(results_dir: str | Path, out: str | Path | None = None, fps: float = DEFAULT_FPS,
@@ -572,7 +641,7 @@ def write_html(results_dir: str | Path, out: str | Path | None = None, fps: floa
     out = Path(out) if out is not None else results_dir / "mission.html"
     if out.exists() and not force:
         raise OutputExistsError(f"{out} exists; use --force to replace it")
-    robots, t, refs, qs, ee = _read_results(results_dir)
+    robots, t, markers, values, qs, ee = _read_results(results_dir)
 
     # frames: the samples nearest to the frame grid, where every robot's state is finite (a run
     # that diverged ends in NaN)
@@ -583,11 +652,12 @@ def write_html(results_dir: str | Path, out: str | Path | None = None, fps: floa
     frames = (t[idx] - t[0]) * fps
 
     def state(i: int):
-        return {name: q[i] for name, q in qs.items()}, [None if a is None else a[i] for a in refs]
+        return {name: q[i] for name, q in qs.items()}, {k: a[i] for k, a in values.items()}
 
-    # what must be in view: the robots' visuals over the mission, end effectors, P and P_d
-    scene = _Scene(robots)
-    pts = [ee[name][idx] for name in robots] + [a[idx] for a in (refs[0], refs[2]) if a is not None]
+    # what must be in view: the robots' visuals over the mission, end effectors, the points
+    scene = _Scene(robots, markers)
+    pts = [ee[name][idx] for name in robots] + [values[k][idx] for p in markers["points"] for k in p
+                                                if k in values]
     for name in robots:
         pts += [scene.extent_points(name, qs[name][i]) for i in idx[:: max(1, len(idx) // 200)]]
     pts = np.vstack(pts)
@@ -603,12 +673,10 @@ def write_html(results_dir: str | Path, out: str | Path | None = None, fps: floa
     target = _AnimationTarget(anim, fps)
     for i, frame in zip(idx, frames, strict=True):
         target.frame = float(frame)
-        q, r = state(i)
-        scene.pose(target, q, *r)
-    q, r = state(idx[0])
-    scene.pose(_LiveTarget(vis), q, *r)  # the static scene, shown before playback: the first frame
-    for key, a in zip(("P", "L", "P_d", "L_d"), refs, strict=True):
-        vis[f"{ROOT}/{key}"].set_property("visible", a is not None)  # what this log has
+        q, v = state(i)
+        scene.pose(target, q, v)
+    q, v = state(idx[0])
+    scene.pose(_LiveTarget(vis), q, v)  # the static scene, shown before playback: the first frame
     # traces: pieces that appear when playback reaches their end (three.js cannot animate a line's
     # length); before playback every piece shows, i.e. the whole mission
     piece = int(np.clip(round(frames[-1] / _MAX_TRACE_PIECES), 1, round(fps)))
@@ -625,8 +693,7 @@ def write_html(results_dir: str | Path, out: str | Path | None = None, fps: floa
     vis.set_animation(anim, play=False, repetitions=1)
 
     page = _html_page(window, f"uvms mission: {results_dir.resolve().name}",
-                      _legend(list(robots), floor_depth, scene.floor_step, refs[0] is not None,
-                              refs[1] is not None),
+                      _legend(list(robots), floor_depth, scene.floor_step, markers),
                       t[0], t[idx[-1]])
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp")
@@ -681,11 +748,12 @@ class LiveView:
         open_browser: Open the viewer's page in the default browser.
     """
 
-    def __init__(self, robots: dict, fps: float = DEFAULT_FPS, open_browser: bool = False) -> None:
+    def __init__(self, robots: dict, fps: float = DEFAULT_FPS, open_browser: bool = False,
+                 markers: dict | None = None) -> None:
         if not (fps > 0):
             raise ConfigError("--fps", "", f"expected a positive frame rate, found {fps}")
         self.fps = float(fps)
-        self.scene = _Scene(robots)
+        self.scene = _Scene(robots, markers)
         env = dict(os.environ)  # the child imports this very package, installed or not
         paths = [str(Path(__file__).resolve().parents[2]), env.get("PYTHONPATH", "")]
         env["PYTHONPATH"] = os.pathsep.join(p for p in paths if p)
@@ -714,13 +782,13 @@ class LiveView:
             if not line and self._server.poll() is not None:
                 raise RuntimeError("the meshcat server exited before it started")
 
-    def update(self, t: float, qs: dict, P=None, L=None, P_d=None, L_d=None) -> bool:
+    def update(self, t: float, qs: dict, values: dict | None = None) -> bool:
         """Draw the state at simulated time ``t`` unless the last frame is too recent.
 
         Args:
             t: Simulated time [s].
             qs: Robot name -> configuration (Pinocchio layout).
-            P, L, P_d, L_d: Operation point, virtual line and their references (NED) or None.
+            values: the markers' log keys -> NED vectors at t (see :class:`_Scene`).
 
         Returns:
             Whether a frame was drawn.
@@ -731,8 +799,8 @@ class LiveView:
         self._last_draw = now
         qs = {name: np.asarray(q, dtype=float) for name, q in qs.items()}
         if not self._loaded:
-            self._load(qs, (P, L, P_d, L_d))
-        self.scene.pose(self._target, qs, P, L, P_d, L_d)
+            self._load(qs, values or {})
+        self.scene.pose(self._target, qs, values)
         self._update_traces(qs)
         if now - self._last_caption >= _LIVE_CAPTION_PERIOD:
             self._last_caption = now
@@ -740,9 +808,9 @@ class LiveView:
         self.frames_drawn += 1
         return True
 
-    def _load(self, qs: dict, refs: tuple) -> None:
+    def _load(self, qs: dict, values: dict) -> None:
         pts = [self.scene.extent_points(name, q) for name, q in qs.items()]
-        pts += [np.reshape(p, (1, 3)) for p in (refs[0], refs[2]) if p is not None]
+        pts += [np.reshape(values[k], (1, 3)) for p in self.scene.markers["points"] for k in p if k in values]
         pts = np.vstack(pts)
         pts = pts[np.all(np.isfinite(pts), axis=1)]
         if pts.size == 0:
@@ -752,8 +820,6 @@ class LiveView:
         self._caption_at = np.array([centre[0], centre[1], lo[2] - 1.5])  # above the robots
         # the mission's extent is unknown yet: a view and floor with room around the start
         self.scene.load(self.vis, lo - 2.0, hi + 2.0, float(np.ceil(hi[2] + 3.0)))
-        for key, a in zip(("P", "L", "P_d", "L_d"), refs, strict=True):
-            self.vis[f"{ROOT}/{key}"].set_property("visible", a is not None)
         self._loaded = True
 
     def _update_traces(self, qs: dict) -> None:

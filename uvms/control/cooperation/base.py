@@ -81,6 +81,14 @@ class CooperationScheme(ABC):
         """Figures of merit from the log (``after``: samples after the transient)."""
         return {}
 
+    def markers(self) -> dict:
+        """What the 3-D view draws (stored in summary.json): ``points``, pairs [actual, desired]
+        of logged 3-vectors drawn as spheres; ``lines``, each ``{"key", "key_d"}`` of a logged
+        vector and its reference drawn as a cylinder, centred at the midpoint of the end
+        effectors of the robots ``between`` (actual and desired), or at the logged points
+        ``at``/``at_d``."""
+        return {"points": [], "lines": []}
+
     def figure(self) -> dict | None:
         """What the scheme's results figure shows (stored in summary.json): ``title`` and
         ``pairs``, a list of [actual key, desired key] of 3-vector signals."""

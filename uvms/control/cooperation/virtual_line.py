@@ -114,6 +114,9 @@ class OperationPointVirtualLine(CooperationScheme):
         return {"P_error": stats(np.linalg.norm(log["P"] - log["P_d"], axis=1)[after]),
                 "L_error": stats(np.linalg.norm(log["L"] - log["L_d"], axis=1)[after])}
 
+    def markers(self) -> dict:
+        return {"points": [["P", "P_d"]], "lines": [{"key": "L", "key_d": "L_d", "at": "P", "at_d": "P_d"}]}
+
     def figure(self) -> dict:
         return {"title": "Operation point P and virtual line L vs references (Fig. 1)",
                 "pairs": [["P", "P_d"], ["L", "L_d"]]}

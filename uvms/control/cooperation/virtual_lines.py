@@ -169,6 +169,12 @@ class OperationPointVirtualLines(CooperationScheme):
         return {f"{key}_error": stats(np.linalg.norm(log[key] - log[f"{key}_d"], axis=1)[after])
                 for key in ["P"] + self.lines}
 
+    def markers(self) -> dict:
+        names = self.robots
+        return {"points": [["P", "P_d"]],
+                "lines": [{"key": key, "key_d": f"{key}_d", "between": [names[a], names[b]]}
+                          for key, (a, b) in zip(self.lines, edges(len(names), self.graph), strict=True)]}
+
     def figure(self) -> dict:
         return {"title": f"Operation point P and virtual lines {', '.join(self.lines)} vs references",
                 "pairs": [[key, f"{key}_d"] for key in ["P"] + self.lines]}

@@ -76,6 +76,10 @@ class Task(ABC):
     def error(self, kin: Kinematics) -> np.ndarray:
         """x_tilde = x_d - x (or its attitude equivalent), dim."""
 
+    def value(self, kin: Kinematics) -> np.ndarray | None:
+        """x = f(xi) (eq. 10), dim; None if the task does not say (a Python task may)."""
+        return None
+
     def feedforward(self, kin: Kinematics) -> np.ndarray:
         """x_d_dot, the reference's rate (default zero)."""
         return np.zeros(self.dim)
@@ -116,12 +120,19 @@ class Task(ABC):
 
 class CompiledTask(Task):
     """A task whose state struct has :func:`fill`, :func:`task_error` and :func:`advance`
-    registered: its Python methods call those compiled functions."""
+    registered: its Python methods call those compiled functions. The state's array ``x``
+    holds the task value, written by both (so that it is logged at no extra pass)."""
 
     def jacobian(self, kin: Kinematics) -> np.ndarray:
         J, c = np.zeros((self.dim, kin.v.size)), np.zeros(self.dim)
         fill(self.state, kin, J, c)
         return J
+
+    def value(self, kin: Kinematics) -> np.ndarray:
+        """x of eq. (10) at ``kin`` (the compiled functions write it into ``state.x``)."""
+        e = np.zeros(self.dim)
+        task_error(self.state, kin, e)
+        return self.state.x.copy()
 
     def error(self, kin: Kinematics) -> np.ndarray:
         e = np.zeros(self.dim)
@@ -149,7 +160,7 @@ class ReferenceTask(CompiledTask):
         return [self.state.reference.schedule]
 
     def signals(self) -> dict[str, np.ndarray]:
-        return {f"{self.name}.x_d": self.state.reference.out}
+        return {f"{self.name}.x": self.state.x, f"{self.name}.x_d": self.state.reference.out}
 
 
 @njit(cache=True, fastmath=False)

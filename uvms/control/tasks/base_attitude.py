@@ -83,9 +83,6 @@ class BaseAttitude(ReferenceTask):
         self.state = BaseAttitudeState(np.array(self.axes, dtype=np.int64), self.gain, reference,
                                        np.zeros(self.dim))
 
-    def signals(self) -> dict[str, np.ndarray]:
-        return {f"{self.name}.x": self.state.x, **super().signals()}
-
     @classmethod
     def from_yaml(cls, sec: Section, robot: Robot, kin: Kinematics) -> BaseAttitude:
         idx = read_axes(sec, AXES)

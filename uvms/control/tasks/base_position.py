@@ -31,12 +31,14 @@ class BasePositionState:
     axes: np.ndarray  # (d,) int64: 0 north, 1 east, 2 down
     gain: np.ndarray  # (d,)
     reference: VectorReference  # p_d of the selected axes [m]
+    x: np.ndarray  # (d,) the selected coordinates of p [m]
 
 
 @njit(cache=True, fastmath=False)
 def _error(t, kin, e):  # pragma: no cover - compiled
     for r in range(t.axes.shape[0]):
-        e[r] = t.reference.out[r] - kin.q[t.axes[r]]
+        t.x[r] = kin.q[t.axes[r]]
+        e[r] = t.reference.out[r] - t.x[r]
 
 
 @njit(cache=True, fastmath=False)
@@ -48,6 +50,7 @@ def _fill(t, kin, J, c):  # pragma: no cover - compiled
         for k in range(J.shape[1]):
             J[r, k] = 0.0
         J[r, 0], J[r, 1], J[r, 2] = R[a, 0], R[a, 1], R[a, 2]
+        t.x[r] = kin.q[a]
         c[r] = t.reference.xd[r] + t.gain[r] * (t.reference.out[r] - kin.q[a])
 
 
@@ -65,7 +68,8 @@ class BasePosition(ReferenceTask):
     def __init__(self, name: str, gain: np.ndarray, axes: list[str], reference: VectorReference) -> None:
         super().__init__(name, len(axes), gain)
         self.axes = [AXES.index(a) for a in axes]
-        self.state = BasePositionState(np.array(self.axes, dtype=np.int64), self.gain, reference)
+        self.state = BasePositionState(np.array(self.axes, dtype=np.int64), self.gain, reference,
+                                       np.zeros(len(self.axes)))
 
     @classmethod
     def from_yaml(cls, sec: Section, robot: Robot, kin: Kinematics) -> BasePosition:

@@ -44,6 +44,7 @@ class EndEffectorState:
     q_e: np.ndarray  # (4,) end-effector attitude with q_e . q_d >= 0
     log_q: np.ndarray  # (4,) logged attitude (eta >= 0) and reference (same hemisphere)
     log_qd: np.ndarray
+    x: np.ndarray  # (6,) the task value [p_e; eps_e] of eq. (15)
 
 
 @njit(cache=True, fastmath=False)
@@ -85,6 +86,9 @@ def _prepare(t, kin):  # pragma: no cover - compiled
         t.q_e[a] = sg * qa[a]
         t.log_q[a] = sl * qa[a]
         t.log_qd[a] = sd * qr[a]
+    for a in range(3):
+        t.x[a] = kin.ee_pos[a]
+        t.x[3 + a] = t.q_e[1 + a]
 
 
 @njit(cache=True, fastmath=False)
@@ -167,7 +171,7 @@ class EndEffectorConfiguration(CompiledTask):
         self.position_given = position_given
         self.state = EndEffectorState(self.gain, position, attitude, np.zeros(1, dtype=np.int64),
                                       np.zeros(3), np.zeros(3), np.zeros(4), np.zeros(4), np.zeros(4),
-                                      np.zeros(4))
+                                      np.zeros(4), np.zeros(6))
 
     def attach_cooperation(self) -> tuple[np.ndarray, np.ndarray]:
         self.state.external[0] = 1

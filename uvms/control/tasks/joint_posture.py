@@ -28,12 +28,14 @@ class JointPostureState:
     joints: np.ndarray  # (d,) int64: index of each row's joint
     gain: np.ndarray  # (d,)
     reference: VectorReference  # theta_d [rad or m]
+    x: np.ndarray  # (d,) theta of the rows' joints
 
 
 @njit(cache=True, fastmath=False)
 def _error(t, kin, e):  # pragma: no cover - compiled
     for r in range(t.joints.shape[0]):
-        e[r] = t.reference.out[r] - kin.q[7 + t.joints[r]]
+        t.x[r] = kin.q[7 + t.joints[r]]
+        e[r] = t.reference.out[r] - t.x[r]
 
 
 @njit(cache=True, fastmath=False)
@@ -44,6 +46,7 @@ def _fill(t, kin, J, c):  # pragma: no cover - compiled
             J[r, k] = 0.0
         j = t.joints[r]
         J[r, 6 + j] = 1.0
+        t.x[r] = kin.q[7 + j]
         c[r] = t.reference.xd[r] + t.gain[r] * (t.reference.out[r] - kin.q[7 + j])
 
 
@@ -60,7 +63,8 @@ class JointPosture(ReferenceTask):
     def __init__(self, name: str, gain: np.ndarray, joints: list[int], reference: VectorReference) -> None:
         super().__init__(name, len(joints), gain)
         self.joints = list(joints)
-        self.state = JointPostureState(np.array(joints, dtype=np.int64), self.gain, reference)
+        self.state = JointPostureState(np.array(joints, dtype=np.int64), self.gain, reference,
+                                       np.zeros(len(joints)))
 
     @classmethod
     def from_yaml(cls, sec: Section, robot: Robot, kin: Kinematics) -> JointPosture:
