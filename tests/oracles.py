@@ -434,6 +434,28 @@ def _quaternion_model(ref) -> tuple[QuaternionModel, _Schedule]:
     return QuaternionModel(s.values[0], ref.w if ref.filtered else None, ref.zeta), s
 
 
+def rkmk4(model, q, v, accel, dt):
+    """Classical RK4 in the Runge-Kutta-Munthe-Kaas form on the configuration manifold: stages at
+    pin.integrate(q, u_i), their velocities mapped to the tangent space at q by
+    dIntegrate(q, u_i)^-1 (Pinocchio's), the input held over the step."""
+    def tangent(u, vi):
+        return np.linalg.solve(pin.dIntegrate(model, q, u, pin.ARG1), vi)
+
+    h = 0.5 * dt
+    k1 = accel(q, v)
+    u2, v2 = h * v, v + h * k1
+    k2 = accel(pin.integrate(model, q, u2), v2)
+    r2 = tangent(u2, v2)
+    u3, v3 = h * r2, v + h * k2
+    k3 = accel(pin.integrate(model, q, u3), v3)
+    r3 = tangent(u3, v3)
+    u4, v4 = dt * r3, v + dt * k3
+    k4 = accel(pin.integrate(model, q, u4), v4)
+    r4 = tangent(u4, v4)
+    q_next = pin.integrate(model, q, (v + 2.0 * r2 + 2.0 * r3 + r4) * (dt / 6.0))
+    return q_next, v + (k1 + 2.0 * k2 + 2.0 * k3 + k4) * (dt / 6.0)
+
+
 class OracleRobot:
     """One robot of a mission, every stage in numpy/Pinocchio (the parameters from its setup)."""
 
@@ -518,10 +540,16 @@ class OracleRobot:
         B = thrust_matrix(self.robot, self.q)
         self.u_cmd, self.u, self.tau = allocate(B, tau_c, self.limits, *ALLOCATION)
 
-    def advance(self, dt: float) -> None:
-        a = forward_dynamics(self.robot, self.q, self.v, self.tau, self.vc)
-        self.q = pin.integrate(self.robot.model, self.q, self.v * dt)
-        self.v = self.v + a * dt
+    def advance(self, dt: float, method: str = "euler") -> None:
+        def accel(q, v):
+            return forward_dynamics(self.robot, q, v, self.tau, self.vc)
+
+        if method == "rk4":
+            self.q, self.v = rkmk4(self.robot.model, self.q, self.v, accel, dt)
+        else:
+            a = accel(self.q, self.v)
+            self.q = pin.integrate(self.robot.model, self.q, self.v * dt)
+            self.v = self.v + a * dt
         self.q_d = pin.integrate(self.robot.model, self.q_d, self.zeta_d * dt)
         for m, _ in self.models:
             m.step(dt)
@@ -530,7 +558,8 @@ class OracleRobot:
 class OracleLoop:
     """A mission's closed loop in numpy/Pinocchio, step by step in the order of uvms' loop:
     set-points, kinematics, the cooperation scheme's references, every robot's control, the log
-    row, dynamics and explicit Euler, then the reference models."""
+    row, dynamics and integration (explicit Euler, or RK4 on the manifold), then the reference
+    models."""
 
     KEYS = ("q", "v", "ee_pos", "ee_pos_d", "u", "zeta_d", "tau")
 
@@ -578,7 +607,7 @@ class OracleLoop:
             if k == n:
                 break
             for r in self.robots.values():
-                r.advance(dt)
+                r.advance(dt, self.m.integrator)
             for _, _, (model, _) in self.schemes:
                 model.step(dt)
         return {k: np.array(v) for k, v in log.items() if v}

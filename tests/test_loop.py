@@ -6,7 +6,8 @@ models), so the two agree to round-off amplified by the closed loop. Measured ov
 ``fast`` mission below (set-point steps of every reference within the run): Phoenix q 4e-8 m,
 v 1.8e-6 m/s, u 0.03 N of 3.1 kN (its base loop gain k1 beta = 4e4 N s/m amplifies round-off);
 Eelume q 3e-14, v 1.1e-13, u 2.2e-10 N; P, L 5e-8, 9e-8 m. The lone PID Eelume (2 s): q 9e-15,
-v 1.1e-14, u 2.1e-12. The tolerances leave a factor of 10-30 above those figures. What they
+v 1.1e-14, u 2.1e-12. The tolerances are 25-35 times those figures (the end-effector positions,
+with the configurations' tolerance, 11 times for Phoenix). What they
 catch, measured: Eelume's added mass scaled by 1.001 moves its configuration by 1.0e-3 m in the
 ``fast`` run, Phoenix's by 9.4e-6 m.
 """
@@ -29,8 +30,9 @@ from uvms.sim.simulation import Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "config/missions/paper.yaml"
-# per robot (q [m, rad], v [m/s, rad/s], u [N, Nm])
-TOL = {"phoenix": (1e-6, 5e-5, 1.0), "eelume": (1e-12, 5e-12, 1e-8)}
+# per case and robot (q [m, rad], v [m/s, rad/s], u [N, Nm]): about 30 times the measured figures
+TOL = {"fast": {"phoenix": (1e-6, 5e-5, 1.0), "eelume": (1e-12, 3e-12, 6e-9)},
+       "lone_pid": {"eelume": (3e-13, 3e-13, 6e-11)}}
 EELUME_PID = {"type": "pid",
               # M_ii(theta_0) omega^2, 2 M_ii omega, 0.1 omega K_p with omega = 1 rad/s (base), 2 (joints)
               "K_p": [67.0, 125.0, 125.0, 4.8, 242.0, 241.0, 660.0, 280.0, 56.0, 7.1],
@@ -118,7 +120,7 @@ def test_the_loop_agrees_with_the_oracle_loop(tmp_path, case):
     _, res = run(path, duration)
     assert res.status == "completed"
     ref = OracleLoop(load_mission(path)).run(duration)
-    tol = {n: TOL[n] for n in ("phoenix", "eelume") if f"{n}.q" in ref}
+    tol = TOL[case]
     compare(res.log, ref, tol)
     for name, (tq, tv, tu) in tol.items():
         for key, atol in (("ee_pos", tq), ("ee_pos_d", tq), ("zeta_d", tv), ("tau", tu)):
@@ -188,8 +190,8 @@ def python_plugins():
 def test_python_task_and_controller_run_the_same_stages(tmp_path, python_plugins):
     """A robot with a Python task and a Python controller runs the compiled stages one call at a
     time with its Python parts in between; numpy twins of the built-in joint posture and PID
-    (with limits far away, so anti-windup never acts) give the built-ins' log to round-off, and
-    the run names the slow robot and why."""
+    (with limits far away, so anti-windup never acts) give the built-ins' log bit for bit (the
+    same arithmetic in the same order), and the run names the slow robot and why."""
     base = lone_pid_data()
     base["robots"]["eelume"]["controller"]["integral_limit"] = 1e9
     for tasks in (base["robots"]["eelume"]["tasks"],):
@@ -204,23 +206,25 @@ def test_python_task_and_controller_run_the_same_stages(tmp_path, python_plugins
     assert len(sim_b.slow_path) == 1 and "eelume" in sim_b.slow_path[0]
     assert "py_posture" in sim_b.slow_path[0] and "py_pid_test" in sim_b.slow_path[0]
     assert a.status == b.status == "completed"
-    for key in ("q", "v", "u", "zeta_d"):
-        np.testing.assert_allclose(a.log[f"eelume.{key}"], b.log[f"eelume.{key}"], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(a.log["eelume.integral"], b.log["eelume.integral"], rtol=0, atol=1e-12)
+    for key in ("q", "v", "u", "zeta_d", "integral"):
+        np.testing.assert_array_equal(a.log[f"eelume.{key}"], b.log[f"eelume.{key}"], err_msg=key)
     assert np.abs(b.log["eelume.integral"][-1]).max() > 1e-4  # the plugin's signal is logged
 
 
-def test_rk4_is_a_different_integrator_of_the_same_loop(tmp_path):
-    """rk4 and Euler differ by the Euler error, O(dt) per unit time: halving dt halves it."""
+def test_rk4_loop_agrees_with_the_oracle_rk4(tmp_path):
+    """integrator: rk4, the lone PID Eelume: every robot's later stages evaluated from Python on
+    the compiled dynamics, against the oracle's RKMK on pin.integrate and pin.dIntegrate with
+    its own dynamics. Measured over 0.5 s: q 1.1e-14, v 3.3e-15, u 1.3e-12 (tolerances about 30
+    times that); and the step is not Euler's (5.7e-5 m/s apart in v after 0.5 s)."""
     path = write(tmp_path, lone_pid_data(), "lone")
-    diffs = []
-    for dt in (2e-3, 1e-3):
-        _, e = run(path, 0.4, dt=dt)
-        _, r = run(path, 0.4, dt=dt, integrator="rk4")
-        assert e.status == r.status == "completed"
-        diffs.append(np.abs(e.log["eelume.v"][-1] - r.log["eelume.v"][-1]).max())
-    assert diffs[1] > 1e-9  # rk4 is not Euler in disguise
-    assert 1.5 < diffs[0] / diffs[1] < 2.7, diffs
+    _, res = run(path, 0.5, integrator="rk4")
+    assert res.status == "completed"
+    m = load_mission(path)
+    m.integrator = "rk4"
+    ref = OracleLoop(m).run(0.5)
+    compare(res.log, ref, {"eelume": (3e-13, 1e-13, 4e-11)})
+    _, euler = run(path, 0.5)
+    assert np.abs(euler.log["eelume.v"] - res.log["eelume.v"]).max() > 1e-7
 
 
 def test_divergence_names_time_robot_and_quantity(tmp_path):

@@ -55,7 +55,8 @@ def test_cooperation_plugin_keeps_the_follower_at_its_offset(tmp_path, capsys):
     log, summary, err = run_example(tmp_path, capsys, "plugin_cooperation", 20.0)
     assert "stage by stage" not in err  # a Python scheme, compiled robots: the robots stay compiled
     offset = log["eelume.ee_pos"] - log["phoenix.ee_pos"]
-    np.testing.assert_allclose(offset[-1], [-1.714214, -0.3, -1.714214], atol=0.01)
+    want = yaml.safe_load((EXAMPLES / "plugin_cooperation.yaml").read_text())["cooperation"]["offset"]
+    np.testing.assert_allclose(offset[-1], want, atol=0.01)
     assert log["phoenix.ee_pos"][-1, 0] - log["phoenix.ee_pos"][0, 0] > 0.25  # the leader moved north
     assert summary["follower_error_max"] == pytest.approx(
         np.linalg.norm(log["follower_error"][log["t"] > 10], axis=1).max())
@@ -93,3 +94,41 @@ def test_an_unknown_type_lists_the_plugins_types(tmp_path, capsys):
     rc = main(["run", str(path), "--out", str(tmp_path / "out"), "--no-plots"])
     err = capsys.readouterr().err
     assert rc == 2 and "did you mean 'ee_depth'" in err and "tasks[0][0].type" in err
+
+
+def test_a_plugin_module_on_the_path_is_imported_by_name(tmp_path, capsys, monkeypatch):
+    """``plugins: [a.module]``: an importable module, not a file; its task type is then usable."""
+    pkg = tmp_path / "lab_plugins"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "depth.py").write_text((EXAMPLES / "plugins" / "ee_depth.py").read_text()
+                                  .replace('"ee_depth"', '"lab_depth"'))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    mission = yaml.safe_load((EXAMPLES / "plugin_task.yaml").read_text())
+    mission["plugins"] = ["lab_plugins.depth"]
+    mission["robots"]["eelume"]["path"] = str(ROOT / "robots/eelume")
+    mission["robots"]["eelume"]["tasks"][0][0]["type"] = "lab_depth"
+    path = tmp_path / "m.yaml"
+    path.write_text(yaml.safe_dump(mission))
+    out = tmp_path / "out"
+    rc = main(["run", str(path), "--out", str(out), "--duration", "2", "--no-plots"])
+    err = capsys.readouterr().err
+    assert rc == 0, err
+    assert "(type lab_depth)" in err
+    written = yaml.safe_load((out / "mission.yaml").read_text())
+    assert written["plugins"] == ["lab_plugins.depth"]  # a module stays a name
+
+
+def test_a_plugin_cannot_take_a_built_in_type_name(tmp_path, capsys):
+    (tmp_path / "clash.py").write_text(
+        "from uvms.control.controllers import DynamicController, register_controller\n\n\n"
+        "@register_controller('agsta')\nclass Mine(DynamicController):\n    pass\n")
+    mission = yaml.safe_load((EXAMPLES / "plugin_task.yaml").read_text())
+    mission["plugins"] = ["clash.py"]
+    mission["robots"]["eelume"]["path"] = str(ROOT / "robots/eelume")
+    path = tmp_path / "m.yaml"
+    path.write_text(yaml.safe_dump(mission))
+    rc = main(["run", str(path), "--out", str(tmp_path / "out"), "--no-plots"])
+    err = capsys.readouterr().err
+    assert rc == 2 and len(err.strip().splitlines()) == 1
+    assert "plugins[0]" in err and "controller type 'agsta' is registered already" in err
