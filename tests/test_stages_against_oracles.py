@@ -411,14 +411,13 @@ def test_task_values_are_the_task_quantities_and_their_rates_are_J_zeta(rng):
 
     robot = load_robot(ROBOTS / "eelume")
     const = VectorReference.constant
-    tasks = [EndEffectorConfiguration("ee", np.ones(6), const(np.zeros(3)),
-                                      QuaternionReference.build([0.0], [np.array([1.0, 0.0, 0.0, 0.0])], None)),
+    level = QuaternionReference.build([0.0], [np.array([1.0, 0.0, 0.0, 0.0])], None)
+    tasks = [EndEffectorConfiguration("ee", np.ones(6), const(np.zeros(3)), level),
              BaseAttitude("att", np.ones(2), ["roll", "yaw"], const(np.zeros(2))),
              BasePosition("pos", np.ones(3), ["north", "east", "down"], const(np.zeros(3))),
              JointPosture("jp", np.ones(2), [1, 3], const(np.zeros(2)))]
     for _ in range(10):
         q = random_configuration(robot, rng, rotation_scale=1.0)
-        kin = robot.kinematics(q)
         p, R, _ = oracles.ee_kinematics(robot, q)
         qe = oracles.R_to_quat(R)
         want = {"ee": np.concatenate((p, qe[1:])), "att": oracles.base_rpy(q)[[0, 2]], "pos": q[:3],
