@@ -161,7 +161,7 @@ def test_slender_cylinder_added_mass_of_arm_links(phoenix, eelume):
     (shared/reference/eelume.md, strip theory), about the cylinder centre with x along its axis.
 
     eelume.md writes the surge term as 0.1 m_link; uvms takes 10 % of the cylinder's displaced mass
-    (uvms.hydrodynamics), which differs from the links' m = rho V_table by 1.6 % (Eelume module 1)
+    (uvms.model.hydrodynamics), which differs from the links' m = rho V_table by 1.6 % (Eelume module 1)
     to 5 % (Phoenix upper arm). Tested here as uvms documents it."""
     for robot in (phoenix, eelume):
         for lh in robot.description.links:

@@ -228,7 +228,8 @@ def _copy_rows_typer(ch, row):
     """The copy of every channel unrolled, each tuple element taken at a constant index.
 
     Why: indexing a tuple of arrays with a loop variable makes numba copy the whole tuple for
-    every access (measured: 4.4 us for the 16 channels of a paper robot, against 0.3 us unrolled).
+    every access (measured by ``tools/bench.py step``: 4.4 us for the 16 channels of a paper robot,
+    against 0.1 us unrolled).
     """
     n = len(ch.field_dict["src"])
     lines = ["def impl(ch, row):", "    src, dst = ch.src, ch.dst"]

@@ -84,8 +84,9 @@ def run_mission(mission_path: Path, out: Path | None = None, duration: float | N
             print(f"uvms: {line}", file=sys.stderr)
     compile_time = sim.prepare()
     if compile_time > 2.0 and not quiet:
-        print(f"compiled the simulation kernels in {compile_time:.0f} s (first run after installation or "
-              "after a change to them; numba caches them for the next runs)", file=sys.stderr)
+        print(f"compiled the simulation's step in {compile_time:.0f} s (the first run after installation, "
+              "after a change to uvms, or of a new combination of robot, task and controller types; numba "
+              "caches it for the next runs)", file=sys.stderr)
     result = sim.run(progress=None if quiet else Progress(mission.duration), on_sample=on_sample)
     summary = write_results(out, result, sim)
     if plots and result.log["t"].size > 1:

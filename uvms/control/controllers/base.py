@@ -136,8 +136,9 @@ class DynamicController:
 
     def figure(self) -> dict | None:
         """What the results figure of this controller shows (stored in summary.json, so that
-        ``uvms plot`` can redraw it): ``signal`` (a log key suffix of :meth:`signals`, one value
-        per degree of freedom), ``label``, ``units`` (base, joints) and optionally ``bands``
+        ``uvms plot`` can redraw it): ``signal`` (a log key suffix of the robot, one value per
+        degree of freedom: one of :meth:`signals` or the robot's own, such as ``xi_err``),
+        ``label``, ``units`` (base, joints) and optionally ``bands``
         (per DOF, drawn as +-band in the zoom after the transient) with ``band_label``."""
         return None
 

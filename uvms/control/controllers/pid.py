@@ -9,7 +9,9 @@ the body-frame form of Fossen's PID (the configuration error is already in the b
 no J(eta)^T appears). Anti-windup by conditional integration at the actuator limits: when the
 generalized force applied in the last step (tau = B u, after the actuators saturated) fell short
 of the command in direction i, I_i is frozen while integrating would drive the command further
-that way (Astrom and Hagglund 2006, sec. 3.5). Optionally ``integral_limit`` bounds |K_i I|
+that way (Astrom and Hagglund 2006, sec. 3.5). The test is on tau_c - tau, in the generalized
+coordinates the integrator lives in, rather than on u_cmd - u: it also holds the integrator in a
+direction the allocation damps near a singularity, which the actuators do not deliver either. Optionally ``integral_limit`` bounds |K_i I|
 per degree of freedom [N, Nm].
 
 YAML: ``{type: pid, K_p: .., K_i: .., K_d: .., integral_limit: ..}``, each one number for all
