@@ -432,3 +432,16 @@ def test_ctrl_c_keeps_the_partial_log_marked_interrupted(tmp_path, monkeypatch):
     assert summary["status"] == "interrupted"
     with np.load(out / "log.npz") as f:
         assert 0.2 <= f["t"][-1] < 0.25 and str(f["status"]) == "interrupted"
+
+
+def test_a_log_that_would_not_fit_in_memory_is_refused_up_front(tmp_path, capsys):
+    """duration 1e7 s at 100 Hz: about 2 TB of log. One line with the estimate, before anything
+    is allocated or written."""
+    out = tmp_path / "out"
+    rc = main(["run", str(PAPER), "--out", str(out), "--duration", "1e7", "--no-plots"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "Traceback" not in err
+    lines = error_lines(err)
+    assert len(lines) == 1 and f"{PAPER}: simulation: the log would take" in lines[0]
+    assert "GiB" in lines[0] and "log_every" in lines[0]
+    assert not out.exists()

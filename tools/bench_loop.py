@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 import numba
+import numpy as np
 import pinocchio as pin
 import yaml
 from bench import ROOT, timeit_us
@@ -247,35 +248,43 @@ def bench_scaling() -> dict:
             p = tmp / f"m{n}.yaml"
             p.write_text(yaml.safe_dump(m))
             out["eelume_joints"][n] = _step_cost(p)
-        for k in (2, 4, 8):
+        for k in (1, 2, 4, 8):  # k Eelumes side by side, each holding its end effector
             m = copy.deepcopy(base)
-            robots = {}
-            for i in range(k // 2):
-                for name in ("phoenix", "eelume"):
-                    r = copy.deepcopy(base["robots"][name])
-                    r["path"] = str((PAPER.parent / r["path"]).resolve())
-                    r["initial"]["end_effector_position"] = [
-                        x + 20.0 * i for x in r["initial"]["end_effector_position"]]
-                    robots[f"{name}{i}"] = r
-            m["robots"] = robots
-            m["cooperation"]["robots"] = ["phoenix0", "eelume0"]
+            e = m["robots"]["eelume"]
+            e["path"] = str((PAPER.parent / e["path"]).resolve())
+            m["robots"] = {}
+            for i in range(k):
+                r = copy.deepcopy(e)
+                r["initial"]["end_effector_position"] = [x + 5.0 * i for x in r["initial"]["end_effector_position"]]
+                m["robots"][f"eelume{i}"] = r
+            m.pop("cooperation")
             m["simulation"]["duration"] = 1.0
             p = tmp / f"r{k}.yaml"
             p.write_text(yaml.safe_dump(m))
             out["robots"][k] = _step_cost(p)
+    k = np.array(list(out["robots"]))
+    cost = np.array(list(out["robots"].values()))
+    slope, intercept = np.polyfit(k, cost, 1)
+    out["robots_fit"] = {"us_per_robot": float(slope), "us_fixed": float(intercept),
+                         "max_relative_residual": float(np.max(np.abs(np.polyval((slope, intercept), k) - cost)
+                                                               / cost))}
     print(f"{'eelume joints':<16}{'step [us]':>12}")
     for n, c in out["eelume_joints"].items():
         print(f"{n:<16}{c:>12.1f}")
-    print(f"{'robots':<16}{'step [us]':>12}")
+    print(f"{'eelume robots':<16}{'step [us]':>12}{'per robot':>12}")
     for n, c in out["robots"].items():
-        print(f"{n:<16}{c:>12.1f}")
+        print(f"{n:<16}{c:>12.1f}{c / n:>12.1f}")
+    f = out["robots_fit"]
+    print(f"linear fit: {f['us_per_robot']:.2f} us per robot + {f['us_fixed']:.2f} us "
+          f"(largest residual {100 * f['max_relative_residual']:.1f} %)")
     return out
 
 
-def _step_cost(path: Path) -> float:
-    """Mean wall time of one closed-loop step of the whole mission [us] (1 s simulated)."""
-    row = _timed_run(path)
-    return row["wall_s"] / (row["simulated_s"] / 1e-3) * 1e6
+def _step_cost(path: Path, repeat: int = 3) -> float:
+    """Wall time of one closed-loop step of the whole mission [us], the best of ``repeat`` runs
+    (this machine's speed drifts; the best run is the code's cost)."""
+    rows = [_timed_run(path) for _ in range(repeat)]
+    return min(r["wall_s"] / (r["simulated_s"] / 1e-3) for r in rows) * 1e6
 
 
 BENCHES = {"floor": bench_floor, "step": bench_step, "mission": bench_mission, "scaling": bench_scaling,

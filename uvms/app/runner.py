@@ -63,8 +63,8 @@ def run_mission(mission_path: Path, out: Path | None = None, duration: float | N
     out = Path(out) if out is not None else Path("results") / mission.name
     if html and (out / "mission.html").exists() and not force:
         raise OutputExistsError(f"{out / 'mission.html'}: exists; use --force to replace it")
+    sim = Simulation(mission)  # before the output folder: a mission refused leaves nothing behind
     out = prepare_output(out, force)
-    sim = Simulation(mission)
     on_sample = None
     if live:
         from .viewer import LiveView, marker_keys

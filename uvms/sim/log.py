@@ -8,6 +8,8 @@ array, so that :func:`record` copies a whole row in one compiled pass, whatever 
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from ..compiled import Channels, record
@@ -24,6 +26,17 @@ class LogKeyError(UvmsError):
         super().__init__(f"log key '{key}': {why}")
 
 
+def available_memory() -> int:
+    """Bytes of memory available to a new allocation (Linux: MemAvailable; else the free pages)."""
+    try:
+        for line in open("/proc/meminfo"):
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+
+
 class Log:
     """Preallocated log arrays by key (``robot.signal``, or a mission-level name); ``n`` rows
     are valid. Keys in ``scalars`` hold one value per row and are returned 1-D."""
@@ -33,6 +46,10 @@ class Log:
         self.data: dict[str, np.ndarray] = {}
         self.scalars: set[str] = set()
         self.n = 0
+
+    def size(self, sources: dict[str, np.ndarray]) -> int:
+        """Bytes the log arrays of ``sources`` take."""
+        return self.rows * sum(int(np.size(a)) for a in sources.values()) * 8
 
     def channels(self, sources: dict[str, np.ndarray], scalar: tuple[str, ...] = ()) -> Channels:
         """Allocate a log array for every source (key -> 1-D array) and pair them."""

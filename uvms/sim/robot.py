@@ -121,7 +121,7 @@ class SimRobot:
             :func:`uvms.sim.step.staged_step` runs the stages one by one (the slower path).
     """
 
-    def __init__(self, setup: RobotSetup, log: Log, current: np.ndarray) -> None:
+    def __init__(self, setup: RobotSetup, current: np.ndarray) -> None:
         """``current``: the water's velocity in NED [m/s] (constant)."""
         self.setup = setup
         self.name = setup.name
@@ -142,6 +142,12 @@ class SimRobot:
         if not self.controller.compiled:
             self.python_parts.append(f"controller (type {self.controller.type_name})")
         self.diag = np.zeros(1)
+        self._parts = (states, rows)
+        self.loop = None  # after attach_log
+
+    def attach_log(self, log: Log) -> None:
+        """Allocate this robot's log channels and build its compiled state."""
+        states, rows = self._parts
         self.loop = RobotLoop(self.plant, self.stack, states, rows, self.signals,
                               self.controller.state if self.controller.compiled else PythonController(),
                               self.alloc, log.channels(self.log_sources()), self.diag)

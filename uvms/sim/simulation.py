@@ -21,7 +21,7 @@ from ..control.cooperation.base import CooperationScheme
 from ..exceptions import MissionError, SimulationDiverged
 from ..model.dynamics import acceleration_at
 from . import integrate
-from .log import Log, LogKeyError
+from .log import Log, LogKeyError, available_memory
 from .robot import SimRobot
 from .step import (
     ANGULAR_SPEED,
@@ -95,7 +95,7 @@ class Simulation:
 
     def _build(self, mission) -> None:
         """Every robot's compiled state, the schemes bound to their robots, the log channels."""
-        self.robots = {name: SimRobot(s, self.log, mission.current) for name, s in mission.robots.items()}
+        self.robots = {name: SimRobot(s, mission.current) for name, s in mission.robots.items()}
         self.schemes = list(mission.schemes)
         for scheme in self.schemes:
             ee = [self.robots[n].plant.kin.ee_pos for n in scheme.robots]
@@ -109,9 +109,23 @@ class Simulation:
         team_sources = {"t": self.clock}
         for s in self.schemes:
             team_sources.update(s.signals())
+        self._check_log_size(mission, [r.log_sources() for r in self.robots.values()] + [team_sources])
+        for r in self.robots.values():
+            r.attach_log(self.log)
         compiled_schemes = tuple(s.state for s in self.schemes if s.compiled)
         self.team = Team(compiled_schemes or (NoScheme(),), self.log.channels(team_sources, scalar=("t",)),
                          self.clock)
+
+    def _check_log_size(self, mission, sources: list[dict]) -> None:
+        """Refuse, before allocating it, a log that would not fit in the memory available."""
+        need = sum(self.log.size(s) for s in sources)
+        have = available_memory()
+        if need > 0.8 * have:
+            values = need // (8 * self.n_log)
+            raise MissionError(mission.file, "simulation", f"the log would take {need / 2**30:.3g} GiB "
+                               f"({self.n_log} rows of {values} values), more than 80 % of the "
+                               f"{have / 2**30:.3g} GiB of memory available: raise simulation.log_every "
+                               f"(now {mission.log_every}) or shorten simulation.duration")
 
     def schedules(self) -> list:
         out = [s for r in self.robots.values() for s in r.schedules()]

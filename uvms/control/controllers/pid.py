@@ -11,8 +11,8 @@ generalized force applied in the last step (tau = B u, after the actuators satur
 of the command in direction i, I_i is frozen while integrating would drive the command further
 that way (Astrom and Hagglund 2006, sec. 3.5). The test is on tau_c - tau, in the generalized
 coordinates the integrator lives in, rather than on u_cmd - u: it also holds the integrator in a
-direction the allocation damps near a singularity, which the actuators do not deliver either. Optionally ``integral_limit`` bounds |K_i I|
-per degree of freedom [N, Nm].
+direction the allocation damps near a singularity, which the actuators do not deliver either.
+Optionally ``integral_limit`` bounds |K_i I| per degree of freedom [N, Nm].
 
 YAML: ``{type: pid, K_p: .., K_i: .., K_d: .., integral_limit: ..}``, each one number for all
 degrees of freedom or 6 + n numbers; K_p, K_d > 0, K_i >= 0.
