@@ -390,3 +390,88 @@ def test_pid_brings_a_displaced_phoenix_back(mission):
     moved = e0 > 1e-6
     assert np.all(e[moved] < 0.1 * e0[moved]), (e, e0)
     assert np.all(e[~moved] < 0.1 * e0[moved].min())
+
+
+# == sampled-stability checks (docs/control.md) ====================================================
+def _agsta_on_an_inertia(k1: float, alpha_m: float, m: float, dt: float = 1e-3, T: float = 20.0):
+    """v_dot = (u + 0.2 sin t) / m, sigma = v, Eelume's joint gains with k1 and alpha_m given:
+    (max |sigma| over the last half, k1 at the middle, k1 at the end)."""
+    ag = Agsta(_scalar_gains(k1_initial=k1, alpha_m=alpha_m, lam=10.0, gamma2=4e-10))
+    sig = signals(1)
+    v = np.array([0.01])
+    n = int(T / dt)
+    s = np.empty(n)
+    k1_mid = 0.0
+    for k in range(n):
+        u = agsta_u(ag, sig, v, dt)
+        v = v + dt * (u + 0.2 * np.sin(k * dt)) / m
+        s[k] = abs(v[0]) if np.isfinite(v[0]) and abs(v[0]) < 1e3 else np.inf
+        if not np.isfinite(s[k]):
+            return np.inf, k1_mid, np.inf
+        if k == n // 2:
+            k1_mid = ag.state.k1[0]
+    return s[n // 2:].max(), k1_mid, ag.state.k1[0]
+
+
+@pytest.mark.parametrize("alpha_m", [5e-3, 5e-6])
+def test_k1_limit_is_where_sigma_stops_settling(alpha_m):
+    """k1_limit = 2 sqrt(alpha_m) / ((1 + beta sqrt(alpha_m)) dt / m), from the period-2 orbit of
+    the sampled law; on a 2-kg m^2 inertia with Table 1's beta: at 0.9 of it sigma settles inside
+    alpha_m and k1 stops adapting; at 1.25 of it sigma leaves alpha_m and k1 keeps growing (or
+    the loop diverges). Measured: the limit holds to within 5-20 %; check() flags only the second."""
+    from uvms.control.controllers.agsta import k1_limit
+
+    m, dt = 2.0, 1e-3
+    lim = k1_limit(np.array([80.0]), np.array([alpha_m]), np.array([1.0 / m]), dt)[0]
+    s_in, mid_in, end_in = _agsta_on_an_inertia(0.9 * lim, alpha_m, m)
+    assert s_in < alpha_m and end_in == mid_in
+    s_out, mid_out, end_out = _agsta_on_an_inertia(1.25 * lim, alpha_m, m)
+    assert s_out > alpha_m and end_out > mid_out
+    for ratio, flagged in ((0.9, False), (1.25, True)):
+        ag = Agsta(_scalar_gains(k1_initial=ratio * lim, alpha_m=alpha_m))
+        assert bool(ag.check(np.array([1.0 / m]), dt, ["x"])) is flagged
+        # with a run, the check is on the largest k1 reached, not on k1_initial
+        for reached in (0.9, 1.1):
+            run = {"k1": np.array([[0.5 * lim], [reached * lim], [0.7 * lim]])}
+            assert bool(ag.check(np.array([1.0 / m]), dt, ["x"], run)) is (reached > 1.0)
+
+
+def test_pid_check_is_the_sampled_loops_stability():
+    """x_ddot = tau / m under PID, integrated by explicit Euler as the simulation does: with
+    K_d dt / m just below 2 (spectral radius < 1) the error decays; just above, it grows; check()
+    flags only the second."""
+    m, dt, kp = 4.0, 1e-3, 8000.0  # the slow mode's time constant K_d / K_p about 1 s
+    for kd_dt_m, unstable in ((1.95, False), (2.05, True)):
+        pid = Pid(np.array([kp]), np.array([0.0]), np.array([kd_dt_m * m / dt]), np.array([np.inf]))
+        sig = signals(1)
+        x, xd = 0.01, 0.0
+        for _ in range(3000):
+            sig.xi_err[0], sig.v[0] = x, xd
+            pid.control(sig, dt)
+            x, xd = x + dt * xd, xd + dt * sig.tau_c[0] / m
+        assert bool(abs(x) < 0.01 * 0.2) is not unstable
+        assert bool(abs(x) > 0.01 * 100) is unstable
+        assert bool(pid.check(np.array([1.0 / m]), dt, ["x"])) is unstable
+
+
+def test_info_warns_about_the_bare_arm(tmp_path, capsys):
+    """`uvms info --mission`: with the paper's armature the gains pass; with Phoenix's joint drives
+    removed (the bare 10.6-kg arm), the elbow and wrist are flagged (docs/control.md)."""
+    import re
+    import shutil
+
+    from uvms.app.cli import main
+
+    assert main(["info", "--mission", str(PAPER)]) == 0
+    text = capsys.readouterr().out
+    assert "warning" not in text and text.count("within the sampled-stability bounds") == 2
+    assert "largest k1" in text and "wrist_pitch" in text
+    shutil.copytree(ROOT / "robots" / "phoenix", tmp_path / "phoenix")
+    desc = tmp_path / "phoenix" / "robot.yaml"
+    desc.write_text(re.sub(r"\njoints:\n(  .*\n)+", "\n", desc.read_text()))
+    bare = tmp_path / "paper.yaml"
+    bare.write_text(PAPER.read_text().replace("../../robots/phoenix", str(tmp_path / "phoenix"))
+                    .replace("../../", f"{ROOT}/"))
+    assert main(["info", "--mission", str(bare)]) == 0
+    warned = re.findall(r"warning: dof '(\w+)'", capsys.readouterr().out)
+    assert warned == ["elbow", "wrist_pitch"]

@@ -320,3 +320,14 @@ def test_cli_info_eelume(capsys, monkeypatch):
     assert "robot eelume" in out
     assert "nq = 11, nv = 10 (6 base + 4 joints)" in out
     assert "thrust configuration matrix B: 10 x 10, rank 10" in out
+
+
+@pytest.mark.parametrize("argv", [
+    ["info"], ["info", "robots/eelume", "--mission", "config/missions/paper.yaml"],
+    ["info", "robots/eelume", "--dt", "0"], ["info", "robots/eelume", "--beta", "-1"]])
+def test_cli_info_bad_arguments_are_one_line(argv, capsys, monkeypatch):
+    """Neither or both of a robot and --mission, or a non-positive --dt or --beta: one line, exit 2."""
+    monkeypatch.chdir(ROOT)
+    assert main(argv) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and len(err.strip().splitlines()) == 1 and err.startswith("uvms: error: info: ")

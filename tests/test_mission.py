@@ -378,7 +378,8 @@ def test_run_with_figures_and_redraw(tmp_path, capsys):
 # -- divergence --------------------------------------------------------------------------------
 def test_divergence_stops_with_time_robot_and_quantity(tmp_path, capsys):
     """dt = 0.3 s with the Table 1 gains: explicit Euler on these dynamics blows up in a few
-    steps (speeds of hundreds of m/s or rad/s by t ~ 1.5 s)."""
+    steps (speeds of hundreds of m/s or rad/s by t ~ 1.5 s). The gain check warned before the run
+    (the joints' k1 limits fall below k1_initial at this dt), then one error line."""
     def mutate(d):
         d["simulation"].update(dt=0.3, duration=3.0, log_every=1)
     path = write_mission(tmp_path, mutate)
@@ -386,8 +387,9 @@ def test_divergence_stops_with_time_robot_and_quantity(tmp_path, capsys):
     rc = main(["run", str(path), "--out", str(out), "--no-plots"])
     err = capsys.readouterr().err
     assert rc != 0 and "Traceback" not in err
-    lines = error_lines(err)
+    lines = [x for x in error_lines(err) if not x.startswith("uvms: warning: ")]
     assert len(lines) == 1, err
+    assert re.search(r"uvms: warning: robot 'phoenix' dof 'wrist_pitch': k1_initial = 10, above ", err)
     m = re.search(r"diverged at t = ([0-9.]+) s: robot '(\w+)', (.+?);", lines[0])
     assert m, lines[0]
     t_div, robot, quantity = float(m.group(1)), m.group(2), m.group(3)

@@ -90,6 +90,8 @@ def test_sliding_surfaces_inside_alpha_most_of_the_time_and_no_chattering(paper_
         # total variation per second of each input, relative to its limit: a chattering input
         # (sign flips at the sampling rate) would give O(1000)/s
         assert r["input_total_variation_per_s"]["max_relative_to_limit"] < 1.0
+        # and k1 adapted (eq. 34a) without reaching the sampled-stability limit (docs/control.md)
+        assert r["gain_warnings"] == []
 
 
 @pytest.fixture(scope="module")

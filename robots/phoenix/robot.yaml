@@ -76,9 +76,9 @@ links:
 # Joint actuators: geared drives. Their rotors, seen through the gear ratio (about 160:1 with
 # 2e-4 kg m^2 rotors), add a reflected inertia ratio^2 x J_rotor to each joint (Pinocchio's
 # armature). It dominates a light arm's joint inertia, and it is what lets the joint loops carry
-# the paper's AGSTA joint gains (k1 = 10, beta = 80, alpha_m = 5e-6) at 1 kHz: the sampled
-# super-twisting precision (k1 dt / I)^2 must stay below alpha_m (docs/control.md,
-# "Sampled stability"); with the bare 10.6 kg arm it is 20 times larger.
+# the paper's AGSTA joint gains (k1 = 10, beta = 80, alpha_m = 5e-6) at 1 kHz: k1 must stay below
+# 2 sqrt(alpha_m) / ((1 + beta sqrt(alpha_m)) dt / I) (docs/control.md, "Sampled stability"),
+# 21 for the wrist with these drives, 1.7 with the bare 10.6 kg arm (`uvms info --mission`).
 joints:
   shoulder: {armature: 6.0}      # [kg m^2]
   elbow: {armature: 5.0}

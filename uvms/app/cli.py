@@ -13,17 +13,29 @@ from ..exceptions import UvmsError
 
 def _info(args: argparse.Namespace) -> int:
     from ..model.robot import load_robot
-    from .info import summary
+    from .info import mission_report, summary_with_gains
 
-    print(summary(load_robot(args.robot)))
+    if (args.robot is None) == (args.mission is None):
+        raise UvmsError("info: give a robot directory or --mission MISSION.yaml")
+    if args.mission is not None:
+        from .mission import load_mission
+
+        print(mission_report(load_mission(args.mission)))
+        return 0
+    if not (args.dt > 0 and args.beta > 0):
+        raise UvmsError(f"info: expected --dt and --beta > 0, found {args.dt:g} and {args.beta:g}")
+    print(summary_with_gains(load_robot(args.robot), args.dt, args.beta))
     return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="uvms", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
-    info = sub.add_parser("info", help="print a robot's summary")
-    info.add_argument("robot", help="robot directory or robot.yaml")
+    info = sub.add_parser("info", help="print a robot's summary, or a mission's gain check")
+    info.add_argument("robot", nargs="?", default=None, help="robot directory or robot.yaml")
+    info.add_argument("--mission", default=None, help="check every robot's gains of this mission instead")
+    info.add_argument("--dt", type=float, default=1e-3, help="control step for the gains table [s]")
+    info.add_argument("--beta", type=float, default=80.0, help="AGSTA beta for the gains table (Table 1)")
     info.set_defaults(func=_info)
     from .compare import register_cli as compare_cli
     from .runner import register_cli as run_cli

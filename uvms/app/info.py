@@ -3,10 +3,18 @@
 from __future__ import annotations
 
 import itertools
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..model.robot import Robot
+
+if TYPE_CHECKING:
+    from ..control.controllers import DynamicController
+    from .mission import Mission
+
+# Table 1 of the paper: beta, and alpha_m of the base and of the joints (the defaults of `uvms info`)
+TABLE1_BETA, TABLE1_ALPHA_M = 80.0, (5e-3, 5e-6)
 
 
 def thrust_condition_sweep(robot: Robot, points: int = 5) -> tuple[float, float, float]:
@@ -63,3 +71,64 @@ def summary(robot: Robot) -> str:
         lines.append(f"  condition number over the joint range (grid): min {lo:.2f}, "
                      f"median {med:.2f}, max {hi:.2f}")
     return "\n".join(lines)
+
+
+def summary_with_gains(robot: Robot, dt: float, beta: float) -> str:
+    """:func:`summary`, then the gains table at the neutral pose with Table 1's alpha_m."""
+    alpha = np.r_[np.full(6, TABLE1_ALPHA_M[0]), np.full(robot.n_joints, TABLE1_ALPHA_M[1])]
+    return summary(robot) + "\n" + gains_table(robot, robot.neutral(), dt, np.full(robot.nv, beta), alpha)
+
+
+def effective_inertia(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """1 / (M^-1)_ii per degree of freedom at q: the inertia a single degree of freedom's loop
+    drives when the others move freely (rigid body, added mass and armature)."""
+    return 1.0 / np.diag(np.linalg.inv(robot.mass_matrix(q)))
+
+
+def gains_table(robot: Robot, q: np.ndarray, dt: float, beta: np.ndarray, alpha_m: np.ndarray,
+                k1_initial: np.ndarray | None = None) -> str:
+    """Per degree of freedom: the effective inertia at q, alpha_m, k1_initial if given, and the
+    largest AGSTA k1 with which the sampled loop settles inside alpha_m at dt
+    (:func:`uvms.control.controllers.agsta.k1_limit`)."""
+    from ..control.controllers.agsta import k1_limit
+
+    m = effective_inertia(robot, q)
+    k1_max = k1_limit(beta, alpha_m, 1.0 / m, dt)
+    k1 = ["" if k1_initial is None else f"{k:.4g}" for k in (k1_initial if k1_initial is not None else m)]
+    lines = [f"  AGSTA gains for dt = {dt:g} s (docs/control.md, sampled stability):",
+             f"    {'dof':<22}{'inertia 1/(M^-1)_ii':>20}{'alpha_m':>10}"
+             f"{'k1_initial' if k1_initial is not None else '':>12}{'largest k1':>12}"]
+    for i, name in enumerate(robot.dof_names):
+        lines.append(f"    {name:<22}{m[i]:>20.4g}{alpha_m[i]:>10.3g}{k1[i]:>12}{k1_max[i]:>12.4g}")
+    return "\n".join(lines)
+
+
+def gain_check(robot: Robot, q: np.ndarray, controller: DynamicController, dt: float,
+               run: dict[str, np.ndarray] | None = None) -> list[str]:
+    """The controller's check (:meth:`DynamicController.check`) on the robot's effective inertia
+    at q; ``run``: the controller's logged signals, for the gains an adaptive controller reached."""
+    return controller.check(1.0 / effective_inertia(robot, q), dt, robot.dof_names, run)
+
+
+def gain_warnings(mission: Mission) -> list[str]:
+    """Every robot's gain check at its initial state, each line starting with the robot's name."""
+    return [f"'{name}' {w}" for name, s in mission.robots.items()
+            for w in gain_check(s.robot, s.q0, s.controller, mission.dt)]
+
+
+def mission_report(mission: Mission) -> str:
+    """Per robot of a mission: the gains table at its initial state with its controller's beta
+    and alpha_m (AGSTA), and the warnings of its controller's check."""
+    from ..control.controllers.agsta import Agsta
+
+    out = []
+    for name, s in mission.robots.items():
+        rb, c = s.robot, s.controller
+        out.append(f"robot {name} ({rb.name}), controller {c.type_name}:")
+        if isinstance(c, Agsta):
+            g = c.gains
+            out.append(gains_table(rb, s.q0, mission.dt, g.beta, g.alpha_m, g.k1_initial))
+        warnings = gain_check(rb, s.q0, c, mission.dt)
+        out += [f"  warning: {w}" for w in warnings] or ["  the gains are within the sampled-stability "
+                                                            "bounds"]
+    return "\n".join(out)

@@ -16,6 +16,7 @@ import yaml
 
 from ..exceptions import ConfigError, OutputExistsError
 from ..sim.simulation import Simulation, SimulationResult, ee_attitude_error_deg
+from .info import gain_check
 
 TRANSIENT = 10.0  # [s] the paper's "after the initial transient"
 
@@ -131,6 +132,10 @@ def summarize(result: SimulationResult, sim: Simulation) -> dict:
     events = sim.event_times()
     for name, sr in sim.robots.items():
         out["robots"][name] = _robot_summary(log, sr, t, after, span, events)
+        # the gains the controller reached against the sampled-stability limits (docs/control.md)
+        run = {k: log[f"{name}.{k}"] for k in sr.controller.signals()}
+        out["robots"][name]["gain_warnings"] = gain_check(sr.robot, sr.setup.q0, sr.controller,
+                                                          mission.dt, run)
     return out
 
 

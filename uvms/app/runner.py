@@ -10,6 +10,7 @@ from pathlib import Path
 
 from ..exceptions import ConfigError, MissionError, OutputExistsError, UvmsError
 from ..sim.simulation import Simulation
+from .info import gain_warnings
 from .mission import load_mission
 from .results import prepare_output, write_results
 
@@ -82,6 +83,8 @@ def run_mission(mission_path: Path, out: Path | None = None, duration: float | N
     if not quiet:
         for line in sim.slow_path:
             print(f"uvms: {line}", file=sys.stderr)
+        for line in gain_warnings(mission):
+            print(f"uvms: warning: robot {line}", file=sys.stderr)
     compile_time = sim.prepare()
     if compile_time > 2.0 and not quiet:
         print(f"compiled the simulation's step in {compile_time:.0f} s (the first run after installation, "
@@ -89,6 +92,10 @@ def run_mission(mission_path: Path, out: Path | None = None, duration: float | N
               "caches it for the next runs)", file=sys.stderr)
     result = sim.run(progress=None if quiet else Progress(mission.duration), on_sample=on_sample)
     summary = write_results(out, result, sim)
+    if not quiet:
+        for name, rs in summary["robots"].items():
+            for line in rs["gain_warnings"]:
+                print(f"uvms: warning: after the run, robot '{name}' {line}", file=sys.stderr)
     if plots and result.log["t"].size > 1:
         from .plots import make_figures
         make_figures(out)

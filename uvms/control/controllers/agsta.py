@@ -58,6 +58,30 @@ class AgstaGains:
         return self.omega2 / (2.0 * self.omega1) * np.sqrt(self.gamma2 / self.gamma1)
 
 
+def k1_limit(beta: np.ndarray, alpha_m: np.ndarray, m_inv: np.ndarray, dt: float) -> np.ndarray:
+    """Per degree of freedom, the largest k1 with which the sampled loop settles inside alpha_m.
+
+    On an effective inertia 1/(M^-1)_ii, sampled at dt with zero-order hold, eq. (26)-(27) without
+    z map sigma -> sigma - c (|sigma|^1/2 sgn(sigma) + beta sigma), c = k1 dt (M^-1)_ii. Its
+    period-2 orbit sigma -> -sigma has |sigma| = (c / (2 - c beta))^2: the chattering floor of the
+    square-root term, which grows without bound as c beta -> 2 (the linear part's stability
+    limit). sigma settles inside alpha_m only if that floor is below alpha_m, i.e.
+    c < 2 sqrt(alpha_m) / (1 + beta sqrt(alpha_m)); above it eq. (34a) makes k1 grow until the loop
+    chatters between the actuator limits (docs/control.md, sampled stability).
+
+    Args:
+        beta: eq. 27's beta per degree of freedom.
+        alpha_m: eq. 34's boundary-layer half-width per degree of freedom [m/s, rad/s].
+        m_inv: (M^-1)_ii, 1 / the effective inertia per degree of freedom [1/kg, 1/(kg m^2)].
+        dt: control step [s].
+
+    Returns:
+        2 sqrt(alpha_m) / ((1 + beta sqrt(alpha_m)) dt (M^-1)_ii) per degree of freedom.
+    """
+    root = np.sqrt(np.asarray(alpha_m, dtype=float))
+    return 2.0 * root / ((1.0 + np.asarray(beta) * root) * dt * np.asarray(m_inv, dtype=float))
+
+
 @struct
 @dataclass(frozen=True)
 class AgstaState:
@@ -119,6 +143,23 @@ class Agsta(DynamicController):
 
     def signals(self) -> dict[str, np.ndarray]:
         return {"sigma": self.state.sigma, "k1": self.state.k1}
+
+    def check(self, m_inv: np.ndarray, dt: float, dof_names: list[str],
+              run: dict[str, np.ndarray] | None = None) -> list[str]:
+        """k1 against :func:`k1_limit` per degree of freedom: k1_initial, or with ``run`` the
+        largest k1 eq. (34a) reached. Above the limit |sigma| cannot stay inside alpha_m and
+        eq. (34a) makes k1 grow until the loop chatters."""
+        k1_max = k1_limit(self.gains.beta, self.gains.alpha_m, m_inv, dt)
+        reached = run is not None and run.get("k1") is not None and len(run["k1"]) > 0
+        k1s = np.max(run["k1"], axis=0) if reached else self.gains.k1_initial
+        what = "k1 reached" if reached else "k1_initial ="
+        out = []
+        for i, name in enumerate(dof_names):
+            if k1s[i] > k1_max[i]:
+                out.append(f"dof '{name}': {what} {k1s[i]:.3g}, above {k1_max[i]:.3g}, the largest k1 "
+                           f"with which sigma settles inside alpha_m at dt = {dt:g} s on an effective "
+                           f"inertia of {1.0 / m_inv[i]:.3g} (docs/control.md, sampled stability)")
+        return out
 
     def summary(self, log: dict[str, np.ndarray], name: str, after: np.ndarray) -> dict:
         sigma = np.abs(log[f"{name}.sigma"][after])

@@ -129,6 +129,18 @@ class DynamicController:
         """Arrays logged every logged step, by log key suffix (1-D float arrays, read in place)."""
         return {}
 
+    def check(self, m_inv: np.ndarray, dt: float, dof_names: list[str],
+              run: dict[str, np.ndarray] | None = None) -> list[str]:
+        """Warnings about this controller's gains on a plant whose inverse mass matrix has the
+        diagonal ``m_inv`` (1 / effective inertia per degree of freedom), sampled at dt [s]:
+        one line per degree of freedom whose sampled loop is unstable or cannot settle.
+
+        Args:
+            run: this controller's logged :meth:`signals` over a run (key -> (samples, size)
+                array); given, an adaptive controller is checked on the gains it reached.
+        """
+        return []
+
     def summary(self, log: dict[str, np.ndarray], name: str, after: np.ndarray) -> dict:
         """Controller-specific figures of merit of robot ``name`` from the log (``after``: the
         samples after the initial transient), merged into that robot's summary."""

@@ -76,6 +76,23 @@ class Pid(DynamicController):
     def signals(self) -> dict[str, np.ndarray]:
         return {"integral": self.state.integral, "frozen": self.state.frozen}
 
+    def check(self, m_inv: np.ndarray, dt: float, dof_names: list[str],
+              run: dict[str, np.ndarray] | None = None) -> list[str]:
+        """Per degree of freedom, the PD part on the effective inertia 1 / (M^-1)_ii sampled by
+        the loop's explicit Euler step: x <- x + dt v, v <- v - dt (K_p x + K_d v) (M^-1)_ii; a
+        spectral radius above 1 is an unstable sampled loop (the gains are fixed: ``run`` is not
+        needed). The rk4 integrator is more forgiving than this explicit-Euler model."""
+        out = []
+        s = self.state
+        for i, name in enumerate(dof_names):
+            kp, kd = s.K_p[i] * m_inv[i], s.K_d[i] * m_inv[i]
+            radius = max(abs(np.linalg.eigvals(np.array([[1.0, dt], [-kp * dt, 1.0 - kd * dt]]))))
+            if radius > 1.0:
+                out.append(f"dof '{name}': K_p = {s.K_p[i]:.3g}, K_d = {s.K_d[i]:.3g} make the sampled loop "
+                           f"unstable at dt = {dt:g} s on an effective inertia of {1.0 / m_inv[i]:.3g} "
+                           f"(spectral radius {radius:.4f} > 1)")
+        return out
+
     def summary(self, log: dict[str, np.ndarray], name: str, after: np.ndarray) -> dict:
         frozen = log[f"{name}.frozen"][after]
         return {"integrator_frozen_fraction": frozen.mean(axis=0).tolist() if frozen.size else None,
