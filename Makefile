@@ -19,7 +19,7 @@ run: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
-	$(BIN)/ruff check uvms tests tools
+	$(BIN)/ruff check uvms tests tools examples
 
 bench: $(STAMP)
 	$(BIN)/python tools/bench.py dynamics

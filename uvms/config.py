@@ -4,7 +4,8 @@ A :class:`Section` wraps one mapping of a YAML file together with its file and d
 Readers take values out of it with typed getters; :meth:`Section.finish` rejects any key that was
 not taken, suggesting the closest valid one. Keys that hold angles (:data:`ANGLE_KEYS`) may be
 given in degrees with the suffix ``_deg`` (``rpy_deg``, ``joints_deg``); they are converted to
-radians. On any other key the suffix is an unknown key.
+radians. On any other key the suffix is an unknown key. A section that follows a schema
+(:mod:`uvms.schema`) takes ``_deg`` on the keys the schema declares in rad instead.
 """
 
 from __future__ import annotations
@@ -18,8 +19,9 @@ import numpy as np
 import yaml
 
 from .exceptions import ConfigError
+from .schema import GETTERS, REQUIRED, Computed, Schema, SchemaDrift, same_default
 
-_MISSING = object()
+_MISSING = REQUIRED
 ANGLE_KEYS = frozenset({"rpy", "joints", "target", "angle", "angles"})
 
 
@@ -52,10 +54,11 @@ class Section:
     """One YAML mapping with its provenance, read through validating getters."""
 
     def __init__(self, data: Any, file: Path | str, key: str = "",
-                 error: type[ConfigError] = ConfigError) -> None:
+                 error: type[ConfigError] = ConfigError, schema: Schema | None = None) -> None:
         self.file = Path(file)
         self.key = key
         self.error = error
+        self.schema = schema
         if data is None:
             data = {}
         if not isinstance(data, dict):
@@ -73,17 +76,60 @@ class Section:
     def fail(self, name: str, expected: str) -> ConfigError:
         return self.error(self.file, self.path(name), expected)
 
+    # -- schema -------------------------------------------------------------------------------
+    def follow(self, schema: Schema | None) -> Section:
+        """Read this mapping through ``schema`` from now on (None: any key); returns self."""
+        self.schema = schema
+        return self
+
+    def _declared(self, name: str, getter: str, default: Any) -> Any:
+        """The default to use for ``name`` read by ``getter``; :class:`SchemaDrift` if the
+        schema does not declare the key, or declares another type or default."""
+        if self.schema is None:
+            return default
+        key = self.schema.find(name)
+        where = f"{self.path(name)} (schema '{self.schema.title}')"
+        if key is None:
+            raise SchemaDrift(f"{where}: read by the code but not declared")
+        if getter in GETTERS and key.type != "any" and key.type not in GETTERS[getter]:
+            raise SchemaDrift(f"{where}: declared as {key.type}, read as {getter}")
+        if getter == "contains" or isinstance(key.default, Computed):
+            return default
+        if key.default is REQUIRED:
+            if default is not _MISSING:
+                raise SchemaDrift(f"{where}: declared required, read with the default {default!r}")
+            return default
+        if default is _MISSING:
+            return key.default
+        if not same_default(default, key.default):
+            raise SchemaDrift(f"{where}: declared default {key.default!r}, read with {default!r}")
+        return default
+
+    def _child_schema(self, name: str) -> Schema | None:
+        key = self.schema.find(name) if self.schema is not None else None
+        return key.schema if key is not None else None
+
+    def _is_angle(self, name: str) -> bool:
+        """Whether ``name`` also takes ``<name>_deg``: a key the schema declares in rad, or
+        without a schema one of :data:`ANGLE_KEYS`."""
+        if self.schema is None:
+            return name in ANGLE_KEYS
+        key = self.schema.find(name)
+        return key is not None and key.angle
+
     # -- access -------------------------------------------------------------------------------
     def __contains__(self, name: str) -> bool:
+        self._declared(name, "contains", None)
         self._asked.add(name)
-        return name in self.data or (name in ANGLE_KEYS and f"{name}_deg" in self.data)
+        return name in self.data or (self._is_angle(name) and f"{name}_deg" in self.data)
 
     def keys(self) -> list[str]:
         return list(self.data.keys())
 
-    def _raw(self, name: str, default: Any) -> tuple[Any, float, str]:
+    def _raw(self, name: str, default: Any, getter: str = "raw") -> tuple[Any, float, str]:
         """Value, unit factor and the key actually used (``name`` or ``name_deg``)."""
-        deg = f"{name}_deg" if name in ANGLE_KEYS else None
+        default = self._declared(name, getter, default)
+        deg = f"{name}_deg" if self._is_angle(name) else None
         self._asked.add(name)
         if deg is not None:
             self._asked.add(deg)
@@ -103,11 +149,18 @@ class Section:
         return self._raw(name, default)[0]
 
     def section(self, name: str, default: Any = _MISSING) -> Section:
-        value, _, used = self._raw(name, default)
-        return Section(value, self.file, self.path(used), self.error)
+        """A nested mapping, read through the schema its key declares."""
+        value, _, used = self._raw(name, default, "section")
+        return Section(value, self.file, self.path(used), self.error, self._child_schema(name))
+
+    def items(self, name: str, default: Any = _MISSING) -> list[Section]:
+        """The entries of a list of mappings, each read through the schema its key declares."""
+        entries = self.list(name, default)
+        return [Section(e, self.file, f"{self.path(name)}[{i}]", self.error, self._child_schema(name))
+                for i, e in enumerate(entries)]
 
     def string(self, name: str, default: Any = _MISSING, choices: Iterable[str] | None = None) -> str:
-        value, _, used = self._raw(name, default)
+        value, _, used = self._raw(name, default, "string")
         if not isinstance(value, str):
             raise self.fail(used, f"expected a string, found {value!r}")
         if choices is not None:
@@ -117,14 +170,14 @@ class Section:
         return value
 
     def boolean(self, name: str, default: Any = _MISSING) -> bool:
-        value, _, used = self._raw(name, default)
+        value, _, used = self._raw(name, default, "boolean")
         if not isinstance(value, bool):
             raise self.fail(used, f"expected true or false, found {value!r}")
         return value
 
     def number(self, name: str, default: Any = _MISSING, *, min: float | None = None,
                max: float | None = None, strict_min: bool = False) -> float:
-        value, factor, used = self._raw(name, default)
+        value, factor, used = self._raw(name, default, "number")
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.fail(used, f"expected a number, found {value!r}")
         value = float(value)
@@ -140,11 +193,11 @@ class Section:
     def vector(self, name: str, length: int | None = None, default: Any = _MISSING, *,
                min: float | None = None, broadcast: bool = False) -> np.ndarray:
         """A list of numbers; with ``broadcast`` a single number fills ``length`` entries."""
-        value, factor, used = self._raw(name, default)
+        value, factor, used = self._raw(name, default, "vector")
         return as_vector(value, self.fail, used, length, min=min, broadcast=broadcast) * factor
 
     def matrix(self, name: str, shape: tuple[int, int], default: Any = _MISSING) -> np.ndarray:
-        value, factor, used = self._raw(name, default)
+        value, factor, used = self._raw(name, default, "matrix")
         try:
             arr = np.array(value, dtype=float)
         except (TypeError, ValueError):
@@ -156,14 +209,18 @@ class Section:
         return arr * factor
 
     def list(self, name: str, default: Any = _MISSING) -> list:
-        value, _, used = self._raw(name, default)
+        value, _, used = self._raw(name, default, "list")
         if not isinstance(value, list):
             raise self.fail(used, f"expected a list, found {type(value).__name__}")
         return value
 
     def finish(self, extra_valid: Iterable[str] = ()) -> None:
-        """Reject keys nobody took: a typo must not be ignored silently."""
+        """Reject keys nobody took: a typo must not be ignored silently. The valid keys named in
+        the message are the schema's, if the section follows one."""
         valid = sorted(self._taken | self._asked | set(extra_valid))
+        if self.schema is not None:
+            declared = self.schema.names()
+            valid = sorted(set(declared) | {f"{k}_deg" for k in declared if self._is_angle(k)})
         for key in self.data:
             if key not in self._taken and key not in extra_valid:
                 raise self.fail(str(key), f"unknown key{closest(str(key), valid)}"
@@ -218,4 +275,6 @@ def registered(sec: Section, registry: dict, what: str):
     if kind not in registry:
         raise sec.fail("type", f"unknown {what} type '{kind}'{closest(kind, registry)}; valid types: "
                        f"{sorted(registry)}")
-    return registry[kind]
+    cls = registry[kind]
+    sec.follow(getattr(cls, "schema", None))  # a plugin without a schema reads any key
+    return cls

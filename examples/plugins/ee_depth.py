@@ -7,10 +7,19 @@ Used by examples/plugin_task.yaml; docs/extending.md walks through it.
 import numpy as np
 
 from uvms.control.tasks import Task, register_task
+from uvms.schema import Computed, Key, Schema
 
 
 @register_task("ee_depth")
 class EndEffectorDepth(Task):
+    # optional: the keys of the YAML entry; then from_yaml may read only these, as declared
+    schema = Schema("Task ee_depth", (
+        Key("type", "string", "ee_depth"),
+        Key("name", "string", "Unique within the robot's stack.", "", "ee_depth"),
+        Key("gain", "number", "K of eq. (13); > 0.", "1/s"),
+        Key("depth", "number", "The end effector's depth (NED z).", "m", Computed("hold the initial depth")),
+    ))
+
     def __init__(self, name: str, gain: float, depth: float) -> None:
         super().__init__(name, 1, np.array([gain]))
         self.depth = depth

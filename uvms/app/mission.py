@@ -14,13 +14,79 @@ from ..config import Section, load_yaml
 from ..control.controllers import DynamicController, build_controller
 from ..control.cooperation import CooperationScheme, build_cooperation
 from ..control.tasks import build_task
+from ..control.weights import SCHEMA as WEIGHT
 from ..control.weights import JointLimitWeight
 from ..exceptions import ConfigError, MissionError, StateError
 from ..model.conventions import normalize_quat, quat_to_pin, rpy_to_quat
 from ..model.robot import Robot, load_robot
+from ..schema import Computed, Key, Schema
 from ..sim.integrate import METHODS
 from ..sim.robot import RobotSetup
 from .plugins import load_plugins
+
+SIMULATION = Schema("Simulation", (
+    Key("dt", "number", "The fixed step of the control loop and of the integrator; > 0, at most "
+        "`duration`.", "s"),
+    Key("duration", "number", "Simulated time; > 0.", "s"),
+    Key("integrator", "string", "`euler`: explicit Euler, the paper's ODE1; `rk4`: Runge-Kutta-Munthe-Kaas "
+        "(fourth order on the manifold), the controller held over the step.", "", "euler", choices=METHODS),
+    Key("log_every", "number", "Log one sample every this many steps (an integer >= 1).", "", 10),
+))
+
+ENVIRONMENT = Schema("Environment", (
+    Key("water_density", "number", "rho; must equal every robot description's `environment."
+        "water_density`; > 0.", "kg/m^3", 1025.0),
+    Key("current", "numbers", "The water's velocity in NED, constant.", "m/s", [0.0, 0.0, 0.0], size="3"),
+))
+
+INITIAL = Schema("Initial state", (
+    Key("rpy", "numbers", "The base attitude, roll, pitch, yaw (ZYX) in NED (not with `quaternion`).",
+        "rad", [0.0, 0.0, 0.0], size="3"),
+    Key("quaternion", "numbers", "The base attitude [eta, eps1, eps2, eps3], scalar first "
+        "(normalised; not with `rpy`).", "", Computed("from rpy"), size="4"),
+    Key("joints", "numbers", "The joint angles, within the limits.", "rad", Computed("0 for every joint"),
+        size="n"),
+    Key("base_position", "numbers", "The base origin in NED (not with `end_effector_position`).", "m",
+        [0.0, 0.0, 0.0], size="3"),
+    Key("end_effector_position", "numbers", "Where the end effector starts, in NED: the base is placed "
+        "so that it is there, given the attitude and joints (not with `base_position`).", "m",
+        Computed("from base_position"), size="3"),
+    Key("velocity", "numbers", "zeta(0) = [v, omega, theta_dot], v and omega in the base frame.",
+        "m/s, rad/s", Computed("0"), size="6 + n"),
+), "A robot's `initial` state.")
+
+ROBOT = Schema("Robot", (
+    Key("path", "string", "The robot's directory (robot.yaml + URDF), relative to the mission file "
+        "(docs/vehicles.md)."),
+    Key("initial", "mapping", "The initial state.", "",
+        Computed("at the origin, level, joints at 0, at rest"), schema=INITIAL),
+    Key("tasks", "list", "The task-priority stack (eq. 10-13, 25): a list of priority levels, highest "
+        "first, each a non-empty list of task entries (a mapping with a `type`, see the task types).",
+        registry="task"),
+    Key("weight", "mapping", "W of the weighted pseudoinverse (eq. 25).", "", Computed("none (W = I)"),
+        schema=WEIGHT),
+    Key("controller", "mapping", "The dynamic controller (a mapping with a `type`, see the controller "
+        "types).", registry="controller"),
+), "An entry of `robots`.")
+
+MISSION = Schema("Mission", (
+    Key("name", "string", "Names the results folder (results/<name>) and the figures.", "",
+        Computed("the file name without .yaml")),
+    Key("description", "any", "Free text.", "", ""),
+    Key("plugins", "list", "Python files (relative to the mission file) or module names imported before "
+        "the rest is read: they register task, controller and cooperation types (docs/extending.md).",
+        "", Computed("none")),
+    Key("simulation", "mapping", "Step, duration, integrator and logging.", schema=SIMULATION),
+    Key("environment", "mapping", "The water.", "", Computed("the defaults of its keys"),
+        schema=ENVIRONMENT),
+    Key("robots", "mapping", "The robots by name (at least one); each name prefixes its log keys.",
+        schema=Schema("Robots", (Key("<robot name>", "mapping", "One robot.", schema=ROBOT),))),
+    Key("cooperation", "mapping", "A cooperation scheme over some of the robots (a mapping with a "
+        "`type`, see the cooperation types).", "", Computed("none: every robot on its own"),
+        registry="cooperation"),
+    Key("x-*", "any", "Ignored by uvms: room for YAML anchors (`x-agsta: &agsta ...`) and notes.", "",
+        Computed("none")),
+), "The top level of a mission file.")
 
 
 @dataclass
@@ -104,7 +170,7 @@ def _robot_setup(sec: Section, name: str, mission_dir: Path, rho: float) -> tupl
     if abs(robot.rho - rho) > 1e-9:
         raise sec.fail("path", f"{name} was described for water density {robot.rho} kg/m^3 but the "
                        f"mission's environment.water_density is {rho}")
-    if "ee_orientation" in sec.data:
+    if "ee_orientation" in sec.data:  # the key of uvms 0.1, not in the schema
         raise sec.fail("ee_orientation", "the end-effector attitude reference is now the 'orientation' "
                        "section of the end_effector_configuration task (same keys)")
     q0, v0 = _initial_state(sec, robot)
@@ -123,7 +189,7 @@ def load_mission(path: str | Path) -> Mission:
     """Read and validate a mission YAML (see ``config/missions/paper.yaml``)."""
     path = Path(path)
     data = load_yaml(path, MissionError)
-    top = Section(data, path, "", MissionError)
+    top = Section(data, path, "", MissionError, MISSION)
     plugins = load_plugins(top)
     name = top.string("name", path.stem)
     top.raw("description", "")
@@ -131,7 +197,10 @@ def load_mission(path: str | Path) -> Mission:
     dt = sim.number("dt", min=0.0, strict_min=True)
     duration = sim.number("duration", min=0.0, strict_min=True)
     integrator = sim.string("integrator", "euler", choices=METHODS)
-    log_every = int(sim.number("log_every", 10, min=1))
+    log_every = sim.number("log_every", 10, min=1)
+    if log_every != int(log_every):
+        raise sim.fail("log_every", f"expected a whole number of steps, found {log_every}")
+    log_every = int(log_every)
     sim.finish()
     if dt > duration:
         raise top.fail("simulation.dt", f"dt = {dt} s exceeds the duration {duration} s")

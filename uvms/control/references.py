@@ -34,6 +34,65 @@ from ..compiled import njit, python_field, struct
 from ..config import Section
 from ..exceptions import StateError
 from ..model.conventions import normalize_quat, qmul, rpy_to_quat
+from ..schema import Computed, Key, Schema
+
+# the time of a schedule entry, in every schedule
+SET_POINT_TIME = Key("t", "number", "When the set-point takes effect; the first at 0, then strictly "
+                     "increasing.", "s")
+
+REFERENCE_MODEL = Schema("Reference model", (
+    Key("natural_frequency", "number", "omega of the third-order reference model (section 6.2; Fossen "
+        "2011, sec. 12.1.1), > 0.", "rad/s"),
+    Key("damping", "number", "zeta of its mass-spring-damper part, > 0.", "", 1.0),
+), "A `reference_model` mapping: smooths the set-point steps of a `schedule`.")
+
+ATTITUDE_SET_POINT = Schema("Attitude set-point", (
+    SET_POINT_TIME,
+    Key("rpy", "numbers", "Roll, pitch, yaw (ZYX) of the desired attitude in NED.", "rad",
+        Computed("exactly one of rpy / quaternion / initial"), size="3"),
+    Key("quaternion", "numbers", "[eta, eps1, eps2, eps3], scalar first (normalised).", "",
+        Computed("exactly one of rpy / quaternion / initial"), size="4"),
+    Key("initial", "boolean", "`true`: the attitude at t = 0.", "",
+        Computed("exactly one of rpy / quaternion / initial")),
+), "An entry of an attitude reference's `schedule`.")
+
+
+def vector_reference_keys(what: str, meaning: str, unit: str, size: str, default: str) -> tuple[Key, ...]:
+    """The keys of a vector reference (``target`` or ``initial``, or ``reference_model`` +
+    ``schedule``), read by :func:`read_vector_reference`, for the reference of ``what`` (it
+    titles the schedule entries' table); ``default`` says what holds when none is given."""
+    entry = Schema(f"Set-point of {what}", (
+        SET_POINT_TIME,
+        Key("target", "numbers", f"{meaning}.", unit, Computed("one of target / initial"), size=size),
+        Key("initial", "boolean", "`true`: the value at t = 0 (hold the start).", "",
+            Computed("one of target / initial")),
+    ), "An entry of its `schedule`.")
+    return (
+        Key("target", "numbers", f"{meaning}: a constant set-point.", unit, Computed(default), size=size),
+        Key("initial", "boolean", f"{meaning}: `true` holds the value at t = 0 (not with `target`).", "",
+            Computed(default)),
+        Key("schedule", "list", f"{meaning}: set-points over time (not with `target`).", "",
+            Computed(default), schema=entry),
+        Key("reference_model", "mapping", "Filters the `schedule`'s steps; none: the reference steps.",
+            "", Computed("none"), schema=REFERENCE_MODEL),
+    )
+
+
+def attitude_reference_keys(meaning: str, default: str) -> tuple[Key, ...]:
+    """The keys of an attitude reference (one of ``rpy`` / ``quaternion`` / ``initial``, or
+    ``reference_model`` + ``schedule``), read by :func:`read_quaternion_reference`."""
+    either = Computed(default)
+    return (
+        Key("rpy", "numbers", f"{meaning}: a constant attitude, roll, pitch, yaw (ZYX) in NED.", "rad",
+            either, size="3"),
+        Key("quaternion", "numbers", f"{meaning}: a constant attitude [eta, eps1, eps2, eps3], scalar "
+            "first (normalised).", "", either, size="4"),
+        Key("initial", "boolean", f"{meaning}: `true` holds the attitude at t = 0.", "", either),
+        Key("schedule", "list", f"{meaning}: set-points over time (not with a constant one).", "",
+            either, schema=ATTITUDE_SET_POINT),
+        Key("reference_model", "mapping", "Filters the `schedule`'s steps; none: the reference steps.",
+            "", Computed("none"), schema=REFERENCE_MODEL),
+    )
 
 
 @dataclass(frozen=True)
@@ -202,10 +261,8 @@ def read_reference_model(sec: Section, key: str = "reference_model") -> Referenc
 
 def schedule_entries(sec: Section, key: str = "schedule") -> list[Section]:
     """The entries of a schedule, with times checked: the first at t = 0, strictly increasing."""
-    entries = sec.list(key)
     out, last = [], None
-    for i, e in enumerate(entries):
-        s = Section(e, sec.file, f"{sec.path(key)}[{i}]", sec.error)
+    for i, s in enumerate(sec.items(key)):
         t = s.number("t")
         if t < 0:
             raise s.fail("t", f"schedule times must be >= 0, found {t}")
@@ -244,6 +301,8 @@ def read_vector_reference(sec: Section, dim: int, initial: np.ndarray, angles: b
             return np.array(initial, dtype=float)
         return s.vector("target", dim)
 
+    if not angles and "target_deg" in sec.data:
+        raise sec.fail("target_deg", f"{what} is not an angle: give 'target' [SI units]")
     if "schedule" in sec and "target" in sec:
         raise sec.fail("target", "give either 'target' or 'schedule', not both")
     if "schedule" in sec:

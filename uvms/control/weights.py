@@ -23,8 +23,21 @@ import numpy as np
 from ..compiled import njit, struct
 from ..config import Section
 from ..model.robot import Robot
+from ..schema import Key, Schema
 
 RULES = {"none": 0, "sarkar": 1, "smooth": 2}
+
+SCHEMA = Schema("Weight", (
+    Key("type", "string", "`joint_limits`: W(theta) of Sarkar et al. (1999) in the weighted pseudoinverse "
+        "(eq. 25); `none`: W = I.", choices=("joint_limits", "none")),
+    Key("rule", "string", "`sarkar`: w_i = 1 + |dH/dtheta_i| while moving towards a limit, else 1; "
+        "`smooth`: always 1 + |dH/dtheta_i| (zeta_d continuous when a joint reverses).", "", "sarkar",
+        choices=("sarkar", "smooth")),
+    Key("base_weight", "number or numbers", "The weights of the six base degrees of freedom (larger: the "
+        "base moves less); > 0.", "", 1.0, size="6"),
+    Key("margin", "number", "theta is clamped this far inside each limit, so that W stays finite; > 0.",
+        "rad", 1e-3),
+), "The robot's `weight`: W of the weighted pseudoinverse J_W^+ = W^-1 J^T (J W^-1 J^T)^-1 (eq. 25).")
 
 
 @struct
@@ -67,7 +80,7 @@ class JointLimitWeight:
             sec.finish()
             return cls.none(robot)
         rule = sec.string("rule", "sarkar", choices=("sarkar", "smooth"))
-        base = sec.vector("base_weight", 6, [1.0] * 6, broadcast=True)
+        base = sec.vector("base_weight", 6, 1.0, broadcast=True)
         if np.any(base <= 0):
             raise sec.fail("base_weight", "expected positive weights")
         margin = sec.number("margin", 1e-3, min=0.0, strict_min=True)

@@ -34,7 +34,8 @@ import numpy as np
 from ...compiled import njit, struct
 from ...config import Section
 from ...model.robot import Robot
-from .base import DynamicController, control, dof_vector, register_controller
+from ...schema import Schema
+from .base import CONTROLLER_TYPE, DynamicController, control, dof_vector, gain_key, register_controller
 
 
 @dataclass(frozen=True)
@@ -136,6 +137,26 @@ control.register(AgstaState, _control)
 @register_controller("agsta")
 class Agsta(DynamicController):
     """AGSTA dynamic controller of one robot (eq. 26-34); logs ``sigma`` and ``k1``."""
+
+    schema = Schema("Controller agsta", (
+        CONTROLLER_TYPE,
+        gain_key("beta", "beta of eq. (27)-(28) (Table 1)."),
+        gain_key("lambda", "lambda of eq. (34b) (Table 1)."),
+        gain_key("gamma1", "gamma1 of eq. (34a)-(34b) (Table 1)."),
+        gain_key("omega1", "omega1 of eq. (34a)-(34b): k1 grows at omega1 sqrt(gamma1 / 2) per second "
+                 "while |sigma| > alpha_m (Table 1)."),
+        gain_key("gamma2", "gamma2 of eq. (34b) (Table 1)."),
+        gain_key("omega2", "omega2 of eq. (34b) (Table 1)."),
+        gain_key("alpha_m", "The boundary layer of eq. (34a): k1 adapts while |sigma| > alpha_m "
+                 "(Table 1).", "m/s, rad/s"),
+        gain_key("k1_initial", "k1 at t = 0 (Table 1); `uvms info --mission` prints its sampled limit "
+                 "(docs/control.md)."),
+        gain_key("K_p", "Lambda's position gain in eq. (31), one per axis.", "1/s", 1.0, "3"),
+        gain_key("K_o", "Lambda's attitude gain in eq. (31) (the paper's 33b: 1).", "1/s", 1.0, "3"),
+        gain_key("K_theta", "Lambda's joint gain in eq. (31).", "1/s", 1.0, "n"),
+    ), "The adaptive generalized super-twisting algorithm (eq. 26-34) on the sliding surface "
+       "sigma = zeta - zeta_r of eq. (31). Each gain: one number for every degree of freedom, or "
+       "6 + n numbers (base u v w p q r, then the joints).")
 
     def __init__(self, gains: AgstaGains) -> None:
         self.gains = gains

@@ -33,6 +33,7 @@ from ...config import Section, registered, registrar
 from ...model.conventions import base_quat, qmul, quat_rotation
 from ...model.kinematics import integrate_configuration
 from ...model.robot import Robot
+from ...schema import REQUIRED, Key, Schema
 
 CONTROLLER_TYPES: dict[str, type[DynamicController]] = {}
 
@@ -108,9 +109,11 @@ class DynamicController:
 
     Attributes:
         state: the compiled struct of a built-in controller, or None for a Python controller.
+        schema: the keys of its YAML section (docs/missions.md); None: any key (a plugin's choice).
     """
 
     type_name: ClassVar[str] = "controller"
+    schema: ClassVar[Schema | None] = None
     state = None
 
     @property
@@ -164,7 +167,7 @@ def dof_vector(sec: Section, key: str, robot: Robot, default=None, positive: boo
     """A gain per degree of freedom: one number for all, or a list of ``size`` (default 6 + n)."""
     size = robot.nv if size is None else size
     if default is not None and key not in sec:
-        return np.full(size, float(default))
+        return np.full(size, float(sec.raw(key, default)))
     raw = sec.raw(key)
     if isinstance(raw, list) and len(raw) != size:
         raise sec.fail(key, f"expected {size} numbers (one per degree of freedom of {robot.name}), "
@@ -175,6 +178,14 @@ def dof_vector(sec: Section, key: str, robot: Robot, default=None, positive: boo
     if not positive and np.any(v < 0):
         raise sec.fail(key, f"expected values >= 0, found {v.tolist()}")
     return v
+
+
+def gain_key(name: str, meaning: str, unit: str = "", default=REQUIRED, size: str = "6 + n") -> Key:
+    """A gain per degree of freedom read by :func:`dof_vector`: one number for all, or ``size``."""
+    return Key(name, "number or numbers", meaning, unit, default, size=size)
+
+
+CONTROLLER_TYPE = Key("type", "string", "The controller type (this table's).")
 
 
 def build_controller(sec: Section, robot: Robot) -> DynamicController:

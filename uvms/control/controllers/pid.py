@@ -27,7 +27,8 @@ import numpy as np
 from ...compiled import njit, struct
 from ...config import Section
 from ...model.robot import Robot
-from .base import DynamicController, control, dof_vector, register_controller
+from ...schema import Schema
+from .base import CONTROLLER_TYPE, DynamicController, control, dof_vector, gain_key, register_controller
 
 
 @struct
@@ -67,6 +68,15 @@ control.register(PidState, _control)
 class Pid(DynamicController):
     """PID on xi_tilde and zeta - zeta_d with conditional-integration anti-windup; logs
     ``integral`` (I) and ``frozen`` (1 where the integrator was held)."""
+
+    schema = Schema("Controller pid", (
+        CONTROLLER_TYPE,
+        gain_key("K_p", "Proportional gain on xi_tilde (eq. 30 in the base frame); > 0.", "N/m, Nm/rad"),
+        gain_key("K_d", "Derivative gain on zeta - zeta_d; > 0.", "N s/m, Nm s/rad"),
+        gain_key("K_i", "Integral gain on the integral of xi_tilde; >= 0.", "N/(m s), Nm/(rad s)", 0.0),
+        gain_key("integral_limit", "Bound of |K_i I| per degree of freedom.", "N, Nm", float("inf")),
+    ), "Fossen's PID (2011, sec. 12.2) with conditional-integration anti-windup at the actuator "
+       "limits (docs/control.md). Each gain: one number for every degree of freedom, or 6 + n.")
 
     def __init__(self, K_p: np.ndarray, K_i: np.ndarray, K_d: np.ndarray, limit: np.ndarray) -> None:
         n = K_p.size

@@ -22,7 +22,8 @@ import numpy as np
 
 from ...compiled import generic
 from ...config import Section, closest, registered, registrar
-from ..references import Schedule
+from ...schema import Computed, Key, Schema
+from ..references import REFERENCE_MODEL, SET_POINT_TIME, Schedule
 
 COOPERATION_TYPES: dict[str, type[CooperationScheme]] = {}
 
@@ -38,9 +39,11 @@ class CooperationScheme(ABC):
 
     Attributes:
         state: the compiled struct (after :meth:`attach`), or None for a Python scheme.
+        schema: the keys of its YAML section (docs/missions.md); None: any key (a plugin's choice).
     """
 
     type_name: ClassVar[str] = "cooperation"
+    schema: ClassVar[Schema | None] = None
     state = None
 
     def __init__(self, robots: list[str]) -> None:
@@ -100,6 +103,33 @@ class CooperationScheme(ABC):
         its cooperative task (:attr:`uvms.control.tasks.Task.cooperative`: the end-effector
         task), or None if it has none."""
         raise NotImplementedError(f"cooperation type '{cls.type_name}' cannot be built from YAML")
+
+
+def scheme_keys(robots: str) -> tuple[Key, ...]:
+    """``type``, ``robots`` and the ``reference_model`` every operation-point scheme has."""
+    return (
+        Key("type", "string", "The cooperation scheme (this table's)."),
+        Key("robots", "list", f"{robots} Each has an end_effector_configuration task without a "
+            "`position` of its own: the scheme gives its position reference (eq. 7-9)."),
+        Key("reference_model", "mapping", "The third-order reference model of the scheme's set-points "
+            "(section 6.2).", schema=REFERENCE_MODEL),
+    )
+
+
+GAIN_P = Key("gain_P", "number or numbers", "Feedback gain on the operation point's error (eq. 9); >= 0.",
+             "1/s", size="3")
+KEPT = "required at t = 0; then the previous"
+
+
+def schedule_key(scheme: str, meaning: str, line: Key) -> Key:
+    """The ``schedule`` of an operation-point scheme: entries ``t``, ``P`` and ``line`` (the
+    virtual lines' set-points), P and ``line`` required at t = 0 and then kept if missing."""
+    entry = Schema(f"Set-point of {scheme}", (
+        SET_POINT_TIME,
+        Key("P", "numbers", "The operation point P_d in NED.", "m", Computed(KEPT), size="3"),
+        line,
+    ), "An entry of the scheme's `schedule`.")
+    return Key("schedule", "list", meaning, schema=entry)
 
 
 def check_robots(sec: Section, names: list, tasks: dict, minimum: int = 2) -> list[str]:

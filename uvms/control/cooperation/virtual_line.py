@@ -31,6 +31,7 @@ import numpy as np
 
 from ...compiled import njit, struct
 from ...config import Section
+from ...schema import Computed, Key, Schema
 from ..references import (
     Schedule,
     VectorReference,
@@ -38,7 +39,17 @@ from ..references import (
     schedule_entries,
     vector_reference_step,
 )
-from .base import CooperationScheme, advance, check_robots, references, register_cooperation
+from .base import (
+    GAIN_P,
+    KEPT,
+    CooperationScheme,
+    advance,
+    check_robots,
+    references,
+    register_cooperation,
+    schedule_key,
+    scheme_keys,
+)
 
 
 @struct
@@ -86,6 +97,17 @@ advance.register(VirtualLineState, _advance)
 @register_cooperation("operation_point_virtual_line")
 class OperationPointVirtualLine(CooperationScheme):
     """Eq. (3)-(9) for two robots ``a`` (first, p_e^P in the paper) and ``b``."""
+
+    schema = Schema("Cooperation operation_point_virtual_line", scheme_keys(
+        "Two robot names: P = (p_a + p_b) / 2, L = p_a - p_b (eq. 3-4).") + (
+        GAIN_P,
+        Key("gain_L", "number or numbers", "Feedback gain on the virtual line's error (eq. 9); >= 0.",
+            "1/s", size="3"),
+        Key("line_direction", "numbers", "The direction of L_d in NED (normalised; non-zero).", "",
+            size="3"),
+        schedule_key("operation_point_virtual_line", "Set-points of P and of the length of L over time.",
+                     Key("L_length", "number", "|L_d|, along line_direction; >= 0.", "m", Computed(KEPT))),
+    ), "The paper's scheme (eq. 3-9) for two robots.")
 
     def __init__(self, robots: list[str], gain_P: np.ndarray, gain_L: np.ndarray,
                  rho: VectorReference) -> None:

@@ -42,6 +42,7 @@ import numpy as np
 
 from ...compiled import Channels, njit, record, struct
 from ...config import Section, as_vector
+from ...schema import Computed, Key, Schema
 from ..references import (
     Schedule,
     VectorReference,
@@ -49,7 +50,17 @@ from ..references import (
     schedule_entries,
     vector_reference_step,
 )
-from .base import CooperationScheme, advance, check_robots, references, register_cooperation
+from .base import (
+    GAIN_P,
+    KEPT,
+    CooperationScheme,
+    advance,
+    check_robots,
+    references,
+    register_cooperation,
+    schedule_key,
+    scheme_keys,
+)
 
 GRAPHS = ("chain", "star")
 
@@ -124,6 +135,19 @@ advance.register(VirtualLinesState, _advance)
 @register_cooperation("operation_point_virtual_lines")
 class OperationPointVirtualLines(CooperationScheme):
     """An operation point and N - 1 virtual lines over N robots (module doc)."""
+
+    schema = Schema("Cooperation operation_point_virtual_lines", scheme_keys(
+        "N >= 2 distinct robot names, in the order of `weights` and of the lines.") + (
+        Key("graph", "string", "The virtual lines: `chain` L_k = p_k - p_k+1, `star` L_k = p_1 - p_k+1.",
+            "", "chain", choices=GRAPHS),
+        Key("weights", "numbers", "P = sum_i w_i p_i with w normalised to sum 1; >= 0, positive sum.", "",
+            Computed("equal: the centroid"), size="N"),
+        GAIN_P,
+        Key("gain_L", "any", "Feedback gain on the lines' errors (eq. 9): one number, 3 numbers, or one "
+            "3-vector per line (N - 1); >= 0.", "1/s"),
+        schedule_key("operation_point_virtual_lines", "Set-points of P and of the lines over time.",
+                     Key("lines", "list", "L_d of every line: N - 1 3-vectors in NED.", "m", Computed(KEPT))),
+    ), "N robots: a weighted operation point and N - 1 virtual lines; with N = 2 the paper's scheme.")
 
     def __init__(self, robots: list[str], graph: str, weights: np.ndarray, gains: np.ndarray,
                  rho: VectorReference) -> None:

@@ -30,6 +30,7 @@ from ...compiled import generic, njit
 from ...config import Section, registered, registrar
 from ...model.kinematics import Kinematics
 from ...model.robot import Robot
+from ...schema import Key, Schema
 from ..references import Schedule, vector_reference_step
 
 TASK_TYPES: dict[str, type[Task]] = {}
@@ -43,6 +44,17 @@ advance = generic("advance", 2)  # advance(task, dt): one step of the task's ref
 register_task = registrar(TASK_TYPES, "task")
 
 
+def task_keys(name: str, dim: str) -> tuple[Key, ...]:
+    """The keys every task entry has: ``type``, ``name`` (default ``name``) and ``gain`` (K of
+    eq. 13, ``dim`` numbers)."""
+    return (
+        Key("type", "string", "The task type (this table's)."),
+        Key("name", "string", "Unique within the robot's stack; names the task's log keys.", "", name),
+        Key("gain", "number or numbers", "K of eq. (13): one number for all rows, or one per row; > 0.",
+            "1/s", size=dim),
+    )
+
+
 class Task(ABC):
     """A task of the task-priority kinematic controller.
 
@@ -51,9 +63,11 @@ class Task(ABC):
         dim: number of rows.
         gain: K, one positive number per row [1/s].
         state: the compiled struct of a built-in task, or None for a Python task.
+        schema: the keys of its YAML entry (docs/missions.md); None: any key (a plugin's choice).
     """
 
     type_name: ClassVar[str] = "task"
+    schema: ClassVar[Schema | None] = None
     state = None
     cooperative: ClassVar[bool] = False  # a cooperation scheme can give its position reference
     position_given = False  # it has a position reference of its own (which a scheme would override)

@@ -10,7 +10,8 @@ from ...compiled import njit, struct
 from ...config import Section
 from ...model.kinematics import Kinematics
 from ...model.robot import Robot
-from ..references import VectorReference, read_vector_reference
+from ...schema import Key, Schema
+from ..references import VectorReference, read_vector_reference, vector_reference_keys
 from .base import (
     ReferenceTask,
     advance,
@@ -20,6 +21,7 @@ from .base import (
     read_gain,
     register_task,
     task_error,
+    task_keys,
 )
 
 AXES = ("roll", "pitch", "yaw")
@@ -76,6 +78,12 @@ class BaseAttitude(ReferenceTask):
     Errors are wrapped to [-pi, pi); the reference model filters the angles as given (a yaw
     set-point step from 350 to 10 deg turns the long way: give -10).
     """
+
+    schema = Schema("Task base_attitude", task_keys("base_attitude", "len(axes)") + (
+        Key("axes", "list", "Which of roll, pitch, yaw the task controls, distinct (eq. 19, 22).", ""),
+    ) + vector_reference_keys("base_attitude", "Roll, pitch, yaw (ZYX) of the base on `axes`",
+                              "rad", "len(axes)", "0: level, heading north"),
+        "x_b = S Theta_nb (eq. 19-24): the base's roll, pitch and yaw.")
 
     def __init__(self, name: str, gain: np.ndarray, axes: list[str], reference: VectorReference) -> None:
         super().__init__(name, len(axes), gain)

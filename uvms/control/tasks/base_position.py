@@ -10,7 +10,8 @@ from ...compiled import njit, struct
 from ...config import Section
 from ...model.kinematics import Kinematics
 from ...model.robot import Robot
-from ..references import VectorReference, read_vector_reference
+from ...schema import Key, Schema
+from ..references import VectorReference, read_vector_reference, vector_reference_keys
 from .base import (
     ReferenceTask,
     advance,
@@ -20,6 +21,7 @@ from .base import (
     read_gain,
     register_task,
     task_error,
+    task_keys,
 )
 
 AXES = ("north", "east", "down")
@@ -64,6 +66,14 @@ class BasePosition(ReferenceTask):
     """x = S p_nb^n, the base origin's position in NED (``axes`` among north, east, down; all
     by default); p_dot = R_nb v, so J = S [R_nb, 0, 0]. The reference (``target`` or a schedule,
     [m]) defaults to the initial position: station keeping."""
+
+    schema = Schema("Task base_position", task_keys("base_position", "len(axes)") + (
+        Key("axes", "list", "Which of north, east, down the task controls, distinct.", "",
+            list(AXES)),
+    ) + vector_reference_keys("base_position", "The base origin's position in NED on `axes`", "m",
+                              "len(axes)",
+                              "hold the initial position (station keeping)"),
+        "x = S p_nb: the base origin's position in NED.")
 
     def __init__(self, name: str, gain: np.ndarray, axes: list[str], reference: VectorReference) -> None:
         super().__init__(name, len(axes), gain)

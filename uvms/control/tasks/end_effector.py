@@ -10,16 +10,19 @@ from ...compiled import njit, struct
 from ...config import Section
 from ...model.kinematics import Kinematics
 from ...model.robot import Robot
+from ...schema import Computed, Key, Schema
 from ..references import (
     QuaternionReference,
     Schedule,
     VectorReference,
+    attitude_reference_keys,
     quaternion_reference_step,
     read_quaternion_reference,
     read_vector_reference,
+    vector_reference_keys,
     vector_reference_step,
 )
-from .base import CompiledTask, advance, fill, read_gain, register_task, task_error
+from .base import CompiledTask, advance, fill, read_gain, register_task, task_error, task_keys
 
 ETA_MIN = 0.1  # |eta| of an attitude set-point: farther than 168.5 deg from the NED axes is refused
 
@@ -164,6 +167,21 @@ class EndEffectorConfiguration(CompiledTask):
     """
 
     cooperative = True
+    schema = Schema("Task end_effector_configuration", task_keys("end_effector", "6") + (
+        Key("position", "mapping", "The end-effector position reference p_d in NED (eq. 14): "
+            "`target` [m] or `reference_model` + `schedule` (entries `target` or `initial`). Not "
+            "with a cooperation scheme, which provides it (eq. 7-9).", "",
+            Computed("hold the initial position, or the cooperation scheme's"),
+            schema=Schema("End-effector position", vector_reference_keys(
+                "the end-effector position", "The end-effector position in NED", "m", "3",
+                "hold the initial position"))),
+        Key("orientation", "mapping", "The end-effector attitude reference q_d (eq. 14): `rpy` / "
+            "`rpy_deg` / `quaternion` / `initial`, or `reference_model` + `schedule`; within 168 deg "
+            "of the NED axes (T_eps of eq. 18 is singular at a half-turn).", "",
+            Computed("hold the initial attitude"),
+            schema=Schema("End-effector orientation", attitude_reference_keys(
+                "The end-effector attitude", "hold the initial attitude"))),
+    ), "x_a = [p_e; eps_e] (eq. 14-18): the end effector's position in NED and its attitude.")
 
     def __init__(self, name: str, gain: np.ndarray, position: VectorReference,
                  attitude: QuaternionReference, position_given: bool = False) -> None:

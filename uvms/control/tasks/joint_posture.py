@@ -10,7 +10,8 @@ from ...compiled import njit, struct
 from ...config import Section
 from ...model.kinematics import Kinematics
 from ...model.robot import Robot
-from ..references import VectorReference, read_vector_reference
+from ...schema import Computed, Key, Schema
+from ..references import VectorReference, read_vector_reference, vector_reference_keys
 from .base import (
     ReferenceTask,
     advance,
@@ -19,6 +20,7 @@ from .base import (
     read_gain,
     register_task,
     task_error,
+    task_keys,
 )
 
 
@@ -59,6 +61,13 @@ advance.register(JointPostureState, advance_reference)
 class JointPosture(ReferenceTask):
     """x = theta (all joints, or those named in ``joints``), J = [0, I]; the reference is
     ``target`` (or ``target_deg``; default the neutral, zero) or a schedule."""
+
+    schema = Schema("Task joint_posture", task_keys("joint_posture", "len(joints)") + (
+        Key("joints", "list", "Names of the joints the task holds, distinct.", "",
+            Computed("every joint of the robot")),
+    ) + vector_reference_keys("joint_posture", "The angles of `joints`", "rad", "len(joints)",
+                              "0 (the neutral posture)"),
+        "x = theta of the chosen joints: a preferred posture (usually the lowest priority).")
 
     def __init__(self, name: str, gain: np.ndarray, joints: list[int], reference: VectorReference) -> None:
         super().__init__(name, len(joints), gain)
