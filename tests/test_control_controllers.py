@@ -19,6 +19,9 @@ from conftest import ROOT, random_configuration
 from uvms.app.mission import load_mission
 from uvms.control.allocation import allocate
 from uvms.control.controllers import Agsta, AgstaGains, ControlSignals, Pid
+from uvms.control.controllers.agsta import k1_limit
+from uvms.control.controllers.base import SampledPlant
+from uvms.control.controllers.pid import pd_transition
 from uvms.model.conventions import quat_to_pin, rpy_to_quat
 
 PAPER = ROOT / "config" / "missions" / "paper.yaml"
@@ -413,14 +416,33 @@ def _agsta_on_an_inertia(k1: float, alpha_m: float, m: float, dt: float = 1e-3, 
     return s[n // 2:].max(), k1_mid, ag.state.k1[0]
 
 
+def _plant(M_inv, dt=1e-3, integrator="euler") -> SampledPlant:
+    M_inv = np.atleast_2d(np.asarray(M_inv, dtype=float))
+    return SampledPlant(M_inv, dt, integrator, [f"d{i}" for i in range(M_inv.shape[0])])
+
+
+def test_the_sampled_agsta_chatters_on_its_period_2_orbit():
+    """Without z (lambda, gamma2 ~ 0) and without adaptation (alpha_m far away), the sampled law
+    on v_dot = u / m settles on the orbit sigma -> -sigma of amplitude (c / (2 - c beta))^2,
+    c = k1 dt / m, the amplitude k1_limit keeps below alpha_m."""
+    m, dt, beta = 2.0, 1e-3, 80.0
+    for k1 in (5.0, 20.0, 40.0):
+        ag = Agsta(_scalar_gains(k1_initial=k1, alpha_m=1e3, lam=1e-12, gamma2=1e-30, beta=beta))
+        sig, v = signals(1), np.array([0.01])
+        for _ in range(4000):
+            v = v + dt * agsta_u(ag, sig, v, dt) / m
+        c = k1 * dt / m
+        assert abs(v[0]) == pytest.approx((c / (2.0 - c * beta)) ** 2, rel=1e-4)
+        assert ag.state.k1[0] == k1
+
+
 @pytest.mark.parametrize("alpha_m", [5e-3, 5e-6])
 def test_k1_limit_is_where_sigma_stops_settling(alpha_m):
-    """k1_limit = 2 sqrt(alpha_m) / ((1 + beta sqrt(alpha_m)) dt / m), from the period-2 orbit of
-    the sampled law; on a 2-kg m^2 inertia with Table 1's beta: at 0.9 of it sigma settles inside
-    alpha_m and k1 stops adapting; at 1.25 of it sigma leaves alpha_m and k1 keeps growing (or
-    the loop diverges). Measured: the limit holds to within 5-20 %; check() flags only the second."""
-    from uvms.control.controllers.agsta import k1_limit
-
+    """k1_limit = 2 sqrt(alpha_m) / ((1 + beta sqrt(alpha_m)) dt / m); on a 2-kg m^2 inertia with
+    Table 1's beta and Eelume's joint lambda, z and a disturbance included: at 0.9 of it sigma
+    settles inside alpha_m and k1 stops adapting; at 1.25 of it sigma leaves alpha_m and k1 keeps
+    growing (or the loop diverges). Measured by sweeping: the threshold lies at 0.95-1.2 of the
+    limit. check() flags only the second, and with a run, the k1 reached."""
     m, dt = 2.0, 1e-3
     lim = k1_limit(np.array([80.0]), np.array([alpha_m]), np.array([1.0 / m]), dt)[0]
     s_in, mid_in, end_in = _agsta_on_an_inertia(0.9 * lim, alpha_m, m)
@@ -429,29 +451,94 @@ def test_k1_limit_is_where_sigma_stops_settling(alpha_m):
     assert s_out > alpha_m and end_out > mid_out
     for ratio, flagged in ((0.9, False), (1.25, True)):
         ag = Agsta(_scalar_gains(k1_initial=ratio * lim, alpha_m=alpha_m))
-        assert bool(ag.check(np.array([1.0 / m]), dt, ["x"])) is flagged
-        # with a run, the check is on the largest k1 reached, not on k1_initial
-        for reached in (0.9, 1.1):
+        assert bool(ag.check(_plant(1.0 / m))) is flagged
+        for reached in (0.9, 1.1):  # with a run: the largest k1 reached, not k1_initial
             run = {"k1": np.array([[0.5 * lim], [reached * lim], [0.7 * lim]])}
-            assert bool(ag.check(np.array([1.0 / m]), dt, ["x"], run)) is (reached > 1.0)
+            assert bool(ag.check(_plant(1.0 / m), run)) is (reached > 1.0)
 
 
-def test_pid_check_is_the_sampled_loops_stability():
-    """x_ddot = tau / m under PID, integrated by explicit Euler as the simulation does: with
-    K_d dt / m just below 2 (spectral radius < 1) the error decays; just above, it grows; check()
-    flags only the second."""
-    m, dt, kp = 4.0, 1e-3, 8000.0  # the slow mode's time constant K_d / K_p about 1 s
-    for kd_dt_m, unstable in ((1.95, False), (2.05, True)):
-        pid = Pid(np.array([kp]), np.array([0.0]), np.array([kd_dt_m * m / dt]), np.array([np.inf]))
-        sig = signals(1)
-        x, xd = 0.01, 0.0
-        for _ in range(3000):
-            sig.xi_err[0], sig.v[0] = x, xd
-            pid.control(sig, dt)
-            x, xd = x + dt * xd, xd + dt * sig.tau_c[0] / m
-        assert bool(abs(x) < 0.01 * 0.2) is not unstable
-        assert bool(abs(x) > 0.01 * 100) is unstable
-        assert bool(pid.check(np.array([1.0 / m]), dt, ["x"])) is unstable
+def test_the_agsta_check_sees_the_coupling_of_m_inv():
+    """Two degrees of freedom whose M^-1 couples them strongly: each at 0.8 of its own k1 limit,
+    the linear part of the coupled sampled loop is unstable (the per-DOF check alone would pass);
+    run, sigma leaves alpha_m by orders of magnitude."""
+    M_inv = np.array([[1.0, 0.9], [0.9, 1.0]]) / 2.0
+    beta, alpha = 80.0, 5e-3
+    lim = k1_limit(np.full(2, beta), np.full(2, alpha), np.diag(M_inv), 1e-3)
+    g = _scalar_gains(k1_initial=0.8 * lim, alpha_m=[alpha, alpha], beta=[beta, beta], lam=[0.1, 0.1],
+                      gamma1=[1.0, 1.0], omega1=[2.0, 2.0], gamma2=[4e-7, 4e-7], omega2=[2.0, 2.0])
+    ag = Agsta(g)
+    warnings = ag.check(_plant(M_inv))
+    assert len(warnings) == 1 and warnings[0].startswith("the coupled degrees of freedom"), warnings
+    sig, v = signals(2), np.array([1e-3, -1e-3])
+    peak = 0.0
+    for _ in range(400):
+        v = v + 1e-3 * M_inv @ agsta_u(ag, sig, v, 1e-3)
+        peak = max(peak, float(np.abs(v).max()))
+        if peak > 1.0:
+            break
+    assert peak > 100 * alpha
+    decoupled = Agsta(g).check(_plant(np.diag(np.diag(M_inv))))
+    assert decoupled == []
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+def test_pd_transition_is_one_held_step(integrator, rng):
+    """pd_transition's matrix against one step written out: Euler as the loop's euler_step (q
+    with the old velocity, then v), RK4 on [x; v]' = [v; M^-1 tau] with tau held."""
+    n, h = 3, 0.01
+    A = rng.normal(size=(n, n))
+    M_inv = np.linalg.inv(A @ A.T + n * np.eye(n))
+    K_p, K_d = rng.uniform(1.0, 50.0, n), rng.uniform(1.0, 20.0, n)
+    x, v = rng.normal(size=n), rng.normal(size=n)
+    tau = -K_p * x - K_d * v
+    if integrator == "euler":
+        x1, v1 = x + h * v, v + h * M_inv @ tau
+    else:
+        def f(y):
+            return np.r_[y[n:], M_inv @ tau]
+        y = np.r_[x, v]
+        k1 = f(y)
+        k2 = f(y + h / 2 * k1)
+        k3 = f(y + h / 2 * k2)
+        k4 = f(y + h * k3)
+        x1, v1 = np.split(y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), 2)
+    np.testing.assert_allclose(pd_transition(M_inv, K_p, K_d, h, integrator) @ np.r_[x, v], np.r_[x1, v1],
+                               rtol=1e-12, atol=1e-14)
+
+
+def test_the_pid_check_follows_the_integrator():
+    """K_p h^2 / m = 1, K_d h / m = 2.3: stable sampled by Euler (the loop's ODE1), unstable with
+    rk4's held step; check() says so for each."""
+    h, m = 1e-3, 4.0
+    pid = Pid(np.array([m / h**2]), np.array([0.0]), np.array([2.3 * m / h]), np.array([np.inf]))
+    assert pid.check(_plant(1.0 / m, h, "euler")) == []
+    assert len(pid.check(_plant(1.0 / m, h, "rk4"))) == 1
+
+
+def test_the_pid_check_agrees_with_the_simulation(tmp_path):
+    """config/missions/box_rov_alone.yaml for 1 s, the wrist-roll joint's K_d set to 1.9 and to 2.1
+    times its effective inertia / dt (Euler's limit is 2): the check passes the first and flags the
+    second; the simulation completes the first and diverges on the second (numerical noise
+    growing by 1.1 per step)."""
+    import yaml
+
+    from uvms.app.info import gain_check
+    from uvms.sim.simulation import Simulation
+
+    path = ROOT / "config" / "missions" / "box_rov_alone.yaml"
+    data = yaml.safe_load(path.read_text().replace("../../", f"{ROOT}/"))
+    setup = load_mission(path).robots["rov"]
+    i = setup.robot.dof_names.index("wrist_roll")
+    m_inv = float(np.linalg.inv(setup.robot.mass_matrix(setup.q0))[i, i])
+    for ratio, unstable in ((1.9, False), (2.1, True)):
+        data["simulation"]["duration"] = 1.0
+        data["robots"]["rov"]["controller"]["K_d"][i] = float(ratio / (1e-3 * m_inv))
+        p = tmp_path / f"m{ratio}.yaml"
+        p.write_text(yaml.safe_dump(data))
+        mission = load_mission(p)
+        warned = gain_check(mission.robots["rov"], mission)
+        assert bool(warned) is unstable and (not warned or "dof 'wrist_roll'" in warned[0]), warned
+        assert (Simulation(mission).run().status == "diverged") is unstable
 
 
 def test_info_warns_about_the_bare_arm(tmp_path, capsys):
@@ -464,7 +551,7 @@ def test_info_warns_about_the_bare_arm(tmp_path, capsys):
 
     assert main(["info", "--mission", str(PAPER)]) == 0
     text = capsys.readouterr().out
-    assert "warning" not in text and text.count("within the sampled-stability bounds") == 2
+    assert "warning:" not in text and text.count("no warning from the sampled-stability checks") == 2
     assert "largest k1" in text and "wrist_pitch" in text
     shutil.copytree(ROOT / "robots" / "phoenix", tmp_path / "phoenix")
     desc = tmp_path / "phoenix" / "robot.yaml"

@@ -444,8 +444,30 @@ def test_references_default_to_what_the_task_is_for(eelume, rng):
     np.testing.assert_allclose(held.state.reference.out, oracles.base_rpy(q)[[2]], rtol=0, atol=1e-12)
 
 
+def test_initial_true_holds_every_reference_at_its_start(eelume, rng):
+    """`initial: true` at the task level (docs/missions.md) holds the value at t = 0 for each
+    reference kind: the base attitude (whose default would be level), the joint posture (default
+    zero), the base position and the end-effector position."""
+    q = random_configuration(eelume, rng, rotation_scale=0.5)
+    kin = eelume.kinematics(q)
+    att = entry_task({"type": "base_attitude", "axes": ["roll", "yaw"], "gain": 1.0, "initial": True},
+                     eelume, kin)
+    np.testing.assert_allclose(att.state.reference.out, oracles.base_rpy(q)[[0, 2]], rtol=0, atol=1e-12)
+    joints = entry_task({"type": "joint_posture", "joints": ["joint2"], "gain": 1.0, "initial": True},
+                        eelume, kin)
+    assert np.array_equal(joints.state.reference.out, q[7 + 1:7 + 2])
+    base = entry_task({"type": "base_position", "axes": ["down"], "gain": 1.0, "initial": True}, eelume, kin)
+    assert np.array_equal(base.state.reference.out, q[2:3])
+    ee = entry_task({"type": "end_effector_configuration", "gain": 1.0, "position": {"initial": True}},
+                    eelume, kin)
+    assert np.array_equal(ee.state.position.out, kin.ee_pos)
+
+
 @pytest.mark.parametrize("entry, key, fragment", [
     ({"target": [1.0], "schedule": [{"t": 0.0, "target": [1.0]}]}, "target", "not both"),
+    ({"initial": True, "target": [1.0]}, "target", "not both 'target' and 'initial'"),
+    ({"initial": True, "schedule": [{"t": 0.0, "target": [1.0]}]}, "initial", "not both"),
+    ({"initial": False}, "initial", "only 'initial: true'"),
     ({"target": [1.0], "reference_model": {"natural_frequency": 0.2}}, "reference_model", "none given"),
     ({"schedule": [{"t": 1.0, "target": [1.0]}]}, "schedule[0].t", "t = 0"),
     ({"schedule": [{"t": 0.0, "target": [1.0]}, {"t": 0.0, "target": [2.0]}]}, "schedule[1].t", "increasing"),
@@ -474,6 +496,8 @@ def test_bad_vector_references_are_one_line_errors(eelume, entry, key, fragment)
      "zero quaternion"),
     ({"rpy": [0.0, 0.0, 1.0], "reference_model": {"natural_frequency": 0.2}}, "orientation.reference_model",
      "none given"),
+    ({"rpy": [0.0, 0.0, 1.0], "schedule": [{"t": 0.0, "initial": True}]}, "orientation.rpy",
+     "constant attitude ('rpy') or 'schedule', not both"),
 ])
 def test_bad_attitude_references_are_one_line_errors(phoenix, orientation, key, fragment):
     kin = phoenix.kinematics(phoenix.neutral())

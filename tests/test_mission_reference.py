@@ -21,7 +21,7 @@ from uvms.app.mission import load_mission
 from uvms.app.reference import REGISTRIES, built_in, render
 from uvms.config import Section
 from uvms.exceptions import MissionError
-from uvms.schema import Key, Schema, SchemaDrift
+from uvms.schema import Key, Schema, SchemaDrift, declared_schema
 
 DOC = ROOT / "docs" / "missions.md"
 MISSIONS = sorted((ROOT / "config" / "missions").glob("*.yaml")) + sorted((ROOT / "examples").glob("*.yaml"))
@@ -42,9 +42,10 @@ def test_every_built_in_type_is_documented():
         types = built_in(registry)
         assert types, what
         for name, cls in types:
-            assert isinstance(cls.schema, Schema), (what, name)
-            assert f"### {cls.schema.title}" in text
-            assert cls.schema.find("type") is not None
+            schema = declared_schema(cls)
+            assert isinstance(schema, Schema), (what, name)
+            assert f"### {schema.title}" in text
+            assert schema.find("type") is not None
 
 
 def _undeclared(data: dict, schema: Schema | None, where: str) -> list[str]:
@@ -65,7 +66,7 @@ def _undeclared(data: dict, schema: Schema | None, where: str) -> list[str]:
             entries = value if key.type != "list" else [e for level in value for e in level]
             for i, e in enumerate(entries if isinstance(entries, list) else [entries]):
                 cls = REGISTRIES[key.registry][1][e["type"]]
-                out += _undeclared(e, getattr(cls, "schema", None), f"{path}[{i}]")
+                out += _undeclared(e, declared_schema(cls), f"{path}[{i}]")
         elif isinstance(value, dict):
             out += _undeclared(value, key.schema, path)
         elif isinstance(value, list) and key.schema is not None:
@@ -197,3 +198,48 @@ def test_the_write_a_mission_walk_through_is_the_example_mission():
     assert quoted["robots"]["rov"] == rov
     for key in ("name", "simulation", "environment"):
         assert quoted[key] == mission[key], key
+
+
+@pytest.mark.parametrize("change, key, fragment", [
+    (lambda d: d["robots"]["eelume"]["initial"].update(quaternion=[1.0, 0.0, 0.0, 0.0]),
+     "robots.eelume.initial.quaternion", "either as 'rpy' / 'rpy_deg' or as 'quaternion', not both"),
+    (lambda d: d["robots"]["eelume"].update(weight={"type": "none", "rule": "smooth"}),
+     "robots.eelume.weight.rule", "'type: none' (W = I) takes no other key"),
+])
+def test_declared_keys_that_conflict_are_named_as_such(tmp_path, change, key, fragment):
+    """A declared key given beside one it excludes is refused as a conflict, not as an unknown
+    key with itself as the suggestion."""
+    text = (ROOT / "config" / "missions" / "paper.yaml").read_text()
+    data = yaml.safe_load(text.replace("../../", f"{ROOT}/"))
+    change(data)
+    path = tmp_path / "m.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(MissionError) as info:
+        load_mission(path)
+    assert str(info.value).startswith(f"{path}: {key}: ") and fragment in str(info.value), str(info.value)
+
+
+def test_a_plugin_that_subclasses_a_built_in_type_reads_its_own_keys(tmp_path):
+    """The schema is not inherited: a plugin controller deriving from Pid may read a key that Pid
+    does not declare (and gets the one-line unknown-key check on the rest)."""
+    plugin = tmp_path / "pid_ff.py"
+    plugin.write_text(
+        "from uvms.control.controllers import register_controller\n"
+        "from uvms.control.controllers.pid import Pid\n\n\n"
+        "@register_controller('pid_ff_test')\n"
+        "class PidFF(Pid):\n"
+        "    @classmethod\n"
+        "    def from_yaml(cls, sec, robot):\n"
+        "        sec.number('feedforward')\n"
+        "        return Pid.from_yaml.__func__(cls, sec, robot)\n")
+    data = yaml.safe_load((ROOT / "config" / "missions" / "paper_pid.yaml").read_text()
+                          .replace("../../", f"{ROOT}/"))
+    data["plugins"] = [str(plugin)]
+    data["robots"]["eelume"]["controller"].update(type="pid_ff_test", feedforward=0.0)
+    path = tmp_path / "m.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert type(load_mission(path).robots["eelume"].controller).__name__ == "PidFF"
+    data["robots"]["eelume"]["controller"]["feedfoward"] = 1.0
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(MissionError, match="feedfoward: unknown key"):
+        load_mission(path)

@@ -19,7 +19,7 @@ import numpy as np
 import yaml
 
 from .exceptions import ConfigError
-from .schema import GETTERS, REQUIRED, Computed, Schema, SchemaDrift, same_default
+from .schema import GETTERS, REQUIRED, Computed, Schema, SchemaDrift, declared_schema, same_default
 
 _MISSING = REQUIRED
 ANGLE_KEYS = frozenset({"rpy", "joints", "target", "angle", "angles"})
@@ -223,6 +223,9 @@ class Section:
             valid = sorted(set(declared) | {f"{k}_deg" for k in declared if self._is_angle(k)})
         for key in self.data:
             if key not in self._taken and key not in extra_valid:
+                if self.schema is not None and key in valid:
+                    raise self.fail(str(key), "a valid key, but it does not apply together with the other "
+                                    f"keys given here ({sorted(map(str, self._taken))}; docs/missions.md)")
                 raise self.fail(str(key), f"unknown key{closest(str(key), valid)}"
                                 + (f"; valid keys here: {valid}" if valid else ""))
 
@@ -276,5 +279,5 @@ def registered(sec: Section, registry: dict, what: str):
         raise sec.fail("type", f"unknown {what} type '{kind}'{closest(kind, registry)}; valid types: "
                        f"{sorted(registry)}")
     cls = registry[kind]
-    sec.follow(getattr(cls, "schema", None))  # a plugin without a schema reads any key
+    sec.follow(declared_schema(cls))  # a plugin without a schema of its own reads any key
     return cls

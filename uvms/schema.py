@@ -124,6 +124,13 @@ def extend(schema: Schema, title: str, keys: tuple[Key, ...], intro: str = "") -
     return Schema(title, schema.keys + tuple(keys), intro)
 
 
+def declared_schema(cls: type) -> Schema | None:
+    """The schema a registered class declares itself (not one it inherits: a plugin that
+    subclasses a built-in type and reads other keys must not be held to its parent's)."""
+    schema = cls.__dict__.get("schema")
+    return schema if isinstance(schema, Schema) else None
+
+
 class SchemaDrift(RuntimeError):
     """A reader took a key its section's schema does not declare, or declares otherwise."""
 

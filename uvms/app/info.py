@@ -7,11 +7,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..control.controllers.base import SampledPlant
 from ..model.robot import Robot
 
 if TYPE_CHECKING:
-    from ..control.controllers import DynamicController
+    from ..sim.robot import RobotSetup
     from .mission import Mission
+
+NO_WARNING = ("no warning from the sampled-stability checks (docs/control.md: they bound k1 or the PD "
+              "gains at the initial state, not everything that can go wrong)")
 
 # Table 1 of the paper: beta, and alpha_m of the base and of the joints (the defaults of `uvms info`)
 TABLE1_BETA, TABLE1_ALPHA_M = 80.0, (5e-3, 5e-6)
@@ -103,17 +107,19 @@ def gains_table(robot: Robot, q: np.ndarray, dt: float, beta: np.ndarray, alpha_
     return "\n".join(lines)
 
 
-def gain_check(robot: Robot, q: np.ndarray, controller: DynamicController, dt: float,
-               run: dict[str, np.ndarray] | None = None) -> list[str]:
-    """The controller's check (:meth:`DynamicController.check`) on the robot's effective inertia
-    at q; ``run``: the controller's logged signals, for the gains an adaptive controller reached."""
-    return controller.check(1.0 / effective_inertia(robot, q), dt, robot.dof_names, run)
+def gain_check(setup: RobotSetup, mission: Mission, run: dict[str, np.ndarray] | None = None) -> list[str]:
+    """The controller's check (:meth:`DynamicController.check`) on the robot's M^-1 at its
+    initial state, at the mission's dt and integrator; ``run``: the controller's logged signals,
+    for the gains an adaptive controller reached."""
+    rb = setup.robot
+    plant = SampledPlant(np.linalg.inv(rb.mass_matrix(setup.q0)), mission.dt, mission.integrator,
+                         list(rb.dof_names))
+    return setup.controller.check(plant, run)
 
 
 def gain_warnings(mission: Mission) -> list[str]:
     """Every robot's gain check at its initial state, each line starting with the robot's name."""
-    return [f"'{name}' {w}" for name, s in mission.robots.items()
-            for w in gain_check(s.robot, s.q0, s.controller, mission.dt)]
+    return [f"'{name}' {w}" for name, s in mission.robots.items() for w in gain_check(s, mission)]
 
 
 def mission_report(mission: Mission) -> str:
@@ -128,7 +134,6 @@ def mission_report(mission: Mission) -> str:
         if isinstance(c, Agsta):
             g = c.gains
             out.append(gains_table(rb, s.q0, mission.dt, g.beta, g.alpha_m, g.k1_initial))
-        warnings = gain_check(rb, s.q0, c, mission.dt)
-        out += [f"  warning: {w}" for w in warnings] or ["  the gains are within the sampled-stability "
-                                                            "bounds"]
+        warnings = gain_check(s, mission)
+        out += [f"  warning: {w}" for w in warnings] or [f"  {NO_WARNING}"]
     return "\n".join(out)

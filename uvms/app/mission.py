@@ -106,6 +106,9 @@ class Mission:
 
 def _initial_state(sec: Section, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     s = sec.section("initial", {})
+    if "quaternion" in s and "rpy" in s:
+        raise s.fail("quaternion", "give the attitude either as 'rpy' / 'rpy_deg' or as 'quaternion', "
+                     "not both")
     if "quaternion" in s:
         q_raw = s.vector("quaternion", 4)
         try:

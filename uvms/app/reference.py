@@ -12,7 +12,7 @@ import math
 from ..control.controllers import CONTROLLER_TYPES
 from ..control.cooperation import COOPERATION_TYPES
 from ..control.tasks import TASK_TYPES
-from ..schema import REQUIRED, Computed, Key, Schema, anchor
+from ..schema import REQUIRED, Computed, Key, Schema, anchor, declared_schema
 from .mission import MISSION
 
 REGISTRIES = {"task": ("Task types", TASK_TYPES), "controller": ("Controller types", CONTROLLER_TYPES),
@@ -123,10 +123,11 @@ def render() -> str:
     for title, registry in REGISTRIES.values():
         parts.append(f"## {title}\n")
         for name, cls in built_in(registry):
-            if getattr(cls, "schema", None) is None:
+            schema = declared_schema(cls)
+            if schema is None:
                 raise ValueError(f"built-in {title.lower()[:-1]} '{name}' ({cls.__module__}) has no schema")
             nested: list[Schema] = []
-            _walk(cls.schema, nested)
+            _walk(schema, nested)
             parts += [table(s) for s in nested if not any(s is x for x in seen)]
             seen += nested
     return "\n".join(parts)

@@ -134,8 +134,7 @@ def summarize(result: SimulationResult, sim: Simulation) -> dict:
         out["robots"][name] = _robot_summary(log, sr, t, after, span, events)
         # the gains the controller reached against the sampled-stability limits (docs/control.md)
         run = {k: log[f"{name}.{k}"] for k in sr.controller.signals()}
-        out["robots"][name]["gain_warnings"] = gain_check(sr.robot, sr.setup.q0, sr.controller,
-                                                          mission.dt, run)
+        out["robots"][name]["gain_warnings"] = gain_check(sr.setup, mission, run)
     return out
 
 

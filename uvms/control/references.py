@@ -290,10 +290,10 @@ def _initial(s: Section, value_keys: tuple[str, ...] = ("target",)) -> bool:
 
 def read_vector_reference(sec: Section, dim: int, initial: np.ndarray, angles: bool, what: str,
                           default: np.ndarray | None = None) -> VectorReference:
-    """A vector reference from ``target`` (constant) or ``reference_model`` + ``schedule``
-    (entries ``target`` or ``initial: true``, the value ``initial``); neither: ``default``
-    (None: hold ``initial``). ``angles``: the value is in radians, and ``target_deg`` gives it in
-    degrees."""
+    """A vector reference from ``target`` or ``initial: true`` (constant: the value
+    ``initial``), or ``reference_model`` + ``schedule`` (entries ``target`` or ``initial: true``);
+    none of them: ``default`` (None: hold ``initial``). ``angles``: the value is in radians, and
+    ``target_deg`` gives it in degrees."""
     def value(s: Section) -> np.ndarray:
         if not angles and "target_deg" in s.data:
             raise s.fail("target_deg", f"{what} is not an angle: give 'target' [SI units]")
@@ -303,8 +303,10 @@ def read_vector_reference(sec: Section, dim: int, initial: np.ndarray, angles: b
 
     if not angles and "target_deg" in sec.data:
         raise sec.fail("target_deg", f"{what} is not an angle: give 'target' [SI units]")
-    if "schedule" in sec and "target" in sec:
-        raise sec.fail("target", "give either 'target' or 'schedule', not both")
+    given = [k for k in ("target", "initial", "schedule") if k in sec]
+    if len(given) > 1:
+        raise sec.fail(given[0], f"give one of 'target', 'initial' or 'schedule', not both '{given[0]}' "
+                       f"and '{given[1]}'")
     if "schedule" in sec:
         params = read_reference_model(sec) if "reference_model" in sec else None
         times, values = [], []
@@ -315,7 +317,7 @@ def read_vector_reference(sec: Section, dim: int, initial: np.ndarray, angles: b
         return VectorReference.build(times, values, params)
     if "reference_model" in sec:
         raise sec.fail("reference_model", "a reference model filters a 'schedule'; none given")
-    if "target" in sec:
+    if given:  # target, or initial: true (hold the value at t = 0)
         return VectorReference.constant(value(sec))
     return VectorReference.constant(np.array(initial if default is None else default, dtype=float))
 
@@ -341,6 +343,10 @@ def read_quaternion(s: Section, what: str, initial: np.ndarray) -> np.ndarray:
 def read_quaternion_reference(sec: Section, initial: np.ndarray, what: str) -> QuaternionReference:
     """An attitude reference: ``rpy_deg`` / ``rpy`` / ``quaternion`` (constant) or
     ``reference_model`` + ``schedule``; nothing: hold ``initial``."""
+    constant = [k for k in ("rpy", "quaternion", "initial") if k in sec]
+    if "schedule" in sec and constant:
+        raise sec.fail(constant[0], f"give either a constant attitude ('{constant[0]}') or 'schedule', "
+                       "not both")
     if "schedule" in sec:
         params = read_reference_model(sec) if "reference_model" in sec else None
         times, values = [], []

@@ -77,6 +77,9 @@ class JointLimitWeight:
         """``{type: joint_limits, rule: sarkar | smooth, base_weight, margin}`` or ``{type: none}``."""
         kind = sec.string("type", choices=("joint_limits", "none"))
         if kind == "none":
+            extra = [k for k in sec.keys() if k != "type"]
+            if extra:
+                raise sec.fail(str(extra[0]), "'type: none' (W = I) takes no other key")
             sec.finish()
             return cls.none(robot)
         rule = sec.string("rule", "sarkar", choices=("sarkar", "smooth"))

@@ -35,7 +35,16 @@ from ...compiled import njit, struct
 from ...config import Section
 from ...model.robot import Robot
 from ...schema import Schema
-from .base import CONTROLLER_TYPE, DynamicController, control, dof_vector, gain_key, register_controller
+from .base import (
+    CONTROLLER_TYPE,
+    DynamicController,
+    SampledPlant,
+    control,
+    dof_vector,
+    gain_key,
+    register_controller,
+    spectral_radius,
+)
 
 
 @dataclass(frozen=True)
@@ -165,21 +174,25 @@ class Agsta(DynamicController):
     def signals(self) -> dict[str, np.ndarray]:
         return {"sigma": self.state.sigma, "k1": self.state.k1}
 
-    def check(self, m_inv: np.ndarray, dt: float, dof_names: list[str],
-              run: dict[str, np.ndarray] | None = None) -> list[str]:
-        """k1 against :func:`k1_limit` per degree of freedom: k1_initial, or with ``run`` the
-        largest k1 eq. (34a) reached. Above the limit |sigma| cannot stay inside alpha_m and
-        eq. (34a) makes k1 grow until the loop chatters."""
-        k1_max = k1_limit(self.gains.beta, self.gains.alpha_m, m_inv, dt)
+    def check(self, plant: SampledPlant, run: dict[str, np.ndarray] | None = None) -> list[str]:
+        """k1 (k1_initial, or with ``run`` the largest k1 eq. 34a reached) against
+        :func:`k1_limit` per degree of freedom, and the coupled linear part of eq. (26)-(27),
+        sigma <- (I - dt M^-1 diag(k1 beta)) sigma, against spectral radius 1 (the hold is exact
+        on sigma, a velocity, for either integrator)."""
+        g, dt, m_inv = self.gains, plant.dt, plant.m_inv
+        k1_max = k1_limit(g.beta, g.alpha_m, m_inv, dt)
         reached = run is not None and run.get("k1") is not None and len(run["k1"]) > 0
-        k1s = np.max(run["k1"], axis=0) if reached else self.gains.k1_initial
+        k1s = np.max(run["k1"], axis=0) if reached else g.k1_initial
         what = "k1 reached" if reached else "k1_initial ="
-        out = []
-        for i, name in enumerate(dof_names):
-            if k1s[i] > k1_max[i]:
-                out.append(f"dof '{name}': {what} {k1s[i]:.3g}, above {k1_max[i]:.3g}, the largest k1 "
-                           f"with which sigma settles inside alpha_m at dt = {dt:g} s on an effective "
-                           f"inertia of {1.0 / m_inv[i]:.3g} (docs/control.md, sampled stability)")
+        out = [f"dof '{name}': {what} {k1s[i]:.3g}, above {k1_max[i]:.3g}, the largest k1 with which "
+               f"sigma settles inside alpha_m at dt = {dt:g} s on an effective inertia of "
+               f"{1.0 / m_inv[i]:.3g} (docs/control.md, sampled stability)"
+               for i, name in enumerate(plant.dof_names) if k1s[i] > k1_max[i]]
+        radius = spectral_radius(np.eye(m_inv.size) - dt * plant.M_inv * (k1s * g.beta))
+        if radius > 1.0:
+            out.append(f"the coupled degrees of freedom: with {what.replace(' =', '')} the linear part of "
+                       f"eq. (27) is unstable at dt = {dt:g} s (spectral radius {radius:.3f} > 1 through "
+                       "the off-diagonal terms of M^-1; docs/control.md, sampled stability)")
         return out
 
     def summary(self, log: dict[str, np.ndarray], name: str, after: np.ndarray) -> dict:

@@ -104,6 +104,33 @@ def advance_reference(sig, dt):  # pragma: no cover - compiled
 register_controller = registrar(CONTROLLER_TYPES, "controller")
 
 
+@dataclass(frozen=True)
+class SampledPlant:
+    """What a gain check needs of a robot: its inverse mass matrix at a state (rigid body, added
+    mass and armature), the control step and the integrator.
+
+    Attributes:
+        M_inv: (nv, nv) inverse mass matrix.
+        dt: control step [s] (zero-order hold).
+        integrator: ``euler`` or ``rk4`` (uvms.sim.integrate).
+        dof_names: names of the nv degrees of freedom, for the messages.
+    """
+
+    M_inv: np.ndarray
+    dt: float
+    integrator: str
+    dof_names: list[str]
+
+    @property
+    def m_inv(self) -> np.ndarray:
+        """(M^-1)_ii: 1 / the effective inertia of each degree of freedom driven alone."""
+        return np.diag(self.M_inv).copy()
+
+
+def spectral_radius(A: np.ndarray) -> float:
+    return float(np.max(np.abs(np.linalg.eigvals(A))))
+
+
 class DynamicController:
     """A robot's dynamic controller: tracking errors -> generalized forces tau_c.
 
@@ -132,11 +159,10 @@ class DynamicController:
         """Arrays logged every logged step, by log key suffix (1-D float arrays, read in place)."""
         return {}
 
-    def check(self, m_inv: np.ndarray, dt: float, dof_names: list[str],
-              run: dict[str, np.ndarray] | None = None) -> list[str]:
-        """Warnings about this controller's gains on a plant whose inverse mass matrix has the
-        diagonal ``m_inv`` (1 / effective inertia per degree of freedom), sampled at dt [s]:
-        one line per degree of freedom whose sampled loop is unstable or cannot settle.
+    def check(self, plant: SampledPlant, run: dict[str, np.ndarray] | None = None) -> list[str]:
+        """Warnings about this controller's gains on ``plant`` (M^-1 at a state, the step and the
+        integrator): one line per degree of freedom, or for the coupled loop, whose sampled loop
+        is unstable or cannot settle (docs/control.md, "Sampled stability").
 
         Args:
             run: this controller's logged :meth:`signals` over a run (key -> (samples, size)

@@ -28,7 +28,16 @@ from ...compiled import njit, struct
 from ...config import Section
 from ...model.robot import Robot
 from ...schema import Schema
-from .base import CONTROLLER_TYPE, DynamicController, control, dof_vector, gain_key, register_controller
+from .base import (
+    CONTROLLER_TYPE,
+    DynamicController,
+    SampledPlant,
+    control,
+    dof_vector,
+    gain_key,
+    register_controller,
+    spectral_radius,
+)
 
 
 @struct
@@ -64,6 +73,21 @@ def _control(p, sig, dt):  # pragma: no cover - compiled
 control.register(PidState, _control)
 
 
+def pd_transition(M_inv: np.ndarray, K_p: np.ndarray, K_d: np.ndarray, dt: float,
+                  integrator: str) -> np.ndarray:
+    """The one-step map of [xi_tilde; zeta_tilde] under tau = -K_p xi_tilde - K_d zeta_tilde
+    held over the step, on zeta_dot = M^-1 tau. ``euler`` (the loop's ``euler_step``: q moves with
+    the old velocity, then v): [[I, h I], [-h A_p, I - h A_d]]; ``rk4`` integrates the held
+    acceleration exactly: [[I - h^2/2 A_p, h I - h^2/2 A_d], [-h A_p, I - h A_d]], with
+    A_p = M^-1 K_p, A_d = M^-1 K_d."""
+    n = K_p.size
+    I, h = np.eye(n), dt
+    A_p, A_d = M_inv * K_p, M_inv * K_d
+    if integrator == "rk4":
+        return np.block([[I - 0.5 * h * h * A_p, h * I - 0.5 * h * h * A_d], [-h * A_p, I - h * A_d]])
+    return np.block([[I, h * I], [-h * A_p, I - h * A_d]])
+
+
 @register_controller("pid")
 class Pid(DynamicController):
     """PID on xi_tilde and zeta - zeta_d with conditional-integration anti-windup; logs
@@ -71,9 +95,10 @@ class Pid(DynamicController):
 
     schema = Schema("Controller pid", (
         CONTROLLER_TYPE,
-        gain_key("K_p", "Proportional gain on xi_tilde (eq. 30 in the base frame); > 0.", "N/m, Nm/rad"),
+        gain_key("K_p", "Proportional gain on xi_tilde (eq. 30 in the base frame; its attitude rows are "
+                 "eps_tilde, about half the angle, so Nm per unit of eps); > 0.", "N/m, Nm, Nm/rad"),
         gain_key("K_d", "Derivative gain on zeta - zeta_d; > 0.", "N s/m, Nm s/rad"),
-        gain_key("K_i", "Integral gain on the integral of xi_tilde; >= 0.", "N/(m s), Nm/(rad s)", 0.0),
+        gain_key("K_i", "Integral gain on the integral of xi_tilde; >= 0.", "N/(m s), Nm/s, Nm/(rad s)", 0.0),
         gain_key("integral_limit", "Bound of |K_i I| per degree of freedom.", "N, Nm", float("inf")),
     ), "Fossen's PID (2011, sec. 12.2) with conditional-integration anti-windup at the actuator "
        "limits (docs/control.md). Each gain: one number for every degree of freedom, or 6 + n.")
@@ -86,21 +111,25 @@ class Pid(DynamicController):
     def signals(self) -> dict[str, np.ndarray]:
         return {"integral": self.state.integral, "frozen": self.state.frozen}
 
-    def check(self, m_inv: np.ndarray, dt: float, dof_names: list[str],
-              run: dict[str, np.ndarray] | None = None) -> list[str]:
-        """Per degree of freedom, the PD part on the effective inertia 1 / (M^-1)_ii sampled by
-        the loop's explicit Euler step: x <- x + dt v, v <- v - dt (K_p x + K_d v) (M^-1)_ii; a
-        spectral radius above 1 is an unstable sampled loop (the gains are fixed: ``run`` is not
-        needed). The rk4 integrator is more forgiving than this explicit-Euler model."""
+    def check(self, plant: SampledPlant, run: dict[str, np.ndarray] | None = None) -> list[str]:
+        """The PD part sampled with the controller held over the step (:func:`pd_transition`):
+        per degree of freedom on its effective inertia, then coupled through the whole M^-1; a
+        spectral radius above 1 is an unstable sampled loop. The gains are fixed (``run`` is not
+        needed); K_i and the plant's damping are left out."""
+        s, dt, m_inv = self.state, plant.dt, plant.m_inv
         out = []
-        s = self.state
-        for i, name in enumerate(dof_names):
-            kp, kd = s.K_p[i] * m_inv[i], s.K_d[i] * m_inv[i]
-            radius = max(abs(np.linalg.eigvals(np.array([[1.0, dt], [-kp * dt, 1.0 - kd * dt]]))))
+        for i, name in enumerate(plant.dof_names):
+            one = pd_transition(m_inv[i:i + 1, None], s.K_p[i:i + 1], s.K_d[i:i + 1], dt, plant.integrator)
+            radius = spectral_radius(one)
             if radius > 1.0:
                 out.append(f"dof '{name}': K_p = {s.K_p[i]:.3g}, K_d = {s.K_d[i]:.3g} make the sampled loop "
-                           f"unstable at dt = {dt:g} s on an effective inertia of {1.0 / m_inv[i]:.3g} "
-                           f"(spectral radius {radius:.4f} > 1)")
+                           f"unstable at dt = {dt:g} s ({plant.integrator}) on an effective inertia of "
+                           f"{1.0 / m_inv[i]:.3g} (spectral radius {radius:.4f} > 1)")
+        radius = spectral_radius(pd_transition(plant.M_inv, s.K_p, s.K_d, dt, plant.integrator))
+        if not out and radius > 1.0:
+            out.append(f"the coupled degrees of freedom: the sampled PD loop is unstable at dt = {dt:g} s "
+                       f"({plant.integrator}) through the off-diagonal terms of M^-1 (spectral radius "
+                       f"{radius:.4f} > 1)")
         return out
 
     def summary(self, log: dict[str, np.ndarray], name: str, after: np.ndarray) -> dict:
