@@ -187,6 +187,15 @@ def _displaced(setup, kind: str):
     return q, q_d, d
 
 
+def _displaced_signals(setup, kind: str):
+    """(robot, q, displacement, signals with zeta = zeta_d = 0 and the errors of q against q_d)."""
+    q, q_d, d = _displaced(setup, kind)
+    sig = signals(setup.robot.nv, q)
+    sig.q_d[:] = q_d
+    sig.update_errors()
+    return setup.robot, q, d, sig
+
+
 def _assert_pushed_back(rb, q, u, kind, d) -> None:
     """The generalized force u (base frame) points from q back towards q_d, and only in the
     displaced coordinates."""
@@ -210,11 +219,8 @@ def test_agsta_pushes_a_displaced_robot_back(mission, name, kind):
     """Section 5 (the sign test): zeta = zeta_d = 0, xi displaced from xi_d; the generalized
     force u = -k1 phi1(sigma) must point back towards xi_d, whatever the quaternions' signs."""
     setup = mission.robots[name]
-    rb = setup.robot
-    q, q_d, d = _displaced(setup, kind)
-    sig = signals(rb.nv, q)
-    sig.q_d[:] = q_d
-    sig.update_errors()
+    rb, q, d, sig = _displaced_signals(setup, kind)
+    q_d = sig.q_d.copy()
     ag = Agsta(setup.controller.gains)
     ag.control(sig, 1e-3)
     _assert_pushed_back(rb, q, sig.tau_c, kind, d)
@@ -347,12 +353,7 @@ def test_pid_integral_removes_a_constant_offset():
 @pytest.mark.parametrize("kind", ["position", "attitude", "joint"])
 def test_pid_pushes_a_displaced_robot_back(mission, name, kind):
     """zeta = zeta_d = 0 and xi displaced from xi_d: tau_c = -K_p xi_tilde - K_i dt xi_tilde points back."""
-    setup = mission.robots[name]
-    rb = setup.robot
-    q, q_d, d = _displaced(setup, kind)
-    sig = signals(rb.nv, q)
-    sig.q_d[:] = q_d
-    sig.update_errors()
+    rb, q, d, sig = _displaced_signals(mission.robots[name], kind)
     pid = Pid(np.full(rb.nv, 100.0), np.full(rb.nv, 10.0), np.full(rb.nv, 50.0), np.full(rb.nv, np.inf))
     pid.control(sig, 1e-3)
     _assert_pushed_back(rb, q, sig.tau_c, kind, d)

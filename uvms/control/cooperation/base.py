@@ -23,7 +23,14 @@ import numpy as np
 from ...compiled import generic
 from ...config import Section, closest, registered, registrar
 from ...schema import Computed, Key, Schema
-from ..references import REFERENCE_MODEL, SET_POINT_TIME, Schedule
+from ..references import (
+    REFERENCE_MODEL,
+    SET_POINT_TIME,
+    Schedule,
+    VectorReference,
+    read_reference_model,
+    schedule_entries,
+)
 
 COOPERATION_TYPES: dict[str, type[CooperationScheme]] = {}
 
@@ -130,6 +137,21 @@ def schedule_key(scheme: str, meaning: str, line: Key) -> Key:
         line,
     ), "An entry of the scheme's `schedule`.")
     return Key("schedule", "list", meaning, schema=entry)
+
+
+def read_rho_reference(sec: Section, read_lines, compose) -> VectorReference:
+    """rho_d of an operation-point scheme from its ``reference_model`` and ``schedule``: each
+    entry's ``P`` and lines (``read_lines(entry, previous)``, previous None at t = 0), kept from
+    the previous entry when missing; ``compose(P, lines)`` gives the entry's rho."""
+    model = read_reference_model(sec)
+    times, values, P, lines = [], [], None, None
+    for i, s in enumerate(schedule_entries(sec)):
+        P = s.vector("P", 3) if i == 0 else s.vector("P", 3, list(P))
+        lines = read_lines(s, lines)
+        s.finish()
+        times.append(s.number("t"))
+        values.append(compose(P, lines))
+    return VectorReference.build(times, values, model)
 
 
 def check_robots(sec: Section, names: list, tasks: dict, minimum: int = 2) -> list[str]:

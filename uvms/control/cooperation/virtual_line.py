@@ -35,8 +35,6 @@ from ...schema import Computed, Key, Schema
 from ..references import (
     Schedule,
     VectorReference,
-    read_reference_model,
-    schedule_entries,
     vector_reference_step,
 )
 from .base import (
@@ -45,6 +43,7 @@ from .base import (
     CooperationScheme,
     advance,
     check_robots,
+    read_rho_reference,
     references,
     register_cooperation,
     schedule_key,
@@ -155,12 +154,10 @@ class OperationPointVirtualLine(CooperationScheme):
         if np.linalg.norm(d) < 1e-9:
             raise sec.fail("line_direction", "expected a non-zero vector")
         d = d / np.linalg.norm(d)
-        model = read_reference_model(sec)
-        times, values, P, Ln = [], [], None, None
-        for i, s in enumerate(schedule_entries(sec)):
-            P = s.vector("P", 3) if i == 0 else s.vector("P", 3, list(P))
-            Ln = s.number("L_length", min=0.0) if i == 0 else s.number("L_length", Ln, min=0.0)
-            s.finish()
-            times.append(s.number("t"))
-            values.append(np.concatenate((P, Ln * d)))
-        return cls(robots, gain_P, gain_L, VectorReference.build(times, values, model))
+        def length(s: Section, previous: float | None) -> float:
+            if previous is None:
+                return s.number("L_length", min=0.0)
+            return s.number("L_length", previous, min=0.0)
+
+        rho = read_rho_reference(sec, length, lambda P, Ln: np.concatenate((P, Ln * d)))
+        return cls(robots, gain_P, gain_L, rho)

@@ -46,8 +46,6 @@ from ...schema import Computed, Key, Schema
 from ..references import (
     Schedule,
     VectorReference,
-    read_reference_model,
-    schedule_entries,
     vector_reference_step,
 )
 from .base import (
@@ -56,6 +54,7 @@ from .base import (
     CooperationScheme,
     advance,
     check_robots,
+    read_rho_reference,
     references,
     register_cooperation,
     schedule_key,
@@ -221,15 +220,9 @@ class OperationPointVirtualLines(CooperationScheme):
                                for k, g in enumerate(raw)])
         else:
             gain_L = np.tile(sec.vector("gain_L", 3, broadcast=True, min=0.0), (n - 1, 1))
-        model = read_reference_model(sec)
-        times, values, P, lines = [], [], None, None
-        for i, s in enumerate(schedule_entries(sec)):
-            P = s.vector("P", 3) if i == 0 else s.vector("P", 3, list(P))
-            lines = _lines(s, n, lines, first=i == 0)
-            s.finish()
-            times.append(s.number("t"))
-            values.append(np.concatenate([P] + list(lines)))
-        return cls(robots, graph, w, np.vstack([gain_P, gain_L]), VectorReference.build(times, values, model))
+        rho = read_rho_reference(sec, lambda s, previous: _lines(s, n, previous, first=previous is None),
+                                 lambda P, lines: np.concatenate([P] + list(lines)))
+        return cls(robots, graph, w, np.vstack([gain_P, gain_L]), rho)
 
 
 def _lines(s: Section, n: int, previous, first: bool) -> list[np.ndarray]:
