@@ -98,7 +98,8 @@ def strip_wrench(lh, nu: np.ndarray) -> np.ndarray:
     return out
 
 
-def dynamics_terms(robot, q: np.ndarray, v: np.ndarray, vc=(0.0, 0.0, 0.0), ac=(0.0, 0.0, 0.0)) -> dict:
+def dynamics_terms(robot, q: np.ndarray, v: np.ndarray, vc=(0.0, 0.0, 0.0), ac=(0.0, 0.0, 0.0),
+                   scale=None) -> dict:
     """M, M_RB, coriolis, damping, restoring of eq. (2), each link in its own hydrodynamic frame.
 
     Rigid terms from Pinocchio; per link l with hydrodynamic frame h (fixed on its body j):
@@ -107,7 +108,13 @@ def dynamics_terms(robot, q: np.ndarray, v: np.ndarray, vc=(0.0, 0.0, 0.0), ac=(
     coriolis += J_h^T (M_A (a_h - a_c) + C_A(nu_r) nu_r), damping += J_h^T (D_L nu_r + d_q nu_r |nu_r|
     + strips), restoring -= J_cb^T [0, 0, -rho g V] (the world-frame point Jacobian at the centre
     of buoyancy).
+
+    ``scale`` (a :class:`uvms.model.robot.Mismatch`): every term scaled by its factor here, on
+    the nominal terms; the rigid-body terms are linear in the inertial parameters (RNEA), so
+    M_RB -> s_m (M_RB - armature) + armature, C_RB zeta and gravity -> s_m (...).
     """
+    s_m, s_a, s_d, s_b = (1.0, 1.0, 1.0, 1.0) if scale is None else (
+        scale.mass, scale.added_mass, scale.damping, scale.buoyancy)
     model = robot.model
     data = model.createData()
     q = np.asarray(q, float)
@@ -115,8 +122,10 @@ def dynamics_terms(robot, q: np.ndarray, v: np.ndarray, vc=(0.0, 0.0, 0.0), ac=(
     vc, ac = np.asarray(vc, float), np.asarray(ac, float)
     pin.computeAllTerms(model, data, q, v)
     M_RB = np.triu(data.M) + np.triu(data.M, 1).T  # Pinocchio fills the upper triangle
-    nle = data.nle.copy()
-    grav = pin.computeGeneralizedGravity(model, data, q).copy()
+    arm = np.diag(model.armature)
+    M_RB = s_m * (M_RB - arm) + arm
+    nle = s_m * data.nle
+    grav = s_m * pin.computeGeneralizedGravity(model, data, q)
     pin.computeJointJacobians(model, data, q)
     pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))  # data.a: Jdot zeta of every joint
     M, cor, dmp, res = M_RB.copy(), nle - grav, np.zeros(model.nv), grav.copy()
@@ -136,18 +145,18 @@ def dynamics_terms(robot, q: np.ndarray, v: np.ndarray, vc=(0.0, 0.0, 0.0), ac=(
         nu_r = nu_h - np.concatenate((c, np.zeros(3)))
         a_c = np.concatenate((R_nh.T @ ac - np.cross(nu_h[3:], c), np.zeros(3)))
         MA = lh.added_mass
-        M += Jh.T @ MA @ Jh
-        cor += Jh.T @ (MA @ (a_h - a_c) + kirchhoff(MA, nu_r))
+        M += s_a * Jh.T @ MA @ Jh
+        cor += s_a * Jh.T @ (MA @ (a_h - a_c) + kirchhoff(MA, nu_r))
         fd = lh.linear_damping @ nu_r + lh.quadratic_damping * nu_r * np.abs(nu_r) + strip_wrench(lh, nu_r)
-        dmp += Jh.T @ fd
+        dmp += s_d * Jh.T @ fd
         cb = oMl.act(lh.center_of_buoyancy)
         J_cb = data.oMi[j].rotation @ (Jj[:3] - skew(cb) @ Jj[3:])
-        res -= J_cb.T @ np.array([0.0, 0.0, -rho * g * lh.volume])
+        res -= s_b * J_cb.T @ np.array([0.0, 0.0, -rho * g * lh.volume])
     return {"M": M, "M_RB": M_RB, "coriolis": cor, "damping": dmp, "restoring": res}
 
 
-def forward_dynamics(robot, q, v, tau, vc=(0.0, 0.0, 0.0), ac=(0.0, 0.0, 0.0)) -> np.ndarray:
-    t = dynamics_terms(robot, q, v, vc, ac)
+def forward_dynamics(robot, q, v, tau, vc=(0.0, 0.0, 0.0), ac=(0.0, 0.0, 0.0), scale=None) -> np.ndarray:
+    t = dynamics_terms(robot, q, v, vc, ac, scale)
     return np.linalg.solve(t["M"], tau - t["coriolis"] - t["damping"] - t["restoring"])
 
 
@@ -460,11 +469,14 @@ class OracleRobot:
     """One robot of a mission, every stage in numpy/Pinocchio (the parameters from its setup)."""
 
     def __init__(self, setup, current) -> None:
+        """``current(t) -> (v_c, a_c)`` in NED."""
         self.name = setup.name
         self.robot = rb = setup.robot
         self.q, self.v = setup.q0.copy(), setup.v0.copy()
         self.q_d = self.q.copy()
-        self.vc = np.asarray(current, float)
+        self.current = current
+        self.scale = setup.mismatch
+        self.faults = setup.faults
         self.quat_prev = np.array([1.0, 0.0, 0.0, 0.0])
         self.levels = []
         self.models = []  # (model, schedule) pairs of every reference
@@ -493,12 +505,17 @@ class OracleRobot:
         else:
             s = c.state
             self.agsta, self.pid = None, Pid(s.K_p, s.K_i, s.K_d, s.limit)
-        self.limits = rb.actuator_limits
+        self.nominal_limits = self.limits = rb.actuator_limits
         self.coop = None  # (p_d, v_d) from a cooperation scheme
         self.tau = np.zeros(rb.nv)
         self.sigma = np.zeros(rb.nv)
 
-    def sense(self) -> None:
+    def sense(self, t: float) -> None:
+        self.limits = self.nominal_limits.copy()
+        for f in self.faults:
+            if t + 1e-12 >= f.time:
+                self.limits[f.index] = self.nominal_limits[f.index] * f.fraction
+        self.vc, self.ac = self.current(t)
         self.p_e, self.R_e, self.J_e = ee_kinematics(self.robot, self.q)
         quat = R_to_quat(self.R_e)
         if quat @ self.quat_prev < 0:
@@ -542,7 +559,7 @@ class OracleRobot:
 
     def advance(self, dt: float, method: str = "euler") -> None:
         def accel(q, v):
-            return forward_dynamics(self.robot, q, v, self.tau, self.vc)
+            return forward_dynamics(self.robot, q, v, self.tau, self.vc, self.ac, self.scale)
 
         if method == "rk4":
             self.q, self.v = rkmk4(self.robot.model, self.q, self.v, accel, dt)
@@ -555,6 +572,24 @@ class OracleRobot:
             m.step(dt)
 
 
+def oracle_current(mission):
+    """v_c(t), a_c(t) of a mission: np.interp of the samples the simulation draws (the same
+    generator stream), the slope of their segment; a constant current as it stands."""
+    cm = mission.current
+    if cm.constant:
+        return lambda t: (np.array(cm.mean), np.zeros(3))
+    samples = cm.water(mission.duration, np.random.default_rng([mission.seed, 0])).samples
+    T = cm.sample_time
+    grid = np.arange(len(samples)) * T
+
+    def at(t):
+        i = min(int(np.floor(t / T)), len(samples) - 2)
+        vc = np.array([np.interp(t, grid, samples[:, a]) for a in range(3)])
+        return vc, (samples[i + 1] - samples[i]) / T
+
+    return at
+
+
 class OracleLoop:
     """A mission's closed loop in numpy/Pinocchio, step by step in the order of uvms' loop:
     set-points, kinematics, the cooperation scheme's references, every robot's control, the log
@@ -565,7 +600,8 @@ class OracleLoop:
 
     def __init__(self, mission) -> None:
         self.m = mission
-        self.robots = {n: OracleRobot(s, mission.current) for n, s in mission.robots.items()}
+        self.current = oracle_current(mission)
+        self.robots = {n: OracleRobot(s, self.current) for n, s in mission.robots.items()}
         self.schemes = []
         for s in mission.schemes:
             model = _vector_model(s.rho)
@@ -586,7 +622,7 @@ class OracleLoop:
             for _, _, (model, sched) in self.schemes:
                 model.r = sched.at(t)
             for r in self.robots.values():
-                r.sense()
+                r.sense(t)
             for names, K, (model, _) in self.schemes:
                 a, b = (self.robots[x] for x in names)
                 ref_a, ref_b, rho = virtual_line_references(a.p_e, b.p_e, model.out, model.xd, K)

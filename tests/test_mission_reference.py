@@ -69,7 +69,7 @@ def _undeclared(data: dict, schema: Schema | None, where: str) -> list[str]:
                 out += _undeclared(e, declared_schema(cls), f"{path}[{i}]")
         elif isinstance(value, dict):
             out += _undeclared(value, key.schema, path)
-        elif isinstance(value, list) and key.schema is not None:
+        elif isinstance(value, list) and key.schema is not None and key.type == "list":
             for i, e in enumerate(value):
                 out += _undeclared(e, key.schema, f"{path}[{i}]")
     return out

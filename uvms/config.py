@@ -281,3 +281,64 @@ def registered(sec: Section, registry: dict, what: str):
     cls = registry[kind]
     sec.follow(declared_schema(cls))  # a plugin without a schema of its own reads any key
     return cls
+
+
+# -- dotted keys: one value deep inside a YAML document ------------------------------------------
+def dotted_parts(key: str) -> list[str | int]:
+    """``"robots.phoenix.tasks[0][1].gain"`` -> ``["robots", "phoenix", "tasks", 0, 1, "gain"]``.
+
+    Raises:
+        ValueError: an empty name or a malformed index.
+    """
+    parts: list[str | int] = []
+    for name in str(key).split("."):
+        base, _, rest = name.partition("[")
+        if not base:
+            raise ValueError(f"'{key}' is not a dotted key (an empty name)")
+        parts.append(base)
+        while rest:
+            index, close, rest = rest.partition("]")
+            if not close or not index.isdigit() or (rest and not rest.startswith("[")):
+                raise ValueError(f"'{key}' is not a dotted key (expected name[index], index >= 0)")
+            parts.append(int(index))
+            rest = rest[1:]
+    return parts
+
+
+def unshared(value: Any) -> Any:
+    """A copy of a YAML document with no shared mapping or list. ``copy.deepcopy`` keeps the
+    sharing of YAML aliases (``*agsta``), so that a change through one robot's key would reach
+    every robot that names the same anchor."""
+    if isinstance(value, dict):
+        return {k: unshared(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [unshared(v) for v in value]
+    return value
+
+
+def set_dotted(data: dict, key: str, value: Any) -> None:
+    """Set the value at a dotted key, creating the mappings on the way that do not exist (the
+    mission's own validation then names a misspelt one as an unknown key).
+
+    Raises:
+        ValueError: a malformed key, an index out of range, a name on a list or a step into a
+            value that is neither a mapping nor a list (the message says which part).
+    """
+    parts = dotted_parts(key)
+    node: Any = data
+    for i, part in enumerate(parts):
+        last = i == len(parts) - 1
+        where = ".".join(str(p) for p in parts[:i]) or "the top level"
+        if isinstance(part, int):
+            if not isinstance(node, list):
+                raise ValueError(f"'{key}': {where} is not a list")
+            if part >= len(node):
+                raise ValueError(f"'{key}': {where} has {len(node)} entries, no [{part}]")
+        elif not isinstance(node, dict):
+            raise ValueError(f"'{key}': {where} is a {type(node).__name__}, not a mapping")
+        if last:
+            node[part] = value
+            return
+        if isinstance(part, str) and node.get(part) is None:
+            node[part] = [] if isinstance(parts[i + 1], int) else {}
+        node = node[part]

@@ -5,12 +5,14 @@ before anything runs; see ``config/missions/paper.yaml`` for a complete example.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from ..config import Section, load_yaml
+from ..config import Section, load_yaml, set_dotted, unshared
 from ..control.controllers import DynamicController, build_controller
 from ..control.cooperation import CooperationScheme, build_cooperation
 from ..control.tasks import build_task
@@ -18,7 +20,9 @@ from ..control.weights import SCHEMA as WEIGHT
 from ..control.weights import JointLimitWeight
 from ..exceptions import ConfigError, MissionError, StateError
 from ..model.conventions import normalize_quat, quat_to_pin, rpy_to_quat
-from ..model.robot import Robot, load_robot
+from ..model.actuators import Fault
+from ..model.robot import Mismatch, Robot, load_robot
+from ..model.water import CurrentModel
 from ..schema import Computed, Key, Schema
 from ..sim.integrate import METHODS
 from ..sim.robot import RobotSetup
@@ -31,13 +35,54 @@ SIMULATION = Schema("Simulation", (
     Key("integrator", "string", "`euler`: explicit Euler, the paper's ODE1; `rk4`: Runge-Kutta-Munthe-Kaas "
         "(fourth order on the manifold), the controller held over the step.", "", "euler", choices=METHODS),
     Key("log_every", "number", "Log one sample every this many steps (an integer >= 1).", "", 10),
+    Key("seed", "number", "Seeds every random process of the run (a varying current, measurement "
+        "noise): the same seed, the same run. A whole number >= 0; a campaign gives each run its own.",
+        "", 0),
 ))
+
+CURRENT = Schema("Current", (
+    Key("velocity", "numbers", "The mean velocity V_mean in NED (not with `speed`).", "m/s",
+        Computed("from speed and direction"), size="3"),
+    Key("speed", "number", "The mean's horizontal speed, >= 0 (with `direction`; not with `velocity`).",
+        "m/s", 0.0),
+    Key("direction", "number", "Where the mean flows to, from north towards east (with `speed`).", "rad",
+        0.0),
+    Key("std", "numbers", "sigma: the stationary standard deviation of the first-order Gauss-Markov "
+        "variation around the mean, per NED axis, >= 0 (Fossen 2021, sec. 8.1; 0: constant).", "m/s",
+        [0.0, 0.0, 0.0], size="3"),
+    Key("time_constant", "number", "T_c = 1/mu of the Gauss-Markov process, > 0.", "s", 60.0),
+    Key("sample_time", "number", "T_s: the process is drawn every T_s (exactly discretised) and linear in "
+        "between, so that its acceleration, which added mass feels, is bounded; > 0.", "s", 0.1),
+), "`environment.current` as a mapping: a mean and a seeded Gauss-Markov variation "
+   "(`simulation.seed`); every robot feels the same current, logged as `current`.")
+
 
 ENVIRONMENT = Schema("Environment", (
     Key("water_density", "number", "rho; must equal every robot description's `environment."
         "water_density`; > 0.", "kg/m^3", 1025.0),
-    Key("current", "numbers", "The water's velocity in NED, constant.", "m/s", [0.0, 0.0, 0.0], size="3"),
+    Key("current", "any", "The water's velocity in NED: three numbers for a constant current, or a "
+        "mapping for a mean with Gauss-Markov variations.", "m/s", [0.0, 0.0, 0.0], size="3",
+        schema=CURRENT),
 ))
+
+PLANT = Schema("Plant mismatch", (
+    Key("added_mass", "number", "Scales every link's added mass M_A (and its Coriolis term); > 0.", "", 1.0),
+    Key("damping", "number", "Scales the linear, quadratic and cross-flow damping; >= 0.", "", 1.0),
+    Key("mass", "number", "Scales every link's mass and rotational inertia (M_RB, C_RB, gravity; not the "
+        "joints' armature); > 0.", "", 1.0),
+    Key("buoyancy", "number", "Scales every link's buoyancy (displaced volume); >= 0.", "", 1.0),
+), "A robot's `plant`: the simulated robot differs from its description by these factors, while "
+   "the controllers and the gain checks keep the nominal one (robustness studies).")
+
+FAULT = Schema("Actuator fault", (
+    Key("actuator", "string", "The actuator's name (`uvms info ROBOT` lists them: thrusters and "
+        "joints)."),
+    Key("time", "number", "When the fault occurs, >= 0.", "s"),
+    Key("fraction", "number", "The actuator's limit drops to this fraction of the nominal, in [0, 1] "
+        "(0: dead).", ""),
+), "An entry of a robot's `faults`: from `time` on, the actuator delivers at most `fraction` of its "
+   "limit (what the allocation saturates at).")
+
 
 INITIAL = Schema("Initial state", (
     Key("rpy", "numbers", "The base attitude, roll, pitch, yaw (ZYX) in NED (not with `quaternion`).",
@@ -67,6 +112,8 @@ ROBOT = Schema("Robot", (
         schema=WEIGHT),
     Key("controller", "mapping", "The dynamic controller (a mapping with a `type`, see the controller "
         "types).", registry="controller"),
+    Key("plant", "mapping", "Plant-model mismatch.", "", Computed("the nominal plant"), schema=PLANT),
+    Key("faults", "list", "Actuator faults.", "", Computed("none"), schema=FAULT),
 ), "An entry of `robots`.")
 
 MISSION = Schema("Mission", (
@@ -98,10 +145,11 @@ class Mission:
     duration: float
     integrator: str
     log_every: int
-    current: np.ndarray
+    current: CurrentModel
     robots: dict[str, RobotSetup]
     schemes: list[CooperationScheme] = field(default_factory=list)
     plugins: list[str] = field(default_factory=list)
+    seed: int = 0
 
 
 def _initial_state(sec: Section, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
@@ -135,6 +183,45 @@ def _initial_state(sec: Section, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     v = s.vector("velocity", robot.nv, [0.0] * robot.nv)
     s.finish()
     return q, v
+
+
+def _current(env: Section) -> CurrentModel:
+    if not isinstance(env.data.get("current", []), dict):
+        return CurrentModel(tuple(env.vector("current", 3, [0.0, 0.0, 0.0])))
+    s = env.section("current")
+    if "velocity" in s and ("speed" in s or "direction" in s):
+        raise s.fail("velocity", "give the mean either as 'velocity' or as 'speed' and 'direction', not both")
+    if "velocity" in s:
+        mean = s.vector("velocity", 3)
+    else:
+        speed = s.number("speed", 0.0, min=0.0)
+        heading = s.number("direction", 0.0)
+        mean = np.array([speed * np.cos(heading), speed * np.sin(heading), 0.0])
+    std = s.vector("std", 3, [0.0, 0.0, 0.0], min=0.0)
+    model = CurrentModel(tuple(mean), tuple(std), s.number("time_constant", 60.0, min=0.0, strict_min=True),
+                         s.number("sample_time", 0.1, min=0.0, strict_min=True))
+    s.finish()
+    return model
+
+
+def _mismatch(sec: Section) -> Mismatch:
+    if "plant" not in sec:
+        return Mismatch()
+    s = sec.section("plant")
+    m = Mismatch(s.number("added_mass", 1.0, min=0.0, strict_min=True), s.number("damping", 1.0, min=0.0),
+                 s.number("mass", 1.0, min=0.0, strict_min=True), s.number("buoyancy", 1.0, min=0.0))
+    s.finish()
+    return m
+
+
+def _faults(sec: Section, robot: Robot) -> list[Fault]:
+    faults = []
+    for s in sec.items("faults", []):
+        name = s.string("actuator", choices=robot.actuator_names)
+        faults.append(Fault(robot.actuator_names.index(name), s.number("time", min=0.0),
+                            s.number("fraction", min=0.0, max=1.0)))
+        s.finish()
+    return faults
 
 
 def _levels(sec: Section, robot: Robot, q0: np.ndarray, v0: np.ndarray) -> list[list]:
@@ -181,17 +268,32 @@ def _robot_setup(sec: Section, name: str, mission_dir: Path, rho: float) -> tupl
     weight = JointLimitWeight.from_yaml(sec.section("weight"), robot) if "weight" in sec \
         else JointLimitWeight.none(robot)
     controller = build_controller(sec.section("controller"), robot)
+    mismatch, faults = _mismatch(sec), _faults(sec, robot)
     if not controller.compiled and type(controller).control is DynamicController.control:
         raise sec.fail("controller.type", f"controller type '{controller.type_name}' has neither a compiled "
                        "state nor a control(signals, dt) method (docs/extending.md)")
     sec.finish()
-    return RobotSetup(name, robot, q0, v0, levels, weight, controller), str(path)
+    return RobotSetup(name, robot, q0, v0, levels, weight, controller, mismatch, faults), str(path)
 
 
-def load_mission(path: str | Path) -> Mission:
-    """Read and validate a mission YAML (see ``config/missions/paper.yaml``)."""
+def load_mission(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Mission:
+    """Read and validate a mission YAML (see ``config/missions/paper.yaml``).
+
+    Args:
+        path: the mission file.
+        overrides: dotted key -> value (``robots.phoenix.controller.beta: 60``), set in the file's
+            data before it is read (``uvms run --set``, campaigns); a misspelt key is then an
+            unknown key of the mission, named with its dotted path.
+    """
     path = Path(path)
     data = load_yaml(path, MissionError)
+    if overrides:
+        data = unshared(data)
+        for key, value in overrides.items():
+            try:
+                set_dotted(data, key, value)
+            except ValueError as exc:
+                raise MissionError(path, str(key), f"cannot set this key: {exc}") from None
     top = Section(data, path, "", MissionError, MISSION)
     plugins = load_plugins(top)
     name = top.string("name", path.stem)
@@ -204,13 +306,16 @@ def load_mission(path: str | Path) -> Mission:
     if log_every != int(log_every):
         raise sim.fail("log_every", f"expected a whole number of steps, found {log_every}")
     log_every = int(log_every)
+    seed = sim.number("seed", 0, min=0)
+    if seed != int(seed):
+        raise sim.fail("seed", f"expected a whole number, found {seed}")
     sim.finish()
     if dt > duration:
         raise top.fail("simulation.dt", f"dt = {dt} s exceeds the duration {duration} s")
 
     env = top.section("environment", {})
     rho = env.number("water_density", 1025.0, min=0.0, strict_min=True)
-    current = env.vector("current", 3, [0.0, 0.0, 0.0])
+    current = _current(env)
     env.finish()
 
     rsec = top.section("robots")
@@ -239,4 +344,4 @@ def load_mission(path: str | Path) -> Mission:
                                for p in plugins]
     resolved = {k: v for k, v in resolved.items() if not str(k).startswith("x-")}
     return Mission(name, path, resolved, dt, duration, integrator, log_every, current, robots, schemes,
-                   plugins)
+                   plugins, int(seed))

@@ -52,6 +52,8 @@ def _type(k: Key) -> str:
         return f"list of levels, each a list of {what}s" if k.type == "list" else what
     if k.schema is not None:
         link = f"[{k.schema.title}](#{k.schema.anchor})"
+        if k.type == "any":  # a short form or the mapping (e.g. a constant current or a Current)
+            return f"list of {size}numbers, or {link}"
         return f"list of {link}" if k.type == "list" else link
     if k.type == "numbers":
         return f"list of {size}numbers"

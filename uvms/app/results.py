@@ -91,7 +91,9 @@ def _robot_summary(log: dict, sr, t: np.ndarray, after: np.ndarray, span: float,
         "peak_torque_after_transient": float(peak_after[is_joint].max()) if is_joint.any() else 0.0,
         "peak_actuator": dict(zip(rb.actuator_names, peak.tolist(), strict=True)),
         "rms_actuator_after_transient": dict(zip(rb.actuator_names, rms.tolist(), strict=True)),
-        "saturated_fraction": float(np.mean(np.any(np.abs(log[f"{name}.u_cmd"]) > lim + 1e-9, axis=1)))
+        # against the limits of each instant: an actuator fault lowers them
+        "saturated_fraction": float(np.mean(np.any(np.abs(log[f"{name}.u_cmd"]) > sr.limits_at(t) + 1e-9,
+                                                   axis=1)))
         if u.size else 0.0,
         "min_joint_limit_distance_deg": float(np.rad2deg(margin.min())) if margin.size else None,
         "input_total_variation_per_s": {

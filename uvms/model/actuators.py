@@ -77,8 +77,9 @@ class Actuators:
                    tuple(names), len(thrusters))
 
     def copy(self) -> Actuators:
-        """The same actuators with a B buffer of their own."""
-        return Actuators(self.th_body, self.th_wrench, self.col0, self.limits, self.B.copy(),
+        """The same actuators with a B buffer and limits of their own (a fault changes a
+        simulated plant's limits, not the robot's)."""
+        return Actuators(self.th_body, self.th_wrench, self.col0, self.limits.copy(), self.B.copy(),
                          np.zeros(12), self.names, self.n_thrusters)
 
     @property
@@ -125,3 +126,25 @@ def thrust_matrix(act, kin):  # pragma: no cover - compiled
             j = parent[j]
         for a in range(6):
             B[a, c] = f[a]
+
+
+@dataclass(frozen=True)
+class Fault:
+    """From ``time`` [s] on, actuator ``index`` delivers at most ``fraction`` of its limit."""
+
+    index: int
+    time: float
+    fraction: float
+
+
+def fault_schedule(limits: np.ndarray, faults: list[Fault]) -> tuple[list[float], list[np.ndarray]]:
+    """The actuator limits over time under ``faults``: (times from 0, the limits from each on)."""
+    times = sorted({0.0} | {f.time for f in faults})
+    values = []
+    for t in times:
+        lim = limits.copy()
+        for f in faults:
+            if f.time <= t:
+                lim[f.index] = min(lim[f.index], limits[f.index] * f.fraction)
+        values.append(lim)
+    return times, values

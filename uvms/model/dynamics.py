@@ -77,9 +77,13 @@ class Plant:
 
     @classmethod
     def build(cls, model: pin.Model, kin: Kinematics, data: pin.Data, hydro: Hydro,
-              act: Actuators) -> Plant:
+              act: Actuators, vc: np.ndarray | None = None, ac: np.ndarray | None = None) -> Plant:
+        """``vc``, ``ac``: the current's arrays to read (kept, not copied: a simulation's plants
+        share those of its :class:`~uvms.model.water.Water`); default: still water of its own."""
         nv = model.nv
-        return cls(kin, hydro, act, HydroWork.build(hydro), data.M, data.nle, np.zeros(3), np.zeros(3),
+        vc = np.zeros(3) if vc is None else vc
+        ac = np.zeros(3) if ac is None else ac
+        return cls(kin, hydro, act, HydroWork.build(hydro), data.M, data.nle, vc, ac,
                    np.array([ALL_PARTS], dtype=np.int64), np.zeros((nv, nv)), np.zeros(nv), np.zeros(nv),
                    np.zeros(nv), np.zeros((nv, nv)), model, data, _state_pass(model, data, kin.q, kin.v))
 

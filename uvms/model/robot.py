@@ -11,7 +11,7 @@ its own (:attr:`Robot.plant`). A simulation makes one workspace per robot
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -60,6 +60,44 @@ class Terms:
     coriolis: np.ndarray  # C(theta, zeta) zeta: rigid body plus added mass
     damping: np.ndarray  # D(theta, zeta) zeta
     restoring: np.ndarray  # g(xi): gravity minus buoyancy
+
+
+@dataclass(frozen=True)
+class Mismatch:
+    """Plant-model mismatch: scale factors on the parameters of the simulated plant, so that the
+    controllers, tuned on the nominal description, face another robot (robustness studies).
+
+    Attributes:
+        added_mass: on every link's added mass M_A (and so on its Coriolis term C_A).
+        damping: on the linear, quadratic and cross-flow damping.
+        mass: on every link's mass and rotational inertia (same centre of gravity): M_RB, C_RB
+            and gravity; not on the joints' armature (a motor's property).
+        buoyancy: on every link's displaced volume as buoyancy sees it (the centre stays).
+    """
+
+    added_mass: float = 1.0
+    damping: float = 1.0
+    mass: float = 1.0
+    buoyancy: float = 1.0
+
+    @property
+    def nominal(self) -> bool:
+        return (self.added_mass, self.damping, self.mass, self.buoyancy) == (1.0, 1.0, 1.0, 1.0)
+
+    def model(self, model: pin.Model) -> pin.Model:
+        """A copy of a Pinocchio model with every body's inertia scaled by ``mass``."""
+        out = pin.Model(model)
+        for j in range(1, out.njoints):
+            inertia = out.inertias[j]
+            out.inertias[j] = pin.Inertia(inertia.mass * self.mass, inertia.lever.copy(),
+                                          inertia.inertia * self.mass)
+        return out
+
+    def hydro(self, hydro: Hydro) -> Hydro:
+        """A copy of hydrodynamic data with added mass, damping and buoyancy scaled."""
+        return replace(hydro, MA=hydro.MA * self.added_mass, DL=hydro.DL * self.damping,
+                       dq=hydro.dq * self.damping, s_cy=hydro.s_cy * self.damping,
+                       s_cz=hydro.s_cz * self.damping, up=hydro.up * self.buoyancy)
 
 
 class Robot:
@@ -114,16 +152,28 @@ class Robot:
         self._check_actuation()
 
     # -- workspaces ---------------------------------------------------------------------------
-    def new_plant(self, q: np.ndarray | None = None, v: np.ndarray | None = None) -> Plant:
+    def new_plant(self, q: np.ndarray | None = None, v: np.ndarray | None = None, *,
+                  mismatch: Mismatch | None = None, water=None) -> Plant:
         """A workspace of its own (Pinocchio data, kinematics, dynamics and B buffers) whose
-        state is the arrays ``q`` and ``v`` (kept, not copied; default: the neutral state)."""
+        state is the arrays ``q`` and ``v`` (kept, not copied; default: the neutral state).
+
+        Args:
+            mismatch: scale factors that make the plant another robot than the nominal one
+                (the controllers keep the nominal); None: the nominal plant.
+            water: a :class:`~uvms.model.water.Water` whose current the plant feels (its arrays
+                are shared); None: still water of its own.
+        """
         q = self.neutral() if q is None else q
         v = np.zeros(self.nv) if v is None else v
-        data = self.model.createData()
-        frame = self.model.frames[self.ee_frame]
+        model, hydro = self.model, self.hydro
+        if mismatch is not None and not mismatch.nominal:
+            model, hydro = mismatch.model(self.model), mismatch.hydro(self.hydro)
+        data = model.createData()
+        frame = model.frames[self.ee_frame]
         kin = Kinematics.build(self.tree, data.J, frame.parentJoint - 1, frame.placement.rotation,
                                frame.placement.translation, q, v)
-        return Plant.build(self.model, kin, data, self.hydro, self.actuators.copy())
+        vc, ac = (water.vc, water.ac) if water is not None else (None, None)
+        return Plant.build(model, kin, data, hydro, self.actuators.copy(), vc, ac)
 
     def _at(self, q: np.ndarray, v: np.ndarray | None = None, current=None, t: float = 0.0) -> Plant:
         """The own workspace at (q, v) after the Pinocchio pass and the kinematics update."""

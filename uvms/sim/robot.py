@@ -8,7 +8,7 @@ the Python parts in between.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -16,11 +16,14 @@ from ..compiled import njit, struct
 from ..control.allocation import Allocation
 from ..control.controllers.base import ControlSignals, DynamicController, control
 from ..control.priority import TaskStack
+from ..control.references import Schedule
 from ..control.tasks.base import Task, advance, fill, task_error
 from ..control.weights import JointLimitWeight
 from ..model.dynamics import Plant
 from ..model.kinematics import update
-from ..model.robot import Robot
+from ..model.actuators import Fault, fault_schedule
+from ..model.robot import Mismatch, Robot
+from ..model.water import Water
 from .log import Channels, Log
 
 
@@ -100,6 +103,8 @@ class RobotSetup:
     levels: list[list[Task]]
     weight: JointLimitWeight
     controller: DynamicController
+    mismatch: Mismatch = field(default_factory=Mismatch)
+    faults: list[Fault] = field(default_factory=list)
 
     @property
     def tasks(self) -> list[Task]:
@@ -121,15 +126,16 @@ class SimRobot:
             :func:`uvms.sim.step.staged_step` runs the stages one by one (the slower path).
     """
 
-    def __init__(self, setup: RobotSetup, current: np.ndarray) -> None:
-        """``current``: the water's velocity in NED [m/s] (constant)."""
+    def __init__(self, setup: RobotSetup, water: Water) -> None:
+        """``water``: the current the plant feels (shared with the other robots)."""
         self.setup = setup
         self.name = setup.name
         self.robot = rb = setup.robot
         self.q, self.v = setup.q0.copy(), setup.v0.copy()
-        self.plant = rb.new_plant(self.q, self.v)
-        self.plant.vc[:] = current
+        self.plant = rb.new_plant(self.q, self.v, mismatch=setup.mismatch, water=water)
         update(self.plant.kin.ref)
+        self.faults = Schedule(*fault_schedule(self.plant.act.limits.copy(), setup.faults),
+                               self.plant.act.limits) if setup.faults else None
         self.tasks = setup.tasks
         self.stack = TaskStack.build(setup.levels, rb.nv, setup.weight)
         self.alloc = Allocation.build(self.plant.act)
@@ -168,4 +174,14 @@ class SimRobot:
         return {f"{self.name}.{k}": a for k, a in src.items()}
 
     def schedules(self) -> list:
-        return [s for t in self.tasks for s in t.schedules() if s is not None]
+        """The set-point schedules of the tasks, and the actuator faults."""
+        out = [s for t in self.tasks for s in t.schedules() if s is not None]
+        return out + ([self.faults] if self.faults is not None else [])
+
+    def limits_at(self, t: np.ndarray) -> np.ndarray:
+        """The actuator limits at the times ``t`` (rows), faults included."""
+        nominal = self.robot.actuator_limits
+        if self.faults is None:
+            return np.broadcast_to(nominal, (len(t), nominal.size))
+        idx = np.searchsorted(np.array(self.faults.times), np.asarray(t) + 1e-12, side="right") - 1
+        return np.array(self.faults.values)[np.maximum(idx, 0)]

@@ -95,7 +95,9 @@ class Simulation:
 
     def _build(self, mission) -> None:
         """Every robot's compiled state, the schemes bound to their robots, the log channels."""
-        self.robots = {name: SimRobot(s, mission.current) for name, s in mission.robots.items()}
+        # stream 0 of the run's seed: the current (further streams for other random processes)
+        self.water = mission.current.water(mission.duration, np.random.default_rng([mission.seed, 0]))
+        self.robots = {name: SimRobot(s, self.water) for name, s in mission.robots.items()}
         self.schemes = list(mission.schemes)
         for scheme in self.schemes:
             ee = [self.robots[n].plant.kin.ee_pos for n in scheme.robots]
@@ -106,15 +108,15 @@ class Simulation:
                                    f"'{scheme.type_name}' has neither a compiled state nor a references() "
                                    "method (docs/extending.md)")
         self.clock = np.zeros(1)
-        team_sources = {"t": self.clock}
+        team_sources = {"t": self.clock, "current": self.water.vc}
         for s in self.schemes:
             team_sources.update(s.signals())
         self._check_log_size(mission, [r.log_sources() for r in self.robots.values()] + [team_sources])
         for r in self.robots.values():
             r.attach_log(self.log)
         compiled_schemes = tuple(s.state for s in self.schemes if s.compiled)
-        self.team = Team(compiled_schemes or (NoScheme(),), self.log.channels(team_sources, scalar=("t",)),
-                         self.clock)
+        self.team = Team(self.water, compiled_schemes or (NoScheme(),),
+                         self.log.channels(team_sources, scalar=("t",)), self.clock)
 
     def _check_log_size(self, mission, sources: list[dict]) -> None:
         """Refuse, before allocating it, a log that would not fit in the memory available."""

@@ -42,6 +42,7 @@ from ..control.tasks.base import advance, fill
 from ..model.actuators import thrust_matrix
 from ..model.dynamics import acceleration
 from ..model.kinematics import ee_jacobian, update
+from ..model.water import Water, water_at
 from .integrate import euler_step
 from .log import record
 
@@ -56,9 +57,11 @@ MAX_ANGULAR_SPEED = 100.0  # [rad/s] base and joints
 @struct
 @dataclass(frozen=True)
 class Team:
-    """The mission-level part of a step: the compiled cooperation schemes and the mission's log
-    channels (time, the schemes' signals); ``clock[0]`` is the time of the row being logged."""
+    """The mission-level part of a step: the water every plant feels, the compiled cooperation
+    schemes and the mission's log channels (time, current, the schemes' signals); ``clock[0]``
+    is the time of the step (and of the row being logged)."""
 
+    water: Water
     schemes: tuple
     log: object
     clock: np.ndarray
@@ -189,7 +192,9 @@ def robot_step(r, dt, row, mode):  # pragma: no cover - compiled
 
 @njit(cache=True, fastmath=False)
 def team_references(team, row):  # pragma: no cover - compiled
-    """Every compiled scheme's references, then the mission's log row (if ``row`` >= 0)."""
+    """The current at this step's time, every compiled scheme's references, then the mission's
+    log row (if ``row`` >= 0)."""
+    water_at(team.water, team.clock[0])
     for s in literal_unroll(team.schemes):
         references(s)
     if row >= 0:
