@@ -46,6 +46,10 @@ class MissionError(ConfigError):
     """A mission file is invalid (unknown task, gain of wrong length, unsorted schedule, ...)."""
 
 
+class CampaignError(ConfigError):
+    """A campaign file is invalid (unknown dotted key, unknown distribution, empty grid, ...)."""
+
+
 class StateError(UvmsError, ValueError):
     """A state handed to a public function is invalid (e.g. a zero quaternion)."""
 

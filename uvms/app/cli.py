@@ -1,4 +1,4 @@
-"""Command line: ``uvms info | run | plot | view``.
+"""Command line: ``uvms info | run | plot | view | compare | campaign | campaign-report``.
 
 Every error a user can cause prints one line ``uvms: error: ...`` and exits with status 2.
 """
@@ -37,6 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("--dt", type=float, default=1e-3, help="control step for the gains table [s]")
     info.add_argument("--beta", type=float, default=80.0, help="AGSTA beta for the gains table (Table 1)")
     info.set_defaults(func=_info)
+    from .campaign.cli import register_cli as campaign_cli
     from .compare import register_cli as compare_cli
     from .runner import register_cli as run_cli
     from .viewer import register_cli as view_cli
@@ -44,6 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
     run_cli(sub)
     view_cli(sub)
     compare_cli(sub)
+    campaign_cli(sub)
     return p
 
 

@@ -19,8 +19,8 @@ from ..control.tasks import build_task
 from ..control.weights import SCHEMA as WEIGHT
 from ..control.weights import JointLimitWeight
 from ..exceptions import ConfigError, MissionError, StateError
-from ..model.conventions import normalize_quat, quat_to_pin, rpy_to_quat
 from ..model.actuators import Fault
+from ..model.conventions import normalize_quat, quat_to_pin, rpy_to_quat
 from ..model.robot import Mismatch, Robot, load_robot
 from ..model.water import CurrentModel
 from ..schema import Computed, Key, Schema

@@ -19,9 +19,9 @@ from ..control.priority import TaskStack
 from ..control.references import Schedule
 from ..control.tasks.base import Task, advance, fill, task_error
 from ..control.weights import JointLimitWeight
+from ..model.actuators import Fault, fault_schedule
 from ..model.dynamics import Plant
 from ..model.kinematics import update
-from ..model.actuators import Fault, fault_schedule
 from ..model.robot import Mismatch, Robot
 from ..model.water import Water
 from .log import Channels, Log

@@ -1,0 +1,219 @@
+"""Campaigns: the expansion of a campaign file into runs, bad campaign input, and real runs on
+a Dask scheduler and worker started as subprocesses on 127.0.0.1 (``--scheduler``): the table,
+resume, a diverging and an invalid run among good ones, and Ctrl-C."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from uvms.app.campaign.engine import run_campaign
+from uvms.app.campaign.spec import check_first_run, load_campaign
+from uvms.app.campaign.table import read_journal, read_table
+from uvms.app.mission import load_mission
+from uvms.app.results import summarize
+from uvms.exceptions import MissionError
+from uvms.sim.simulation import Simulation
+
+ROOT = Path(__file__).resolve().parents[1]
+MISSION = ROOT / "config/missions/eelume_alone.yaml"
+UVMS = [sys.executable, "-m", "uvms.app.cli"]
+SHORT = {"simulation.duration": 0.3}
+
+
+def write(tmp_path: Path, spec: dict, name: str = "c") -> Path:
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump({"mission": str(MISSION), **spec}, sort_keys=False))
+    return path
+
+
+# -- the runs of a campaign file -------------------------------------------------------------------
+def test_grid_and_random_expand_into_stable_runs(tmp_path):
+    spec = {"overrides": SHORT, "grid": {"robots.eelume.controller.beta": [60, 80]},
+            "random": {"environment.current": {"uniform": [[0, 0, 0], [0.2, 0.1, 0.0]]},
+                       "robots.eelume.initial.joints_deg": {"choice": [[10, 10, -10, -10], [5, 5, 5, 5]]}},
+            "samples": 3, "seed": 5}
+    camp = load_campaign(write(tmp_path, spec))
+    assert len(camp.runs) == 6
+    assert len({r.id for r in camp.runs}) == 6 and len({r.seed for r in camp.runs}) == 6
+    for r in camp.runs:
+        cur = np.array(r.values["environment.current"])
+        assert np.all(cur >= 0) and np.all(cur <= [0.2, 0.1, 0.0]) and cur.shape == (3,)
+        assert r.overrides["simulation.duration"] == 0.3 and r.overrides["simulation.seed"] == r.seed
+    # common random numbers: each draw with every grid point
+    draws = [json.dumps(r.values["environment.current"]) for r in camp.runs]
+    assert draws[:3] == draws[3:]
+    # a run keeps its id and seed when the campaign grows
+    spec["grid"]["robots.eelume.controller.beta"].append(100)
+    grown = load_campaign(write(tmp_path, spec))
+    assert len(grown.runs) == 9
+    assert {(r.id, r.seed) for r in camp.runs} <= {(r.id, r.seed) for r in grown.runs}
+    # repeats: the same variation, other seeds
+    rep = load_campaign(write(tmp_path, {"overrides": SHORT, "grid": {"robots.eelume.controller.beta": [60]},
+                                         "repeats": 3}))
+    assert len({r.seed for r in rep.runs}) == 3 and all(r.values == rep.runs[0].values for r in rep.runs)
+
+
+def run_cli(*args, cwd=None) -> subprocess.CompletedProcess:
+    return subprocess.run([*UVMS, *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=300)
+
+
+@pytest.mark.parametrize("spec, key", [
+    ({"grid": {"robots.eelume.controler.beta": [60, 80]}}, "grid.robots.eelume.controler.beta"),
+    ({"grid": {"robots.eelume.controller.betta": [60]}}, "grid.robots.eelume.controller.betta"),
+    ({"random": {"environment.current": {"gauss": [0, 1]}}}, "random.environment.current.gauss"),
+    ({"random": {"environment.current": {"uniform": [1, 0]}}}, "random.environment.current.uniform"),
+    ({"grid": {}}, "grid"),
+    ({"grid": {"robots.eelume.controller.beta": []}}, "grid.robots.eelume.controller.beta"),
+    ({"grid": {"robots.eelume.controller.beta": [60]}, "samples": 3}, "samples"),
+    ({"grid": {"robots.eelume.tasks[9].gain": [1]}}, "grid.robots.eelume.tasks[9].gain"),
+    ({"grid": {"robots.eelume.controller.beta": ["fast"]}}, "grid.robots.eelume.controller.beta"),
+    ({"sweep": {}}, "sweep"),
+])
+def test_bad_campaign_input_is_one_line_before_anything_runs(tmp_path, spec, key):
+    path = write(tmp_path, {"overrides": SHORT, **spec})
+    out = tmp_path / "out"
+    rc = run_cli("campaign", path, "--out", out)
+    assert rc.returncode == 2, rc.stderr
+    lines = rc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"uvms: error: {path}: {key}: "), rc.stderr
+    assert not out.exists()
+
+
+def test_an_error_in_the_base_mission_names_the_mission(tmp_path):
+    bad = tmp_path / "m.yaml"
+    bad.write_text(MISSION.read_text().replace("../../robots", str(ROOT / "robots")).replace(
+        "integrator: euler", "integrator: euler2"))
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump({"mission": "m.yaml", "grid": {"robots.eelume.controller.beta": [60]}}))
+    with pytest.raises(MissionError) as exc:
+        check_first_run(load_campaign(path))
+    assert str(exc.value).startswith(f"{bad}: simulation.integrator")
+
+
+# -- runs on a real scheduler ------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def scheduler(tmp_path_factory):
+    """``dask scheduler`` and ``dask worker`` (two single-threaded processes) on 127.0.0.1."""
+    d = tmp_path_factory.mktemp("dask")
+    file = d / "scheduler.json"
+    env = {**os.environ, "DASK_DISTRIBUTED__WORKER__DAEMON": "False"}
+    bindir = Path(sys.executable).parent
+    procs = [subprocess.Popen([str(bindir / "dask"), "scheduler", "--host", "127.0.0.1", "--port", "0",
+                               "--no-dashboard", "--scheduler-file", str(file)], env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        for _ in range(300):
+            if file.is_file() and file.stat().st_size:
+                break
+            time.sleep(0.1)
+        address = json.loads(file.read_text())["address"]
+        procs.append(subprocess.Popen([str(bindir / "dask"), "worker", address, "--nthreads", "1",
+                                       "--nworkers", "2", "--no-dashboard", "--host", "127.0.0.1"], env=env,
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        from dask.distributed import Client
+
+        with Client(address, timeout="30s") as c:
+            c.wait_for_workers(2, timeout=120)
+        yield address
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def direct(overrides: dict) -> dict:
+    m = load_mission(MISSION, overrides)
+    sim = Simulation(m)
+    return summarize(sim.run(), sim)
+
+
+def test_a_campaign_on_a_scheduler_writes_the_table(tmp_path, scheduler):
+    spec = {"overrides": {**SHORT, "environment.current": {"std": [0.05, 0.05, 0.0], "time_constant": 5.0}},
+            "grid": {"robots.eelume.controller.beta": [60, 80]},
+            "random": {"environment.current.speed": {"uniform": [0.0, 0.3]}}, "samples": 2, "seed": 1,
+            "criteria": {"eelume.peak_thrust": {"max": 1e9}}}
+    path = write(tmp_path, spec)
+    out = tmp_path / "out"
+    rc = run_cli("campaign", path, "--out", out, "--scheduler", scheduler)
+    assert rc.returncode == 0, rc.stderr
+    assert "4 of 4 runs in the table: 4 completed" in rc.stdout
+    rows = read_table(out)
+    camp = load_campaign(path)
+    assert sorted(r["run"] for r in rows) == sorted(r.id for r in camp.runs)
+    csv = (out / "runs.csv").read_text().splitlines()
+    assert len(csv) == 5 and csv[0].startswith('"run","status","message","seed"')
+    for row in rows:
+        assert row["status"] == "completed"
+        assert row["robots.eelume.controller.beta"] in (60, 80)
+        assert 0.0 <= row["environment.current.speed"] <= 0.3
+        assert row["eelume.peak_thrust"] > 0 and row["real_time_factor"] > 0
+    # a row is the run itself: the same figures as the mission run here with the run's keys
+    run = camp.runs[2]
+    row = next(r for r in rows if r["run"] == run.id)
+    ref = direct(run.overrides)
+    assert row["seed"] == run.seed
+    assert row["eelume.peak_thrust"] == ref["robots"]["eelume"]["peak_thrust"]
+    assert row["eelume.saturated_fraction"] == ref["robots"]["eelume"]["saturated_fraction"]
+    report = (out / "report.md").read_text()
+    assert "| `eelume.peak_thrust` | <= 1e+09 | 4 | 100.0 % |" in report
+
+
+def test_resume_runs_only_the_new_runs(tmp_path, scheduler):
+    spec = {"overrides": SHORT, "grid": {"robots.eelume.controller.beta": [60, 80]}}
+    out = tmp_path / "out"
+    first = run_campaign(load_campaign(write(tmp_path, spec)), out, scheduler=scheduler)
+    assert len(first.rows) == 2 and first.skipped == 0
+    again = run_campaign(load_campaign(write(tmp_path, spec)), out, scheduler=scheduler, resume=True)
+    assert again.skipped == 2 and len(again.rows) == 2
+    spec["grid"]["robots.eelume.controller.beta"] += [100, 120]
+    grown = run_campaign(load_campaign(write(tmp_path, spec)), out, scheduler=scheduler, resume=True)
+    assert grown.skipped == 2 and len(grown.rows) == 4
+    assert len(read_journal(out / "runs.jsonl")) == 4  # the first two were not run again
+    assert len(read_table(out)) == 4
+    rc = run_cli("campaign", write(tmp_path, spec), "--out", out, "--scheduler", scheduler)
+    assert rc.returncode == 2 and "--resume" in rc.stderr  # neither --resume nor --force
+
+
+def test_a_diverging_and_an_invalid_run_do_not_stop_the_campaign(tmp_path, scheduler):
+    spec = {"overrides": SHORT,
+            "grid": {"robots.eelume.initial.velocity": [[0.0] * 10, [0, 0, 0, 150.0, 0, 0, 0, 0, 0, 0]],
+                     "robots.eelume.controller.beta": [80, -1]}}
+    out = tmp_path / "out"
+    res = run_campaign(load_campaign(write(tmp_path, spec)), out, scheduler=scheduler)
+    status = sorted(r["status"] for r in res.rows)
+    assert status == ["completed", "diverged", "invalid", "invalid"]
+    diverged = next(r for r in res.rows if r["status"] == "diverged")
+    assert "eelume" in diverged["message"] and "rad/s" in diverged["message"]
+    invalid = next(r for r in res.rows if r["status"] == "invalid")
+    assert "robots.eelume.controller.beta" in invalid["message"]
+    assert len(read_table(out)) == 4
+
+
+def test_ctrl_c_keeps_every_finished_row(tmp_path, scheduler):
+    """KeyboardInterrupt in the client (what Ctrl-C raises there) after the first finished run:
+    the campaign stops, the row is in the tables, and --resume runs the others."""
+    spec = {"overrides": SHORT, "grid": {"robots.eelume.controller.beta": [60, 70, 80, 90, 100, 110]}}
+    camp = load_campaign(write(tmp_path, spec))
+    out = tmp_path / "out"
+
+    def stop(row):
+        raise KeyboardInterrupt
+
+    res = run_campaign(camp, out, scheduler=scheduler, progress=stop)
+    assert res.interrupted and len(res.rows) == 1
+    assert len(read_table(out)) == 1
+    rest = run_campaign(camp, out, scheduler=scheduler, resume=True)
+    assert not rest.interrupted and rest.skipped == 1 and len(rest.rows) == 6

@@ -1,0 +1,175 @@
+"""Running a campaign's runs on Dask distributed, from one machine to a cluster.
+
+Default: an embedded ``LocalCluster`` of single-threaded worker processes, one per core (the
+loop is single-threaded compiled code: two threads in one process would share the GIL between
+the Python parts of their steps). ``scheduler`` (or ``DASK_SCHEDULER_ADDRESS``) connects to a
+running cluster instead: ``dask scheduler`` on one machine, ``dask worker tcp://HOST:8786
+--nthreads 1`` on each; every worker needs uvms installed and the mission files (and robots and
+plugins) at the same paths, a shared file system or the same checkout.
+
+Every finished row is appended to ``runs.jsonl`` at once; at the end, on Ctrl-C and on any
+error the tables are written from it. ``resume`` skips the runs that have a row already.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import shutil
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from ...exceptions import OutputExistsError, UvmsError
+from ..results import atomic_write
+from .spec import Campaign
+from .table import append_row, read_journal, write_tables
+from .worker import execute
+
+JOURNAL = "runs.jsonl"
+
+
+@dataclass
+class CampaignResult:
+    folder: Path
+    rows: list[dict]
+    total: int
+    skipped: int  # runs already in the table (resume)
+    interrupted: bool
+    files: list[Path]
+
+    def count(self, status: str) -> int:
+        return sum(r.get("status") == status for r in self.rows)
+
+
+def prepare_folder(camp: Campaign, out: Path, resume: bool, force: bool) -> list[dict]:
+    """The campaign folder, and the rows it has already (with ``resume``)."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise OutputExistsError(f"{out}: exists and is not a folder")
+    if resume and force:
+        raise UvmsError("campaign: give --resume or --force, not both")
+    journal = out / JOURNAL
+    if out.is_dir() and any(out.iterdir()):
+        if resume:
+            return read_journal(journal)
+        if not force:
+            raise OutputExistsError(f"{out}: campaign folder exists; use --resume to go on with it or "
+                                    "--force to start again")
+        for p in out.iterdir():
+            shutil.rmtree(p) if p.is_dir() else p.unlink()
+    out.mkdir(parents=True, exist_ok=True)
+    return []
+
+
+def _client(workers: int | None, scheduler: str | None):
+    """A Dask client, and the cluster it owns (None for an external scheduler)."""
+    from dask.distributed import Client, LocalCluster
+
+    address = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")
+    if address:
+        try:
+            return Client(address, timeout="20s"), None
+        except (OSError, TimeoutError) as exc:
+            raise UvmsError(f"campaign: cannot reach the Dask scheduler at {address}: {exc}") from None
+    n = workers or os.cpu_count() or 1
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                           silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
+class Progress:
+    """runs done / total, failures, estimated time left: one line on stderr per finished run
+    (rewritten in place on a terminal)."""
+
+    def __init__(self, total: int, stream=None) -> None:
+        self.total, self.done, self.failed = total, 0, 0
+        self.stream = stream if stream is not None else sys.stderr
+        self.start = time.perf_counter()
+
+    def __call__(self, row: dict) -> None:
+        self.done += 1
+        self.failed += row.get("status") != "completed"
+        wall = time.perf_counter() - self.start
+        left = wall / self.done * (self.total - self.done)
+        line = (f"campaign: {self.done}/{self.total} runs, {self.failed} not completed, "
+                f"{wall:.0f} s, about {left:.0f} s left")
+        tty = self.stream.isatty()
+        self.stream.write(("\r" if tty else "") + line + ("" if tty and self.done < self.total else "\n"))
+        self.stream.flush()
+
+
+def run_campaign(camp: Campaign, out: Path, *, workers: int | None = None, scheduler: str | None = None,
+                 resume: bool = False, force: bool = False, keep_logs: bool = False,
+                 progress: Callable[[dict], None] | None = None) -> CampaignResult:
+    """Run every run of ``camp`` not yet in ``out``'s table; returns the table's rows."""
+    out = Path(out)
+    rows = prepare_folder(camp, out, resume, force)
+    done = {r["run"] for r in rows}
+    todo = [r for r in camp.runs if r.id not in done]
+    atomic_write(out / "campaign.yaml", lambda p: p.write_text(camp.file.read_text()))
+    write_spec(out, camp)
+    journal = out / JOURNAL
+    interrupted = False
+    if todo:
+        client, cluster = _client(workers, scheduler)
+        if progress is not None and hasattr(progress, "total"):
+            progress.total = len(todo)
+        try:
+            interrupted = _collect(client, camp, todo, out if keep_logs else None, journal, rows, progress)
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    files = write_tables(out, rows, camp.varied)
+    return CampaignResult(out, rows, len(camp.runs), len(done), interrupted, [journal, *files])
+
+
+def _collect(client, camp: Campaign, todo, keep: Path | None, journal: Path, rows: list[dict],
+             progress) -> bool:
+    """Submit the runs and record each row as it finishes; True if interrupted (Ctrl-C)."""
+    from dask.distributed import as_completed
+
+    futures = {}
+    for run in todo:
+        folder = str(keep / "runs" / run.id) if keep is not None else None
+        f = client.submit(execute, str(camp.mission), run.id, run.seed, run.values, run.overrides, folder,
+                          key=f"uvms-run-{run.id}", pure=False)
+        futures[f.key] = (f, run)
+    try:
+        for f in as_completed([f for f, _ in futures.values()]):
+            _, run = futures[f.key]
+            try:
+                row = f.result()
+            except Exception as exc:  # noqa: BLE001 - a lost worker, a pickling error: this run failed
+                from .table import make_row
+
+                row = make_row(run.id, run.seed, run.values, "failed", f"{type(exc).__name__}: {exc}", None)
+            if row["status"] == "interrupted":  # the worker saw the Ctrl-C: not a result
+                continue
+            append_row(journal, row)
+            rows.append(row)
+            if progress is not None:
+                progress(row)
+    except KeyboardInterrupt:
+        for f, _ in futures.values():
+            f.cancel()
+        return True
+    return False
+
+
+def write_spec(out: Path, camp: Campaign) -> None:
+    """``campaign.json`` (what the report needs: the mission, the varied keys, the criteria) and
+    ``runs.yaml`` (every run's id, seed and dotted keys: what reproduces one alone, with
+    ``uvms run MISSION --set KEY=VALUE ...``)."""
+    spec = {"name": camp.name, "file": str(camp.file.resolve()), "mission": str(camp.mission),
+            "varied": camp.varied, "criteria": {k: list(v) for k, v in camp.criteria.items()},
+            "runs": len(camp.runs)}
+    atomic_write(out / "campaign.json", lambda p: p.write_text(json.dumps(spec, indent=2)))
+    text = yaml.safe_dump({r.id: {"seed": r.seed, "set": r.overrides} for r in camp.runs}, sort_keys=False)
+    atomic_write(out / "runs.yaml", lambda p: p.write_text(text))
