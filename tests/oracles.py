@@ -510,18 +510,20 @@ class OracleRobot:
         self.tau = np.zeros(rb.nv)
         self.sigma = np.zeros(rb.nv)
 
-    def sense(self, t: float) -> None:
+    def sense(self, t: float, measured=None) -> None:
+        """``measured``: the sensed (q, v) the controllers see, or None for the true state."""
+        self.qs, self.vs = (self.q, self.v) if measured is None else measured
         self.limits = self.nominal_limits.copy()
         for f in self.faults:
             if t + 1e-12 >= f.time:
                 self.limits[f.index] = self.nominal_limits[f.index] * f.fraction
         self.vc, self.ac = self.current(t)
-        self.p_e, self.R_e, self.J_e = ee_kinematics(self.robot, self.q)
+        self.p_e, self.R_e, self.J_e = ee_kinematics(self.robot, self.qs)
         quat = R_to_quat(self.R_e)
         if quat @ self.quat_prev < 0:
             quat = -quat
         self.quat_e = self.quat_prev = quat
-        self.rpy = base_rpy(self.q)
+        self.rpy = base_rpy(self.qs)
 
     def control(self, dt: float) -> None:
         nv = self.robot.nv
@@ -540,22 +542,24 @@ class OracleRobot:
                 elif kind == "att":
                     J, c = base_attitude_task(self.rpy, nv, b, a.out, a.xd, gain)
                 elif kind == "joints":
-                    J, c = joint_posture_task(self.q, nv, b, a.out, a.xd, gain)
+                    J, c = joint_posture_task(self.qs, nv, b, a.out, a.xd, gain)
                 else:
-                    J, c = base_position_task(self.q, nv, b, a.out, a.xd, gain)
+                    J, c = base_position_task(self.qs, nv, b, a.out, a.xd, gain)
                 Js.append(J)
                 cs.append(c)
             bounds.append(bounds[-1] + sum(len(x) for x in cs[len(cs) - len(level):]))
-        W = self.weight(self.q[7:])
+        W = self.weight(self.qs[7:])
         self.zeta_d = task_priority(np.vstack(Js), np.concatenate(cs), bounds, W, *DAMPING)
-        xi_err = configuration_error(self.q, self.q_d)
+        xi_err = configuration_error(self.qs, self.q_d)
         if self.agsta is not None:
-            self.sigma = self.agsta.sliding_surface(self.v, self.zeta_d, xi_err)
+            self.sigma = self.agsta.sliding_surface(self.vs, self.zeta_d, xi_err)
             tau_c = self.agsta.control(self.sigma, dt)
         else:
-            tau_c = self.pid.control(xi_err, self.v, self.zeta_d, self.tau, dt)
-        B = thrust_matrix(self.robot, self.q)
+            tau_c = self.pid.control(xi_err, self.vs, self.zeta_d, self.tau, dt)
+        B = thrust_matrix(self.robot, self.qs)
         self.u_cmd, self.u, self.tau = allocate(B, tau_c, self.limits, *ALLOCATION)
+        if self.qs is not self.q:  # allocated on the sensed B, applied through the true one
+            self.tau = thrust_matrix(self.robot, self.q) @ self.u
 
     def advance(self, dt: float, method: str = "euler") -> None:
         def accel(q, v):
@@ -598,8 +602,11 @@ class OracleLoop:
 
     KEYS = ("q", "v", "ee_pos", "ee_pos_d", "u", "zeta_d", "tau")
 
-    def __init__(self, mission) -> None:
+    def __init__(self, mission, measured: dict | None = None) -> None:
+        """``measured``: robot name -> (q_measured, v_measured) rows of every step (a log with
+        ``log_every: 1``), the sensed states of robots with measurement noise."""
         self.m = mission
+        self.measured = measured or {}
         self.current = oracle_current(mission)
         self.robots = {n: OracleRobot(s, self.current) for n, s in mission.robots.items()}
         self.schemes = []
@@ -621,8 +628,9 @@ class OracleLoop:
                     model.r = sched.at(t)
             for _, _, (model, sched) in self.schemes:
                 model.r = sched.at(t)
-            for r in self.robots.values():
-                r.sense(t)
+            for name, r in self.robots.items():
+                m = self.measured.get(name)
+                r.sense(t, None if m is None else (m[0][k], m[1][k]))
             for names, K, (model, _) in self.schemes:
                 a, b = (self.robots[x] for x in names)
                 ref_a, ref_b, rho = virtual_line_references(a.p_e, b.p_e, model.out, model.xd, K)

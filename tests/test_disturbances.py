@@ -144,3 +144,50 @@ def test_bad_current_names_the_key(tmp_path, current, key):
     with pytest.raises(MissionError) as exc:
         load_mission(write(tmp_path, d, "bad"))
     assert exc.value.key == key
+
+
+NOISE = {"position": 0.01, "attitude_deg": 0.5, "joints_deg": 0.2, "linear_velocity": 0.02,
+         "angular_velocity": 0.01, "joint_velocity": 0.005}
+
+
+def test_loop_with_measurement_noise_agrees_with_the_oracle(tmp_path):
+    """The controllers see the noisy state, the plant moves with the true one: the oracle loop,
+    fed the logged sensed states of every step, computes its kinematics, tasks, controller and
+    B(theta) of the allocation from them, integrates the true state and applies the true B."""
+    d = disturbed_data()
+    d["simulation"]["log_every"] = 1
+    d["robots"]["eelume"]["measurement_noise"] = NOISE
+    path = write(tmp_path, d, "noisy")
+    _, res = run(path, 0.5)
+    assert res.status == "completed"
+    lg = res.log
+    ref = OracleLoop(load_mission(path), {"eelume": (lg["eelume.q_measured"], lg["eelume.v_measured"])}
+                     ).run(0.5)
+    for key, atol in (("q", 3e-13), ("v", 3e-13), ("u", 6e-11)):
+        np.testing.assert_allclose(lg[f"eelume.{key}"], ref[f"eelume.{key}"], rtol=0, atol=atol, err_msg=key)
+    _, quiet = run(write(tmp_path, disturbed_data(), "quiet"), 0.5)
+    assert np.abs(quiet.log["eelume.u"][-1] - lg["eelume.u"][::10][-1]).max() > 0.1  # the noise matters
+
+
+def test_measurement_noise_has_the_stated_statistics(tmp_path):
+    d = lone_pid_data()
+    d["simulation"]["log_every"] = 1
+    d["robots"]["eelume"]["measurement_noise"] = NOISE
+    _, res = run(write(tmp_path, d, "noisy"), 2.0)
+    lg = res.log
+    q, qm, v, vm = lg["eelume.q"], lg["eelume.q_measured"], lg["eelume.v"], lg["eelume.v_measured"]
+    n = len(q)
+    tol = 4 / np.sqrt(2 * n)  # relative standard error of a standard deviation, four times
+    dq = qm - q
+    np.testing.assert_allclose(dq[:, :3].std(axis=0), 0.01, rtol=tol)
+    np.testing.assert_allclose(dq[:, 7:].std(axis=0), np.deg2rad(0.2), rtol=tol)
+    np.testing.assert_allclose((vm - v)[:, :3].std(axis=0), 0.02, rtol=tol)
+    np.testing.assert_allclose((vm - v)[:, 3:6].std(axis=0), 0.01, rtol=tol)
+    np.testing.assert_allclose((vm - v)[:, 6:].std(axis=0), 0.005, rtol=tol)
+    assert np.abs(dq.mean(axis=0)[:3]).max() < 4 * 0.01 / np.sqrt(n)
+    # attitude: the angle between true and sensed base attitudes is Maxwell-distributed,
+    # E[angle^2] = 3 sigma^2
+    dots = np.abs(np.sum(q[:, 3:7] * qm[:, 3:7], axis=1))
+    angle = 2 * np.arccos(np.clip(dots, -1, 1))
+    np.testing.assert_allclose(np.sqrt(np.mean(angle**2)), np.sqrt(3) * np.deg2rad(0.5), rtol=tol)
+    np.testing.assert_allclose(np.linalg.norm(qm[:, 3:7], axis=1), 1.0, atol=1e-12)

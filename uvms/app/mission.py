@@ -26,6 +26,7 @@ from ..model.water import CurrentModel
 from ..schema import Computed, Key, Schema
 from ..sim.integrate import METHODS
 from ..sim.robot import RobotSetup
+from ..sim.sensing import Noise
 from .plugins import load_plugins
 
 SIMULATION = Schema("Simulation", (
@@ -74,6 +75,19 @@ PLANT = Schema("Plant mismatch", (
 ), "A robot's `plant`: the simulated robot differs from its description by these factors, while "
    "the controllers and the gain checks keep the nominal one (robustness studies).")
 
+NOISE = Schema("Measurement noise", (
+    Key("position", "number", "Base position in NED, per axis; >= 0.", "m", 0.0),
+    Key("attitude", "number", "Base attitude, per axis of a rotation vector in the base frame; >= 0.", "rad",
+        0.0),
+    Key("joints", "number", "Joint angles; >= 0.", "rad", 0.0),
+    Key("linear_velocity", "number", "v in the base frame, per axis; >= 0.", "m/s", 0.0),
+    Key("angular_velocity", "number", "omega in the base frame, per axis; >= 0.", "rad/s", 0.0),
+    Key("joint_velocity", "number", "theta_dot; >= 0.", "rad/s", 0.0),
+), "A robot's `measurement_noise`: standard deviations of the zero-mean white Gaussian noise on the "
+   "state the controllers see (tasks, tracking errors, controller, B(theta) of the allocation, "
+   "cooperation), drawn every step, seeded by `simulation.seed`; the plant moves with the true state. "
+   "Logged as `<robot>.q_measured`, `<robot>.v_measured`.")
+
 FAULT = Schema("Actuator fault", (
     Key("actuator", "string", "The actuator's name (`uvms info ROBOT` lists them: thrusters and "
         "joints)."),
@@ -114,6 +128,8 @@ ROBOT = Schema("Robot", (
         "types).", registry="controller"),
     Key("plant", "mapping", "Plant-model mismatch.", "", Computed("the nominal plant"), schema=PLANT),
     Key("faults", "list", "Actuator faults.", "", Computed("none"), schema=FAULT),
+    Key("measurement_noise", "mapping", "Noise on the state the controllers see.", "", Computed("none"),
+        schema=NOISE),
 ), "An entry of `robots`.")
 
 MISSION = Schema("Mission", (
@@ -214,6 +230,15 @@ def _mismatch(sec: Section) -> Mismatch:
     return m
 
 
+def _noise(sec: Section) -> Noise:
+    if "measurement_noise" not in sec:
+        return Noise()
+    s = sec.section("measurement_noise")
+    noise = Noise(**{k: s.number(k, 0.0, min=0.0) for k in Noise.__dataclass_fields__})
+    s.finish()
+    return noise
+
+
 def _faults(sec: Section, robot: Robot) -> list[Fault]:
     faults = []
     for s in sec.items("faults", []):
@@ -268,12 +293,12 @@ def _robot_setup(sec: Section, name: str, mission_dir: Path, rho: float) -> tupl
     weight = JointLimitWeight.from_yaml(sec.section("weight"), robot) if "weight" in sec \
         else JointLimitWeight.none(robot)
     controller = build_controller(sec.section("controller"), robot)
-    mismatch, faults = _mismatch(sec), _faults(sec, robot)
+    mismatch, faults, noise = _mismatch(sec), _faults(sec, robot), _noise(sec)
     if not controller.compiled and type(controller).control is DynamicController.control:
         raise sec.fail("controller.type", f"controller type '{controller.type_name}' has neither a compiled "
                        "state nor a control(signals, dt) method (docs/extending.md)")
     sec.finish()
-    return RobotSetup(name, robot, q0, v0, levels, weight, controller, mismatch, faults), str(path)
+    return RobotSetup(name, robot, q0, v0, levels, weight, controller, mismatch, faults, noise), str(path)
 
 
 def load_mission(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Mission:

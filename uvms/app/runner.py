@@ -8,6 +8,8 @@ import sys
 import time
 from pathlib import Path
 
+import yaml
+
 from ..exceptions import ConfigError, MissionError, OutputExistsError, UvmsError
 from ..sim.simulation import Simulation
 from .info import gain_warnings
@@ -43,11 +45,29 @@ class Progress:
         self.stream.flush()
 
 
+def parse_sets(items: list[str]) -> dict:
+    """``--set KEY=VALUE`` arguments as dotted key -> value (the value read as YAML: numbers,
+    lists ``[1, 2]``, mappings ``{std: [0.1, 0.1, 0]}``, strings)."""
+    out = {}
+    for item in items:
+        key, eq, text = item.partition("=")
+        if not eq or not key.strip():
+            raise UvmsError(f"--set {item}: expected KEY=VALUE, e.g. --set robots.phoenix.controller.beta=60")
+        try:
+            out[key.strip()] = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise UvmsError(f"--set {item}: the value is not valid YAML ({getattr(exc, 'problem', exc)})") \
+                from None
+    return out
+
+
 def run_mission(mission_path: Path, out: Path | None = None, duration: float | None = None,
                 dt: float | None = None, plots: bool = True, force: bool = False,
-                html: bool = False, live: bool = False, quiet: bool = False) -> tuple[Path, dict]:
-    """Load, run and write a mission; returns (results folder, summary)."""
-    mission = load_mission(mission_path)
+                html: bool = False, live: bool = False, quiet: bool = False,
+                sets: dict | None = None) -> tuple[Path, dict]:
+    """Load, run and write a mission; returns (results folder, summary). ``sets``: dotted mission
+    keys to set first (``--set``)."""
+    mission = load_mission(mission_path, sets)
     if duration is not None:
         if not math.isfinite(duration) or duration <= 0:
             raise MissionError(mission_path, "--duration", f"expected a duration > 0 s, found {duration}")
@@ -130,7 +150,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     try:
         out, summary = run_mission(Path(args.mission), args.out, args.duration, args.dt,
                                    plots=not args.no_plots, force=args.force, html=args.html,
-                                   live=args.live)
+                                   live=args.live, sets=parse_sets(args.set))
     except SimulationStopped as exc:
         print(f"uvms: {exc}", file=sys.stderr)
         return 130 if exc.status == "interrupted" else 1
@@ -157,6 +177,8 @@ def register_cli(sub) -> None:
     run.add_argument("--out", type=Path, default=None, help="results folder (default results/<name>)")
     run.add_argument("--duration", type=float, default=None, help="override the duration [s]")
     run.add_argument("--dt", type=float, default=None, help="override the step [s]")
+    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     help="set a dotted mission key, e.g. robots.phoenix.controller.beta=60 (repeatable)")
     run.add_argument("--no-plots", action="store_true", help="do not draw the figures")
     run.add_argument("--force", action="store_true", help="overwrite an existing results folder")
     run.add_argument("--html", action="store_true", help="also write a 3-D recording mission.html")

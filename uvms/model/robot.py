@@ -168,12 +168,20 @@ class Robot:
         model, hydro = self.model, self.hydro
         if mismatch is not None and not mismatch.nominal:
             model, hydro = mismatch.model(self.model), mismatch.hydro(self.hydro)
+        kin, data = self.new_kinematics(q, v, model)
+        vc, ac = (water.vc, water.ac) if water is not None else (None, None)
+        return Plant.build(model, kin, data, hydro, self.actuators.copy(), vc, ac)
+
+    def new_kinematics(self, q: np.ndarray, v: np.ndarray,
+                       model: pin.Model | None = None) -> tuple[Kinematics, pin.Data]:
+        """Kinematics buffers over the arrays (q, v) (kept, not copied) and the Pinocchio data
+        whose joint Jacobians ``data.J`` they read (filled by a Pinocchio pass)."""
+        model = self.model if model is None else model
         data = model.createData()
         frame = model.frames[self.ee_frame]
         kin = Kinematics.build(self.tree, data.J, frame.parentJoint - 1, frame.placement.rotation,
                                frame.placement.translation, q, v)
-        vc, ac = (water.vc, water.ac) if water is not None else (None, None)
-        return Plant.build(model, kin, data, hydro, self.actuators.copy(), vc, ac)
+        return kin, data
 
     def _at(self, q: np.ndarray, v: np.ndarray | None = None, current=None, t: float = 0.0) -> Plant:
         """The own workspace at (q, v) after the Pinocchio pass and the kinematics update."""

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import pinocchio as pin
 
 from ..compiled import njit, struct
 from ..control.allocation import Allocation
@@ -21,10 +22,11 @@ from ..control.tasks.base import Task, advance, fill, task_error
 from ..control.weights import JointLimitWeight
 from ..model.actuators import Fault, fault_schedule
 from ..model.dynamics import Plant
-from ..model.kinematics import update
+from ..model.kinematics import Kinematics, update
 from ..model.robot import Mismatch, Robot
 from ..model.water import Water
 from .log import Channels, Log
+from .sensing import Noise, Sensor, measure
 
 
 @struct
@@ -82,6 +84,8 @@ class RobotLoop:
     """
 
     plant: Plant
+    sensed: Kinematics  # what the controllers see: plant.kin itself without measurement noise
+    sensor: Sensor
     stack: TaskStack
     tasks: tuple
     rows: np.ndarray  # (n, 2) int64
@@ -105,6 +109,7 @@ class RobotSetup:
     controller: DynamicController
     mismatch: Mismatch = field(default_factory=Mismatch)
     faults: list[Fault] = field(default_factory=list)
+    noise: Noise = field(default_factory=Noise)
 
     @property
     def tasks(self) -> list[Task]:
@@ -134,12 +139,18 @@ class SimRobot:
         self.q, self.v = setup.q0.copy(), setup.v0.copy()
         self.plant = rb.new_plant(self.q, self.v, mismatch=setup.mismatch, water=water)
         update(self.plant.kin.ref)
+        self.sensor = Sensor.build(setup.noise, rb.n_joints)
+        if self.sensor.active:
+            self.q_m, self.v_m = self.q.copy(), self.v.copy()
+            self.sensed, self.sensed_data = rb.new_kinematics(self.q_m, self.v_m)
+        else:
+            self.q_m, self.v_m, self.sensed, self.sensed_data = self.q, self.v, self.plant.kin, None
         self.faults = Schedule(*fault_schedule(self.plant.act.limits.copy(), setup.faults),
                                self.plant.act.limits) if setup.faults else None
         self.tasks = setup.tasks
         self.stack = TaskStack.build(setup.levels, rb.nv, setup.weight)
         self.alloc = Allocation.build(self.plant.act)
-        self.signals = ControlSignals.build(self.q, self.v, self.stack.zeta_d, self.alloc.tau)
+        self.signals = ControlSignals.build(self.q_m, self.v_m, self.stack.zeta_d, self.alloc.tau)
         self.controller = setup.controller
         comp = [(t, self.stack.rows(t)) for t in self.tasks if t.compiled]
         states = tuple(t.state for t, _ in comp) or (NoTask(),)
@@ -154,7 +165,7 @@ class SimRobot:
     def attach_log(self, log: Log) -> None:
         """Allocate this robot's log channels and build its compiled state."""
         states, rows = self._parts
-        self.loop = RobotLoop(self.plant, self.stack, states, rows, self.signals,
+        self.loop = RobotLoop(self.plant, self.sensed, self.sensor, self.stack, states, rows, self.signals,
                               self.controller.state if self.controller.compiled else PythonController(),
                               self.alloc, log.channels(self.log_sources()), self.diag)
 
@@ -171,7 +182,26 @@ class SimRobot:
         for t in self.tasks:
             src.update(t.signals())
         src.update(self.controller.signals())
+        if self.sensor.active:
+            src.update({"q_measured": self.q_m, "v_measured": self.v_m})
         return {f"{self.name}.{k}": a for k, a in src.items()}
+
+    def sensor_pass(self):
+        """The Pinocchio pass of the sensed state (its joint Jacobians), or None without noise."""
+        if not self.sensor.active:
+            return None
+        model, data, q = self.robot.model, self.sensed_data, self.q_m
+        jacobians = pin.computeJointJacobians
+
+        def run() -> None:
+            jacobians(model, data, q)
+
+        return run
+
+    def measure(self) -> None:
+        """Draw the sensed state from the true one now (the loop does it after every step)."""
+        if self.sensor.active:
+            measure(self.sensor.ref, self.plant.kin.ref, self.sensed.ref)
 
     def schedules(self) -> list:
         """The set-point schedules of the tasks, and the actuator faults."""

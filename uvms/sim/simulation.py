@@ -20,7 +20,7 @@ import numpy as np
 from ..control.cooperation.base import CooperationScheme
 from ..exceptions import MissionError, SimulationDiverged
 from ..model.dynamics import acceleration_at
-from . import integrate
+from . import integrate, sensing
 from .log import Log, LogKeyError, available_memory
 from .robot import SimRobot
 from .step import (
@@ -100,7 +100,7 @@ class Simulation:
         self.robots = {name: SimRobot(s, self.water) for name, s in mission.robots.items()}
         self.schemes = list(mission.schemes)
         for scheme in self.schemes:
-            ee = [self.robots[n].plant.kin.ee_pos for n in scheme.robots]
+            ee = [self.robots[n].sensed.ee_pos for n in scheme.robots]
             targets = [mission.robots[n].cooperative_task.attach_cooperation() for n in scheme.robots]
             scheme.attach(ee, targets)
             if not scheme.compiled and type(scheme).references is CooperationScheme.references:
@@ -229,7 +229,12 @@ class Simulation:
         have by then already advanced to t + dt.
         """
         self.prepare()
-        self._passes = [r.plant.pinocchio_pass for r in self.robots.values()]
+        # stream 1 of the run's seed: measurement noise (numba's generator, one for every robot)
+        sensing.seed(int(np.random.SeedSequence([self.mission.seed, 1]).generate_state(1)[0]))
+        for r in self.robots.values():
+            r.measure()
+        self._passes = [p for r in self.robots.values() for p in (r.plant.pinocchio_pass, r.sensor_pass())
+                        if p is not None]
         self._staged = [r for r in self.robots.values() if r.staged]
         self._python_schemes = [s for s in self.schemes if not s.compiled]
         euler = self.mission.integrator == "euler"

@@ -5,7 +5,8 @@ Per step the loop of :mod:`uvms.sim.simulation` makes, for each robot, one Pinoc
 :func:`mission_step`: the cooperation schemes' references (eq. 3-9), the log row of the
 mission, then for each robot :func:`robot_step`,
 
-    sense: end-effector Jacobian, every task's rows of J and c (eq. 13-24)
+    sense: end-effector Jacobian, every task's rows of J and c (eq. 13-24), on the kinematics
+           the controllers see (the true ones, or with measurement noise: uvms.sim.sensing)
     plan: weights W and task priority (eq. 25) -> zeta_d; tracking errors xi_tilde (eq. 30)
     control: the robot's dynamic controller (AGSTA eq. 26-34, PID, ...) -> tau_c
     actuate: B(theta), allocation -> u_cmd, u (saturated), tau = B u
@@ -45,6 +46,7 @@ from ..model.kinematics import ee_jacobian, update
 from ..model.water import Water, water_at
 from .integrate import euler_step
 from .log import record
+from .sensing import measure
 
 # robot_step modes
 CONTROL_ONLY, CONTROL_AND_ACCELERATION, EULER_STEP = 0, 1, 2
@@ -79,8 +81,9 @@ class MissionLoop:
 # -- stages ------------------------------------------------------------------------------------
 @njit(cache=True, fastmath=False)
 def sense(r):  # pragma: no cover - compiled
-    """The end-effector Jacobian from the Pinocchio pass, then every compiled task's rows."""
-    kin, st = r.plant.kin, r.stack
+    """The end-effector Jacobian from the Pinocchio pass, then every compiled task's rows, on
+    the kinematics the controllers see (:mod:`uvms.sim.sensing`)."""
+    kin, st = r.sensed, r.stack
     ee_jacobian(kin)
     k = 0
     for t in literal_unroll(r.tasks):
@@ -97,11 +100,23 @@ def plan(stack, sig):  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False)
-def actuate(plant, alloc, sig):  # pragma: no cover - compiled
-    """B(theta) at this step's placements (unless B = I), then u_cmd, u and tau = B u."""
+def actuate(plant, sensed, alloc, sig):  # pragma: no cover - compiled
+    """B(theta) at the sensed placements (unless B = I), then u_cmd, u and tau = B u."""
     if not alloc.identity:
-        thrust_matrix(plant.act, plant.kin)
+        thrust_matrix(plant.act, sensed)
     allocate_step(alloc, plant.act.B, sig.tau_c, plant.act.limits)
+
+
+@njit(cache=True, fastmath=False)
+def applied_forces(plant, alloc):  # pragma: no cover - compiled
+    """tau = B(theta) u with the true B, after an allocation on a sensed B (noise only)."""
+    thrust_matrix(plant.act, plant.kin)
+    B, u, tau = plant.act.B, alloc.u, alloc.tau
+    for i in range(tau.shape[0]):
+        s = 0.0
+        for j in range(u.shape[0]):
+            s += B[i, j] * u[j]
+        tau[i] = s
 
 
 @njit(cache=True, fastmath=False)
@@ -110,7 +125,7 @@ def robot_control(r, dt):  # pragma: no cover - compiled
     sense(r)
     plan(r.stack, r.signals)
     control(r.controller, r.signals, dt)
-    actuate(r.plant, r.alloc, r.signals)
+    actuate(r.plant, r.sensed, r.alloc, r.signals)
 
 
 @njit(cache=True, fastmath=False)
@@ -153,6 +168,8 @@ def finish_step(r, dt):  # pragma: no cover - compiled
     status = state_status(kin.q, kin.v, r.diag)
     if status == 0:
         update(kin)
+        if r.sensor.active:
+            measure(r.sensor, kin, r.sensed)
     return status
 
 
@@ -162,11 +179,13 @@ def conclude(r, dt, row, mode):  # pragma: no cover - compiled
 
     Modes: CONTROL_ONLY (the last instant: log only), CONTROL_AND_ACCELERATION (zeta_dot into
     ``plant.acc`` for an integrator outside), EULER_STEP (the whole step)."""
+    plant = r.plant
+    if r.sensor.active and not r.alloc.identity:
+        applied_forces(plant, r.alloc)
     if row >= 0:
         record(r.log, row)
     if mode == CONTROL_ONLY:
         return 0
-    plant = r.plant
     acceleration(plant, r.alloc.tau)
     if mode == CONTROL_AND_ACCELERATION:
         return 0
@@ -233,13 +252,13 @@ def staged_step(sr, dt: float, row: int, mode: int) -> int:
     compiled stages, one call each, with the Python tasks and controller in between."""
     r, signals = sr.loop.ref, sr.signals.ref
     sense(r)
-    sr.stack.fill(sr.plant.kin, python_only=True)
+    sr.stack.fill(sr.sensed, python_only=True)
     plan(sr.stack.ref, signals)
     if sr.controller.compiled:
         control_stage(r, dt)
     else:
         sr.controller.control(sr.signals, dt)
-    actuate(sr.plant.ref, sr.alloc.ref, signals)
+    actuate(sr.plant.ref, sr.sensed.ref, sr.alloc.ref, signals)
     status = conclude(r, dt, row, mode)
     if mode == EULER_STEP and status == 0:
         for t in sr.tasks:

@@ -54,8 +54,8 @@ def make_row(run_id: str, seed: int, values: dict, status: str, message: str,
              summary: dict | None) -> dict[str, Any]:
     row: dict[str, Any] = {"run": run_id, "status": status, "message": message, "seed": seed}
     for key, v in values.items():
-        if isinstance(v, (list, tuple)):
-            flatten(list(v), key, row, skip=())
+        if isinstance(v, (list, tuple, dict)):  # a vector as key[i], a mapping as key.name
+            flatten(v, key, row, skip=())
         else:
             row[key] = v
     if summary is not None:
