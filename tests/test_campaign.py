@@ -217,3 +217,44 @@ def test_ctrl_c_keeps_every_finished_row(tmp_path, scheduler):
     assert len(read_table(out)) == 1
     rest = run_campaign(camp, out, scheduler=scheduler, resume=True)
     assert not rest.interrupted and rest.skipped == 1 and len(rest.rows) == 6
+
+
+def test_the_example_campaign_expands_and_its_first_run_is_valid():
+    camp = load_campaign(ROOT / "config/campaigns/paper_robustness.yaml")
+    assert len(camp.runs) == 100 and len({r.id for r in camp.runs}) == 100
+    check_first_run(camp)
+    noisy = [r.values["robots.eelume.measurement_noise"]["position"] > 0 for r in camp.runs]
+    assert 30 < sum(noisy) < 70
+    speeds = [r.values["environment.current.speed"] for r in camp.runs]
+    assert 0 <= min(speeds) and max(speeds) <= 0.5
+
+
+def test_run_set_changes_dotted_keys_and_refuses_bad_ones(tmp_path):
+    out = tmp_path / "r"
+    rc = run_cli("run", MISSION, "--out", out, "--no-plots", "--set", "simulation.duration=0.2",
+                 "--set", "environment.current={speed: 0.1, direction_deg: 90}")
+    assert rc.returncode == 0, rc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["simulated_time"] == pytest.approx(0.2)
+    written = yaml.safe_load((out / "mission.yaml").read_text())
+    assert written["environment"]["current"] == {"speed": 0.1, "direction_deg": 90}
+    for arg, key in (("robots.eelume.controler.beta=60", "robots.eelume.controler"),
+                     ("simulation.dt=fast", "simulation.dt"), ("simulation", "--set simulation")):
+        rc = run_cli("run", MISSION, "--out", tmp_path / "bad", "--set", arg)
+        lines = rc.stderr.strip().splitlines()
+        assert rc.returncode == 2 and len(lines) == 1 and key in lines[0], rc.stderr
+
+
+def test_keep_logs_and_the_scheduler_variable(tmp_path, scheduler):
+    """DASK_SCHEDULER_ADDRESS stands for --scheduler; --keep-logs keeps each run's results."""
+    spec = {"overrides": SHORT, "grid": {"robots.eelume.controller.beta": [60, 80]}}
+    out = tmp_path / "out"
+    env = {**os.environ, "DASK_SCHEDULER_ADDRESS": scheduler}
+    rc = subprocess.run([*UVMS, "campaign", str(write(tmp_path, spec)), "--out", str(out), "--keep-logs"],
+                        capture_output=True, text=True, env=env, timeout=300)
+    assert rc.returncode == 0, rc.stderr
+    for row in read_table(out):
+        folder = out / "runs" / row["run"]
+        summary = json.loads((folder / "summary.json").read_text())
+        assert summary["robots"]["eelume"]["peak_thrust"] == row["eelume.peak_thrust"]
+        assert (folder / "log.npz").is_file()

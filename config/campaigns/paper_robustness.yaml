@@ -9,8 +9,9 @@ mission: ../missions/paper.yaml
 
 overrides:
   # a current drawn per run (its mean below), varying around that mean as a first-order
-  # Gauss-Markov process (Fossen 2021, sec. 8.1) with a minute's correlation time
-  environment.current: {std: [0.05, 0.05, 0.01], time_constant: 60.0, sample_time: 0.1}
+  # Gauss-Markov process (Fossen 2021, sec. 8.1) with a minute's correlation time, band-limited
+  # to changes over a second (sample_time; docs/robustness.md)
+  environment.current: {std: [0.05, 0.05, 0.01], time_constant: 60.0, sample_time: 1.0}
 
 random:
   environment.current.speed: {uniform: [0.0, 0.5]}          # [m/s] horizontal mean

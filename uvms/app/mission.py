@@ -53,7 +53,8 @@ CURRENT = Schema("Current", (
         [0.0, 0.0, 0.0], size="3"),
     Key("time_constant", "number", "T_c = 1/mu of the Gauss-Markov process, > 0.", "s", 60.0),
     Key("sample_time", "number", "T_s: the process is drawn every T_s (exactly discretised) and linear in "
-        "between, so that its acceleration, which added mass feels, is bounded; > 0.", "s", 0.1),
+        "between, so that its acceleration, which added mass feels, is bounded: it steps every T_s by "
+        "about std sqrt(2 / (T_c T_s)), so T_s is the bandwidth the current has; > 0.", "s", 1.0),
 ), "`environment.current` as a mapping: a mean and a seeded Gauss-Markov variation "
    "(`simulation.seed`); every robot feels the same current, logged as `current`.")
 
@@ -215,7 +216,7 @@ def _current(env: Section) -> CurrentModel:
         mean = np.array([speed * np.cos(heading), speed * np.sin(heading), 0.0])
     std = s.vector("std", 3, [0.0, 0.0, 0.0], min=0.0)
     model = CurrentModel(tuple(mean), tuple(std), s.number("time_constant", 60.0, min=0.0, strict_min=True),
-                         s.number("sample_time", 0.1, min=0.0, strict_min=True))
+                         s.number("sample_time", 1.0, min=0.0, strict_min=True))
     s.finish()
     return model
 

@@ -13,7 +13,14 @@ from ..control.controllers import CONTROLLER_TYPES
 from ..control.cooperation import COOPERATION_TYPES
 from ..control.tasks import TASK_TYPES
 from ..schema import REQUIRED, Computed, Key, Schema, anchor, declared_schema
+from .campaign.spec import CAMPAIGN
 from .mission import MISSION
+
+CAMPAIGN_INTRO = """`uvms campaign FILE` runs a mission many times with dotted mission keys changed
+(`robots.phoenix.controller.beta`, `environment.current.speed`, `robots.eelume.tasks[0][0].gain`):
+any key of the tables above, by its path. docs/campaigns.md is the guide;
+`config/campaigns/paper_robustness.yaml` an example.
+"""
 
 REGISTRIES = {"task": ("Task types", TASK_TYPES), "controller": ("Controller types", CONTROLLER_TYPES),
               "cooperation": ("Cooperation types", COOPERATION_TYPES)}
@@ -132,4 +139,8 @@ def render() -> str:
             _walk(schema, nested)
             parts += [table(s) for s in nested if not any(s is x for x in seen)]
             seen += nested
+    parts.append("## Campaign files\n\n" + CAMPAIGN_INTRO)
+    nested = []
+    _walk(CAMPAIGN, nested)
+    parts += [table(s) for s in nested]
     return "\n".join(parts)

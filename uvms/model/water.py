@@ -9,7 +9,11 @@ its exact discretisation,
 which keeps the stationary standard deviation sigma for any T_s (T_c = 1/mu, n_k ~ N(0, 1)); V_0
 is a draw of the stationary distribution. Between samples the current is linear in t, so that its
 acceleration a_c, which the added-mass forces feel (:mod:`uvms.model.dynamics`), is the bounded
-slope of the segment rather than the derivative of white noise, which does not exist.
+slope of the segment rather than the derivative of white noise, which does not exist. That slope
+steps every T_s by about sigma sqrt(2 / (T_c T_s)): T_s is the bandwidth the current is given,
+and a short one is felt as a train of added-mass force steps (with the paper's AGSTA gains,
+T_s = 0.1 s instead of 1 s, sigma = 0.05 m/s, T_c = 60 s saturate Eelume's thrusters 72 % of the
+time instead of 1.2 %: docs/robustness.md).
 :func:`water_at` sets the one (v_c, a_c) that every plant of a simulation shares.
 """
 
@@ -107,7 +111,7 @@ class CurrentModel:
     mean: tuple[float, float, float] = (0.0, 0.0, 0.0)
     std: tuple[float, float, float] = (0.0, 0.0, 0.0)
     time_constant: float = 60.0
-    sample_time: float = 0.1
+    sample_time: float = 1.0
 
     @property
     def constant(self) -> bool:

@@ -47,9 +47,23 @@ def main_figures(rows: list[dict], criteria: dict) -> list[str]:
 
 
 def parameter_columns(rows: list[dict], varied: list[str]) -> list[str]:
+    """The numeric columns of the varied keys that vary, each pattern of values once (the six
+    components of a noise mapping drawn by one `choice` are one parameter)."""
     cols = dict.fromkeys(c for r in rows for c in r)
-    return [c for c in cols if any(c == k or c.startswith(f"{k}[") for k in varied)
-            and any(_number(r.get(c)) is not None for r in rows)]
+    out, seen = [], set()
+    for c in cols:
+        if not any(c == k or c.startswith((f"{k}[", f"{k}.")) for k in varied):
+            continue
+        values = [_number(r.get(c)) for r in rows]
+        known = [v for v in values if v is not None]
+        if not known or min(known) == max(known):
+            continue
+        lo, hi = min(known), max(known)
+        pattern = tuple(None if v is None else round((v - lo) / (hi - lo), 9) for v in values)
+        if pattern not in seen:
+            seen.add(pattern)
+            out.append(c)
+    return out
 
 
 def _fmt(x) -> str:
@@ -118,8 +132,16 @@ def figure(fig: str, rows: list[dict], params: list[str], bounds, path: Path) ->
         ax.set_xlabel(p, fontsize=8)
         ax.set_ylabel(fig, fontsize=8)
     hist = axes[len(params)]
+    # figures spanning decades (millimetres to tens of metres) on a log scale
+    log = y.size > 0 and y.min() > 0 and y.max() / y.min() > 100
+    if log:
+        for ax in axes[:len(params)]:
+            ax.set_yscale("log")
     if y.size:
-        hist.hist(y, bins=min(30, max(5, y.size // 4)))
+        bins = np.geomspace(y.min(), y.max(), 30) if log else min(30, max(5, y.size // 4))
+        hist.hist(y, bins=bins)
+        if log:
+            hist.set_xscale("log")
     hist.set_xlabel(fig, fontsize=8)
     hist.set_ylabel("runs")
     lo, hi = bounds if bounds is not None else (None, None)

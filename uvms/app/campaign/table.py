@@ -88,7 +88,8 @@ def columns(rows: list[dict], varied: list[str]) -> list[str]:
     for r in rows:
         seen.update(dict.fromkeys(r))
     head = [c for c in FIRST if c in seen]
-    params = [c for c in seen if c not in head and any(c == k or c.startswith(f"{k}[") for k in varied)]
+    params = [c for c in seen if c not in head
+              and any(c == k or c.startswith((f"{k}[", f"{k}.")) for k in varied)]
     rest = sorted(c for c in seen if c not in head and c not in params)
     return head + params + rest
 
