@@ -516,7 +516,7 @@ class OracleRobot:
         self.limits = self.nominal_limits.copy()
         for f in self.faults:
             if t + 1e-12 >= f.time:
-                self.limits[f.index] = self.nominal_limits[f.index] * f.fraction
+                self.limits[f.index] = min(self.limits[f.index], self.nominal_limits[f.index] * f.fraction)
         self.vc, self.ac = self.current(t)
         self.p_e, self.R_e, self.J_e = ee_kinematics(self.robot, self.qs)
         quat = R_to_quat(self.R_e)

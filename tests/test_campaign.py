@@ -17,10 +17,10 @@ import yaml
 
 from uvms.app.campaign.engine import run_campaign
 from uvms.app.campaign.spec import check_first_run, load_campaign
-from uvms.app.campaign.table import read_journal, read_table
+from uvms.app.campaign.table import read_journal, read_table, write_tables
 from uvms.app.mission import load_mission
 from uvms.app.results import summarize
-from uvms.exceptions import MissionError
+from uvms.exceptions import CampaignError, MissionError
 from uvms.sim.simulation import Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -258,3 +258,71 @@ def test_keep_logs_and_the_scheduler_variable(tmp_path, scheduler):
         summary = json.loads((folder / "summary.json").read_text())
         assert summary["robots"]["eelume"]["peak_thrust"] == row["eelume.peak_thrust"]
         assert (folder / "log.npz").is_file()
+
+
+@pytest.mark.parametrize("spec, key", [
+    ({"overrides": {**SHORT, "simulation.seed": 3}, "repeats": 2}, "repeats"),
+    ({"grid": {"simulation.seed": ["one"]}}, "grid.simulation.seed"),
+    ({"random": {"simulation.seed": {"uniform": [0, 9]}}}, "random.simulation.seed"),
+])
+def test_a_seed_set_by_the_file_is_checked(tmp_path, spec, key):
+    with pytest.raises(CampaignError) as exc:
+        load_campaign(write(tmp_path, {"overrides": SHORT, **spec}))
+    assert exc.value.key == key
+
+
+def test_force_refuses_a_folder_that_is_not_a_campaign(tmp_path):
+    keep = tmp_path / "mine" / "notes.txt"
+    keep.parent.mkdir()
+    keep.write_text("precious")
+    path = write(tmp_path, {"overrides": SHORT, "grid": {"robots.eelume.controller.beta": [60]}})
+    rc = run_cli("campaign", path, "--out", keep.parent, "--force")
+    assert rc.returncode == 2 and "not a campaign folder" in rc.stderr
+    assert keep.read_text() == "precious"
+
+
+def test_the_table_takes_mixed_columns(tmp_path):
+    rows = [{"run": "a", "status": "completed", "x": True, "y": 1, "z": None},
+            {"run": "b", "status": "failed", "x": 2, "y": 2.5, "z": "s"}]
+    write_tables(tmp_path, rows, ["x", "y", "z"])
+    back = read_table(tmp_path)
+    assert [r["x"] for r in back] == ["True", "2"] and [r["y"] for r in back] == [1.0, 2.5]
+    assert [r["z"] for r in back] == [None, "s"]
+
+
+def test_resume_runs_failed_runs_again(tmp_path, scheduler):
+    spec = {"overrides": SHORT, "grid": {"robots.eelume.controller.beta": [60, 80]}}
+    camp = load_campaign(write(tmp_path, spec))
+    out = tmp_path / "out"
+    run_campaign(camp, out, scheduler=scheduler)
+    journal = out / "runs.jsonl"
+    rows = read_journal(journal)
+    rows[0]["status"] = "failed"  # as a lost worker would leave it
+    journal.write_text("".join(json.dumps(r) + "\n" for r in rows) + '{"run": "cut sh')  # and a cut line
+    res = run_campaign(camp, out, scheduler=scheduler, resume=True)
+    assert res.skipped == 1 and sorted(r["status"] for r in res.rows) == ["completed", "completed"]
+    assert len(read_journal(journal)) == 3 and len(read_table(out)) == 2
+
+
+def test_a_real_ctrl_c_stops_the_local_cluster_cleanly(tmp_path):
+    """SIGINT to the whole process group, as a terminal's Ctrl-C: exit 130, no traceback from
+    the worker processes, every finished row in the table, the processes gone."""
+    import signal
+
+    betas = [60.0 + i for i in range(40)]
+    path = write(tmp_path, {"overrides": {"simulation.duration": 20.0},
+                            "grid": {"robots.eelume.controller.beta": betas}})
+    out = tmp_path / "out"
+    p = subprocess.Popen([*UVMS, "campaign", str(path), "--out", str(out), "--workers", "1"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    journal = out / "runs.jsonl"
+    deadline = time.time() + 240
+    while time.time() < deadline and not (journal.is_file() and journal.read_text().count("\n") >= 1):
+        time.sleep(0.05)
+    os.killpg(p.pid, signal.SIGINT)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 130, err
+    assert "Traceback" not in err and "campaign interrupted" in err
+    rows = read_table(out)
+    assert 1 <= len(rows) < 40 and len(read_journal(journal)) == len(rows)

@@ -4,8 +4,10 @@ and the per-run overhead on a warm worker against the paper mission's simulation
 A 16-run campaign of a short mission (Eelume alone, 20 s simulated, the beta of AGSTA varied)
 runs on an embedded LocalCluster of 1 and of 2 single-threaded worker processes. Throughput is
 taken between the first and the last finished run (the cluster's start and the kernels' first
-load in each worker are reported apart, as start-up); the overhead of a run is its row's
-``run_time`` (load, set-up, simulation, summary on the worker) minus its loop's ``wall_time``.
+load in each worker are reported apart, as start-up). The overhead of a run on its worker is its
+row's ``run_time`` (load, set-up, simulation, summary) minus its loop's ``wall_time``; end to end
+it is a worker's wall time per run (workers / throughput) minus the loop, which adds the
+scheduling and the row's way back to the client's table.
 """
 
 from __future__ import annotations
@@ -55,7 +57,10 @@ def bench_campaign() -> dict:
             # steady state: after the first run of each worker (cluster start, kernel load)
             steady = (len(stamps) - workers) / (stamps[-1] - stamps[workers - 1]) * 60.0
             overhead = [r["run_time"] - r["wall_time"] for r in res.rows]
+            per_run = 60.0 * workers / steady  # a worker's wall time per run, scheduling included
             out[f"{workers}_workers"] = {"runs_per_minute": steady, "total_s": total,
+                                         "end_to_end_overhead_s": per_run - statistics.median(
+                                             r["wall_time"] for r in res.rows),
                                          "start_up_s": stamps[workers - 1] - t0,
                                          "overhead_median_s": statistics.median(overhead),
                                          "loop_median_s": statistics.median(r["wall_time"] for r in res.rows)}
@@ -64,12 +69,15 @@ def bench_campaign() -> dict:
     out["speed_up_2_vs_1"] = two["runs_per_minute"] / one["runs_per_minute"]
     out["paper_loop_s"] = paper
     out["overhead_vs_paper_loop"] = two["overhead_median_s"] / paper
-    print(f"{'workers':>8} {'runs/min':>9} {'start-up s':>11} {'total s':>8} {'loop s':>7} {'overhead s':>11}")
+    out["end_to_end_overhead_vs_paper_loop"] = two["end_to_end_overhead_s"] / paper
+    print(f"{'workers':>8} {'runs/min':>9} {'start-up s':>11} {'total s':>8} {'loop s':>7} "
+          f"{'on worker s':>12} {'end to end s':>13}")
     for w in (1, 2):
         r = out[f"{w}_workers"]
         print(f"{w:>8} {r['runs_per_minute']:>9.1f} {r['start_up_s']:>11.1f} {r['total_s']:>8.1f} "
-              f"{r['loop_median_s']:>7.2f} {r['overhead_median_s']:>11.3f}")
-    print(f"2 workers vs 1: {out['speed_up_2_vs_1']:.2f}x (goal >= 1.7x); per-run overhead "
-          f"{two['overhead_median_s']:.3f} s = {100 * out['overhead_vs_paper_loop']:.1f} % of the paper "
-          f"mission's loop ({paper:.2f} s; goal <= 10 %)")
+              f"{r['loop_median_s']:>7.2f} {r['overhead_median_s']:>12.3f} {r['end_to_end_overhead_s']:>13.3f}")
+    print(f"2 workers vs 1: {out['speed_up_2_vs_1']:.2f}x (goal >= 1.7x); per-run overhead on a warm worker "
+          f"{two['overhead_median_s']:.3f} s (load, set-up, summary), {two['end_to_end_overhead_s']:.3f} s "
+          f"end to end (with scheduling and the row): {100 * out['end_to_end_overhead_vs_paper_loop']:.1f} % "
+          f"of the paper mission's loop ({paper:.2f} s; goal <= 10 %)")
     return out

@@ -80,7 +80,7 @@ def _repeat(r, n, which):  # a stage of uvms.sim.step.robot_step, n times, witho
         elif which == 2:
             control(r.controller, r.signals, 0.0)  # dt = 0: the states stay put, repeatable
         elif which == 3:
-            step.actuate(r.plant, r.alloc, r.signals)
+            step.actuate(r.plant, r.sensed, r.alloc, r.signals)
         elif which == 4:
             acceleration(r.plant, r.alloc.tau)
         elif which == 5:

@@ -54,7 +54,13 @@ def parse_sets(items: list[str]) -> dict:
         if not eq or not key.strip():
             raise UvmsError(f"--set {item}: expected KEY=VALUE, e.g. --set robots.phoenix.controller.beta=60")
         try:
-            out[key.strip()] = yaml.safe_load(text)
+            value = yaml.safe_load(text)
+            if isinstance(value, str):  # YAML 1.1 reads 1e-3 (no dot) as text: it is a number here
+                try:
+                    value = float(value)
+                except ValueError:
+                    pass
+            out[key.strip()] = value
         except yaml.YAMLError as exc:
             raise UvmsError(f"--set {item}: the value is not valid YAML ({getattr(exc, 'problem', exc)})") \
                 from None

@@ -10,8 +10,17 @@ from ...exceptions import UvmsError
 
 
 def _cmd_campaign(args: argparse.Namespace) -> int:
+    try:
+        return _campaign(args)
+    except KeyboardInterrupt:  # before the runs or while the report is drawn (the runs catch it)
+        print("uvms: campaign interrupted; every finished run is in runs.jsonl (--resume goes on)",
+              file=sys.stderr)
+        return 130
+
+
+def _campaign(args: argparse.Namespace) -> int:
     from .engine import Progress, run_campaign
-    from .report import write_report
+    from .report import missing_criteria, write_report
     from .spec import check_first_run, load_campaign
 
     camp = load_campaign(args.campaign)
@@ -22,7 +31,10 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     print(f"campaign '{camp.name}': {len(camp.runs)} runs of {camp.mission}", file=sys.stderr)
     res = run_campaign(camp, out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
                        force=args.force, keep_logs=args.keep_logs, progress=Progress(len(camp.runs)))
-    files = res.files + write_report(out)
+    files = res.files + write_report(res.folder)
+    for fig in missing_criteria(res.rows, camp.criteria):
+        print(f"uvms: warning: criterion '{fig}' names no figure of the table (a typo? runs.csv lists "
+              "the figures)", file=sys.stderr)
     counts = ", ".join(f"{n} {s}" for s in ("completed", "diverged", "invalid", "failed")
                        if (n := res.count(s)))
     skipped = f" ({res.skipped} from before, --resume)" if res.skipped else ""

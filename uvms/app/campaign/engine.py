@@ -7,8 +7,9 @@ running cluster instead: ``dask scheduler`` on one machine, ``dask worker tcp://
 --nthreads 1`` on each; every worker needs uvms installed and the mission files (and robots and
 plugins) at the same paths, a shared file system or the same checkout.
 
-Every finished row is appended to ``runs.jsonl`` at once; at the end, on Ctrl-C and on any
-error the tables are written from it. ``resume`` skips the runs that have a row already.
+Every finished row is appended to ``runs.jsonl`` at once; at the end and on Ctrl-C the tables
+are written from it (after a crash of the client, ``--resume`` writes them). ``resume`` skips
+the runs with a final row (completed, diverged, invalid) and runs the failed ones again.
 """
 
 from __future__ import annotations
@@ -17,7 +18,9 @@ import json
 import logging
 import os
 import shutil
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -28,7 +31,7 @@ import yaml
 from ...exceptions import OutputExistsError, UvmsError
 from ..results import atomic_write
 from .spec import Campaign
-from .table import append_row, read_journal, write_tables
+from .table import append_row, make_row, read_journal, write_tables
 from .worker import execute
 
 JOURNAL = "runs.jsonl"
@@ -47,8 +50,18 @@ class CampaignResult:
         return sum(r.get("status") == status for r in self.rows)
 
 
-def prepare_folder(camp: Campaign, out: Path, resume: bool, force: bool) -> list[dict]:
-    """The campaign folder, and the rows it has already (with ``resume``)."""
+# the files a campaign writes into its folder (what --force may remove)
+OWN_FILES = ("runs.jsonl", "runs.parquet", "runs.csv", "runs.yaml", "campaign.yaml", "campaign.json",
+             "report.md")
+# statuses --resume keeps; a failed run (a lost worker, an exception) is run again
+FINAL = ("completed", "diverged", "invalid")
+
+
+def prepare_folder(out: Path, resume: bool, force: bool) -> list[dict]:
+    """The campaign folder, and the rows it has already (with ``resume``).
+
+    ``force`` empties a campaign folder of what a campaign writes (and refuses a folder that is
+    not one: ``--out . --force`` must not delete a working directory)."""
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise OutputExistsError(f"{out}: exists and is not a folder")
@@ -56,15 +69,32 @@ def prepare_folder(camp: Campaign, out: Path, resume: bool, force: bool) -> list
         raise UvmsError("campaign: give --resume or --force, not both")
     journal = out / JOURNAL
     if out.is_dir() and any(out.iterdir()):
+        ours = journal.is_file() or (out / "campaign.json").is_file()
+        if not ours:
+            raise OutputExistsError(f"{out}: exists and is not a campaign folder; choose another --out")
         if resume:
-            return read_journal(journal)
+            rows = read_journal(journal)
+            # rewrite it from the rows that parsed: a line cut short by a killed process goes
+            atomic_write(journal, lambda p: p.write_text("".join(json.dumps(r) + "\n" for r in rows)))
+            return rows
         if not force:
             raise OutputExistsError(f"{out}: campaign folder exists; use --resume to go on with it or "
                                     "--force to start again")
         for p in out.iterdir():
-            shutil.rmtree(p) if p.is_dir() else p.unlink()
+            if p.name in OWN_FILES or p.name.startswith("report_") and p.suffix == ".png":
+                p.unlink()
+            elif p.name == "runs" and p.is_dir():
+                shutil.rmtree(p)
     out.mkdir(parents=True, exist_ok=True)
     return []
+
+
+def current_rows(camp: Campaign, rows: list[dict]) -> list[dict]:
+    """The table of the campaign as it stands: the last row of each of its runs (rows of runs
+    an edited campaign no longer has stay in the journal only)."""
+    ids = {r.id for r in camp.runs}
+    last = {r["run"]: r for r in rows if r.get("run") in ids}
+    return list(last.values())
 
 
 def _client(workers: int | None, scheduler: str | None):
@@ -78,8 +108,17 @@ def _client(workers: int | None, scheduler: str | None):
         except (OSError, TimeoutError) as exc:
             raise UvmsError(f"campaign: cannot reach the Dask scheduler at {address}: {exc}") from None
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.ERROR)
+    # the worker processes inherit an ignored SIGINT: a Ctrl-C in the terminal, which reaches the
+    # whole process group, then stops the client alone, which keeps the rows and closes the
+    # cluster (otherwise every nanny and worker prints its own KeyboardInterrupt traceback)
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    try:
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=logging.ERROR)
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, previous)
     return Client(cluster), cluster
 
 
@@ -107,27 +146,33 @@ class Progress:
 def run_campaign(camp: Campaign, out: Path, *, workers: int | None = None, scheduler: str | None = None,
                  resume: bool = False, force: bool = False, keep_logs: bool = False,
                  progress: Callable[[dict], None] | None = None) -> CampaignResult:
-    """Run every run of ``camp`` not yet in ``out``'s table; returns the table's rows."""
-    out = Path(out)
-    rows = prepare_folder(camp, out, resume, force)
-    done = {r["run"] for r in rows}
+    """Run every run of ``camp`` not yet in ``out``'s table; returns the table's rows. Ctrl-C
+    (KeyboardInterrupt) at any moment after the folder is prepared keeps every finished row."""
+    out = Path(out).resolve()  # workers write --keep-logs folders: not relative to their cwd
+    rows = prepare_folder(out, resume, force)
+    done = {r["run"] for r in current_rows(camp, rows) if r.get("status") in FINAL}
     todo = [r for r in camp.runs if r.id not in done]
     atomic_write(out / "campaign.yaml", lambda p: p.write_text(camp.file.read_text()))
     write_spec(out, camp)
     journal = out / JOURNAL
     interrupted = False
     if todo:
-        client, cluster = _client(workers, scheduler)
         if progress is not None and hasattr(progress, "total"):
             progress.total = len(todo)
+        client = cluster = None
         try:
+            client, cluster = _client(workers, scheduler)
             interrupted = _collect(client, camp, todo, out if keep_logs else None, journal, rows, progress)
+        except KeyboardInterrupt:
+            interrupted = True
         finally:
-            client.close()
+            if client is not None:
+                client.close()
             if cluster is not None:
                 cluster.close()
-    files = write_tables(out, rows, camp.varied)
-    return CampaignResult(out, rows, len(camp.runs), len(done), interrupted, [journal, *files])
+    table = current_rows(camp, rows)
+    files = write_tables(out, table, camp.varied)
+    return CampaignResult(out, table, len(camp.runs), len(done), interrupted, [journal, *files])
 
 
 def _collect(client, camp: Campaign, todo, keep: Path | None, journal: Path, rows: list[dict],
@@ -136,19 +181,17 @@ def _collect(client, camp: Campaign, todo, keep: Path | None, journal: Path, row
     from dask.distributed import as_completed
 
     futures = {}
-    for run in todo:
-        folder = str(keep / "runs" / run.id) if keep is not None else None
-        f = client.submit(execute, str(camp.mission), run.id, run.seed, run.values, run.overrides, folder,
-                          key=f"uvms-run-{run.id}", pure=False)
-        futures[f.key] = (f, run)
     try:
+        for run in todo:
+            folder = str(keep / "runs" / run.id) if keep is not None else None
+            f = client.submit(execute, str(camp.mission), run.id, run.seed, run.values, run.overrides,
+                              folder, key=f"uvms-run-{run.id}", pure=False)
+            futures[f.key] = (f, run)
         for f in as_completed([f for f, _ in futures.values()]):
             _, run = futures[f.key]
             try:
                 row = f.result()
             except Exception as exc:  # noqa: BLE001 - a lost worker, a pickling error: this run failed
-                from .table import make_row
-
                 row = make_row(run.id, run.seed, run.values, "failed", f"{type(exc).__name__}: {exc}", None)
             if row["status"] == "interrupted":  # the worker saw the Ctrl-C: not a result
                 continue

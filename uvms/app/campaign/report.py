@@ -39,6 +39,12 @@ def passes(row: dict, figure: str, low: float | None, high: float | None) -> boo
     return (low is None or x >= low) and (high is None or x <= high)
 
 
+def missing_criteria(rows: list[dict], criteria: dict) -> list[str]:
+    """The criteria whose figure no completed row has."""
+    have = {c for r in rows if r.get("status") == "completed" for c in r}
+    return [f for f in criteria if f not in have]
+
+
 def main_figures(rows: list[dict], criteria: dict) -> list[str]:
     """The criteria's figures, then every robot's end-effector position error."""
     cols = dict.fromkeys(c for r in rows for c in r)
@@ -94,6 +100,8 @@ def markdown(spec: dict, rows: list[dict]) -> str:
                          f"{_fmt(worst[1])} | {worst[0]['run'] if worst[0] else '-'} |")
         lines += ["", f"All criteria: {len(every)} of {len(rows)} runs "
                   f"({100 * len(every) / max(len(rows), 1):.1f} %).", ""]
+        lines += [f"Criterion `{f}` names no figure of the table: every run fails it." for f in
+                  missing_criteria(rows, crit)]
     figs = main_figures(rows, crit)
     if figs:
         lines += ["## Figures", "", "| figure | min | median | max | runs |", "|---|---|---|---|---|"]

@@ -238,6 +238,7 @@ def load_campaign(path: str | Path) -> Campaign:
                 raise c.fail("", "expected 'min', 'max' or both")
             c.finish()
             criteria[str(fig)] = (lo, hi)
+    _check_seed_keys(top, overrides, grid, random, repeats)
     for key in list(overrides) + list(grid) + list(random):
         where = "overrides" if key in overrides else "grid" if key in grid else "random"
         if (key in overrides) + (key in grid) + (key in random) > 1:
@@ -245,6 +246,21 @@ def load_campaign(path: str | Path) -> Campaign:
     top.finish()
     camp = Campaign(path, name, mission, overrides, grid, random, samples, repeats, seed, criteria)
     return Campaign(**{**camp.__dict__, "runs": expand(camp)})
+
+
+def _check_seed_keys(top: Section, overrides: dict, grid: dict, random: dict, repeats: int) -> None:
+    """A seed the campaign file sets itself must be a whole number, and cannot repeat."""
+    values = ([("overrides", overrides[SEED_KEY])] if SEED_KEY in overrides else []) + \
+        [("grid", v) for v in grid.get(SEED_KEY, [])]
+    if SEED_KEY in random:
+        raise top.fail(f"random.{SEED_KEY}", "a run's seed is not drawn: give 'repeats' (each repeat "
+                       "has its own seed) or list seeds in 'grid'")
+    for where, v in values:
+        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+            raise top.fail(f"{where}.{SEED_KEY}", f"expected whole numbers >= 0, found {v!r}")
+    if values and repeats > 1:
+        raise top.fail("repeats", f"repeats give each run its own seed, and the file sets {SEED_KEY}: "
+                       "give one or the other")
 
 
 def expand(camp: Campaign) -> list[Run]:

@@ -94,6 +94,17 @@ def columns(rows: list[dict], varied: list[str]) -> list[str]:
     return head + params + rest
 
 
+def _column(values: list) -> list:
+    """One type per column: text if any value is text or if booleans mix with numbers (a grid of
+    ``[60, true]``), else floats if any is a float."""
+    kinds = {type(v) for v in values if v is not None}
+    if str in kinds or (bool in kinds and len(kinds) > 1) or not kinds <= {bool, int, float}:
+        return [None if v is None else str(v) for v in values]
+    if float in kinds:
+        return [None if v is None else float(v) for v in values]
+    return values
+
+
 def write_tables(folder: Path, rows: list[dict], varied: list[str]) -> list[Path]:
     """``runs.parquet`` and ``runs.csv`` from the rows (columns: :func:`columns`)."""
     import pyarrow as pa
@@ -101,14 +112,7 @@ def write_tables(folder: Path, rows: list[dict], varied: list[str]) -> list[Path
     import pyarrow.parquet as pq
 
     names = columns(rows, varied)
-    arrays = {}
-    for c in names:
-        values = [r.get(c) for r in rows]
-        if any(isinstance(v, str) for v in values):
-            values = [None if v is None else str(v) for v in values]
-        elif any(isinstance(v, float) for v in values):
-            values = [None if v is None else float(v) for v in values]
-        arrays[c] = pa.array(values)
+    arrays = {c: pa.array(_column([r.get(c) for r in rows])) for c in names}
     table = pa.table(arrays) if names else pa.table({"run": pa.array([], pa.string())})
     parquet, csv = folder / "runs.parquet", folder / "runs.csv"
     atomic_write(parquet, lambda p: pq.write_table(table, p))
