@@ -387,8 +387,10 @@ def test_divergence_stops_with_time_robot_and_quantity(tmp_path, capsys):
     rc = main(["run", str(path), "--out", str(out), "--no-plots"])
     err = capsys.readouterr().err
     assert rc != 0 and "Traceback" not in err
-    lines = [x for x in error_lines(err) if not x.startswith("uvms: warning: ")]
+    health = [x for x in error_lines(err) if x.startswith(("uvms: health: ", "uvms:   "))]
+    lines = [x for x in error_lines(err) if not x.startswith("uvms: warning: ") and x not in health]
     assert len(lines) == 1, err
+    assert health[0] == "uvms: health: failed" and "diverged" in health[1]
     assert re.search(r"uvms: warning: robot 'phoenix' dof 'wrist_pitch': k1_initial = 10, above ", err)
     m = re.search(r"diverged at t = ([0-9.]+) s: robot '(\w+)', (.+?);", lines[0])
     assert m, lines[0]

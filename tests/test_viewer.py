@@ -334,17 +334,19 @@ def test_view_with_robots_that_cannot_be_found(results, tmp_path, capsys):
 
 
 def test_existing_html_is_replaced_only_with_force(results, mission_html, capsys):
+    """`uvms view DIR` replaces the folder's own recording (derived from its log: `make run`
+    then `uvms view` works); another existing file, and the API, need force."""
     before = mission_html.stat().st_mtime_ns
-    assert main(["view", str(results)]) == 2
-    err = _one_line_error(capsys)
-    assert "mission.html" in err and "--force" in err
-    assert mission_html.stat().st_mtime_ns == before
     with pytest.raises(OutputExistsError):
         viewer.write_html(results)
+    assert mission_html.stat().st_mtime_ns == before
     out = results / "elsewhere.html"
     assert main(["view", str(results), "--out", str(out), "--fps", "5"]) == 0
     assert out.is_file() and "wrote" in capsys.readouterr().out
-    assert main(["view", str(results), "--force"]) == 0
+    assert main(["view", str(results), "--out", str(out)]) == 2
+    err = _one_line_error(capsys)
+    assert "elsewhere.html" in err and "--force" in err
+    assert main(["view", str(results)]) == 0
     assert mission_html.stat().st_mtime_ns != before
     assert main(["view", str(results), "--force", "--fps", "0"]) == 2
     assert "--fps" in _one_line_error(capsys)
@@ -460,10 +462,10 @@ def test_view_of_a_lone_robot_mission_gives_the_same_recording(lone_run, lone_ht
     assert main(["view", str(lone_run), "--out", str(out)]) == 0
     assert f"wrote {out}" in capsys.readouterr().out
     assert animation(page_commands(out.read_text())) == animation(page_commands(lone_html.read_text()))
-    # and in place, replacing the run's page only when asked to
-    assert main(["view", str(lone_run)]) == 2
-    assert "--force" in _one_line_error(capsys)
-    assert main(["view", str(lone_run), "--force"]) == 0
+    # and in place: the run's own page is replaced, with the same animation
+    assert main(["view", str(lone_run)]) == 0
+    assert animation(page_commands((lone_run / "mission.html").read_text())) == \
+        animation(page_commands(out.read_text()))
 
 
 def test_lone_robot_legend_does_not_describe_absent_markers(lone_html):

@@ -46,6 +46,13 @@ def cache_dir() -> Path:
     return base / h.hexdigest()[:16]
 
 
+def kernels_cached() -> bool:
+    """Whether numba's cache folder of this uvms already holds the loop's compiled step (else
+    the next simulation compiles every kernel: about a minute)."""
+    d = Path(os.environ.get("NUMBA_CACHE_DIR") or cache_dir())
+    return any(d.rglob("step.mission_step-*.nbi")) or any(d.rglob("step.team_references-*.nbi"))
+
+
 def _prune(base: Path, keep: Path, days: float = 30.0) -> None:
     """Remove cache folders of other uvms versions unused for ``days``."""
     limit = time.time() - days * 86400.0
@@ -247,4 +254,4 @@ def record(ch, row):  # pragma: no cover - compiled
     _copy_rows(ch, row)
 
 
-__all__ = ["Channels", "cache_dir", "generic", "njit", "python_field", "record", "struct"]
+__all__ = ["Channels", "cache_dir", "generic", "kernels_cached", "njit", "python_field", "record", "struct"]

@@ -1,4 +1,4 @@
-"""Command line: ``uvms info | run | plot | view | compare | campaign | campaign-report``.
+"""Command line: ``uvms info | run | plot | view | compare | export | campaign | campaign-report``.
 
 Every error a user can cause prints one line ``uvms: error: ...`` and exits with status 2.
 """
@@ -29,7 +29,10 @@ def _info(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .. import __version__
+
     p = argparse.ArgumentParser(prog="uvms", description=__doc__.splitlines()[0])
+    p.add_argument("--version", action="version", version=f"uvms {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     info = sub.add_parser("info", help="print a robot's summary, or a mission's gain check")
     info.add_argument("robot", nargs="?", default=None, help="robot directory or robot.yaml")
@@ -39,6 +42,7 @@ def build_parser() -> argparse.ArgumentParser:
     info.set_defaults(func=_info)
     from .campaign.cli import register_cli as campaign_cli
     from .compare import register_cli as compare_cli
+    from .export import register_cli as export_cli
     from .runner import register_cli as run_cli
     from .viewer import register_cli as view_cli
 
@@ -46,6 +50,7 @@ def build_parser() -> argparse.ArgumentParser:
     view_cli(sub)
     compare_cli(sub)
     campaign_cli(sub)
+    export_cli(sub)
     return p
 
 

@@ -31,9 +31,9 @@ def _load(folder: Path) -> tuple[str, dict, dict]:
     return folder.name, read_log(folder), summary
 
 
-def _row(name: str, log: dict, info: dict) -> dict:
+def _row(name: str, log: dict, info: dict, transient: float) -> dict:
     t = log["t"]
-    after = t > TRANSIENT
+    after = t > transient
     u = np.abs(log[f"{name}.u"][after])
     is_joint = joint_mask(info["actuator_names"])
     lim = np.array([info["actuator_limits"][a] for a in info["actuator_names"]])
@@ -66,9 +66,11 @@ def _fmt(x) -> str:
 def table(runs: list[tuple[str, dict, dict]]) -> str:
     """Markdown: one block per robot the runs share, one column per run."""
     robots = [r for r in runs[0][2]["robots"] if all(r in s["robots"] for _, _, s in runs)]
-    lines = [f"Figures after the initial transient (t > {TRANSIENT:g} s) unless marked 'whole run'."]
+    transients = sorted({s.get("transient", TRANSIENT) for _, _, s in runs})
+    lines = [f"Figures after the initial transient (t > {' / '.join(f'{x:g}' for x in transients)} s) "
+             "unless marked 'whole run'."]
     for name in robots:
-        rows = [_row(name, log, s["robots"][name]) for _, log, s in runs]
+        rows = [_row(name, log, s["robots"][name], s.get("transient", TRANSIENT)) for _, log, s in runs]
         ctrl = [s["robots"][name].get("controller", "?") for _, _, s in runs]
         heads = [f"{label} ({c})" for (label, _, _), c in zip(runs, ctrl, strict=True)]
         lines += ["", f"**{name}**", "", "| | " + " | ".join(heads) + " |", "|---" * (len(runs) + 1) + "|"]
@@ -103,7 +105,7 @@ def figure(runs: list[tuple[str, dict, dict]], path: Path) -> None:
         axes[i, 1].set_ylabel("largest |thrust| [N]")
         axes[i, 2].set_ylabel("largest |torque| [Nm]")
         for ax in axes[i]:
-            ax.axvline(TRANSIENT, color="k", ls=":", lw=0.8)
+            ax.axvline(runs[0][2].get("transient", TRANSIENT), color="k", ls=":", lw=0.8)
             ax.grid(alpha=0.3, which="both")
             ax.legend(fontsize=7)
     for ax in axes[-1]:

@@ -27,6 +27,7 @@ from ..schema import Computed, Key, Schema
 from ..sim.integrate import METHODS
 from ..sim.robot import RobotSetup
 from ..sim.sensing import Noise
+from .health import HEALTH, HealthLimits
 from .plugins import load_plugins
 
 SIMULATION = Schema("Simulation", (
@@ -36,6 +37,8 @@ SIMULATION = Schema("Simulation", (
     Key("integrator", "string", "`euler`: explicit Euler, the paper's ODE1; `rk4`: Runge-Kutta-Munthe-Kaas "
         "(fourth order on the manifold), the controller held over the step.", "", "euler", choices=METHODS),
     Key("log_every", "number", "Log one sample every this many steps (an integer >= 1).", "", 10),
+    Key("transient", "number", "The initial transient: the summary's figures, the health checks and the "
+        "zoomed figures are taken after it (the paper's 'after the initial transient'); >= 0.", "s", 10.0),
     Key("seed", "number", "Seeds every random process of the run (a varying current, measurement "
         "noise): the same seed, the same run. A whole number >= 0; a campaign gives each run its own.",
         "", 0),
@@ -60,8 +63,9 @@ CURRENT = Schema("Current", (
 
 
 ENVIRONMENT = Schema("Environment", (
-    Key("water_density", "number", "rho; must equal every robot description's `environment."
-        "water_density`; > 0.", "kg/m^3", 1025.0),
+    Key("water_density", "number", "rho of the water every robot is in: their buoyancy, and added mass "
+        "and damping derived from rho, are computed with it (a robot description's own "
+        "`environment.water_density` is for the robot alone, `uvms info`); > 0.", "kg/m^3", 1025.0),
     Key("current", "any", "The water's velocity in NED: three numbers for a constant current, or a "
         "mapping for a mean with Gauss-Markov variations.", "m/s", [0.0, 0.0, 0.0], size="3",
         schema=CURRENT),
@@ -134,8 +138,8 @@ ROBOT = Schema("Robot", (
 ), "An entry of `robots`.")
 
 MISSION = Schema("Mission", (
-    Key("name", "string", "Names the results folder (results/<name>) and the figures.", "",
-        Computed("the file name without .yaml")),
+    Key("name", "string", "Names the mission in the summary and the figures (the results folder is "
+        "results/<file name without .yaml>, or `--out`).", "", Computed("the file name without .yaml")),
     Key("description", "any", "Free text.", "", ""),
     Key("plugins", "list", "Python files (relative to the mission file) or module names imported before "
         "the rest is read: they register task, controller and cooperation types (docs/extending.md).",
@@ -148,6 +152,8 @@ MISSION = Schema("Mission", (
     Key("cooperation", "mapping", "A cooperation scheme over some of the robots (a mapping with a "
         "`type`, see the cooperation types).", "", Computed("none: every robot on its own"),
         registry="cooperation"),
+    Key("health", "mapping", "The limits of the health verdict.", "", Computed("the defaults of its keys"),
+        schema=HEALTH),
     Key("x-*", "any", "Ignored by uvms: room for YAML anchors (`x-agsta: &agsta ...`) and notes.", "",
         Computed("none")),
 ), "The top level of a mission file.")
@@ -167,6 +173,8 @@ class Mission:
     schemes: list[CooperationScheme] = field(default_factory=list)
     plugins: list[str] = field(default_factory=list)
     seed: int = 0
+    transient: float = 10.0
+    health: HealthLimits = field(default_factory=lambda: HealthLimits())
 
 
 def _initial_state(sec: Section, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
@@ -278,14 +286,11 @@ def _robot_setup(sec: Section, name: str, mission_dir: Path, rho: float) -> tupl
     raw_path = sec.string("path")
     path = (mission_dir / raw_path).resolve()
     try:
-        robot = load_robot(path)
+        robot = load_robot(path, water_density=rho)  # the mission's water, not the description's
     except ConfigError as exc:
         if not path.exists():
             raise sec.fail("path", f"robot directory '{path}' does not exist") from None
         raise exc
-    if abs(robot.rho - rho) > 1e-9:
-        raise sec.fail("path", f"{name} was described for water density {robot.rho} kg/m^3 but the "
-                       f"mission's environment.water_density is {rho}")
     if "ee_orientation" in sec.data:  # the key of uvms 0.1, not in the schema
         raise sec.fail("ee_orientation", "the end-effector attitude reference is now the 'orientation' "
                        "section of the end_effector_configuration task (same keys)")
@@ -332,6 +337,7 @@ def load_mission(path: str | Path, overrides: Mapping[str, Any] | None = None) -
     if log_every != int(log_every):
         raise sim.fail("log_every", f"expected a whole number of steps, found {log_every}")
     log_every = int(log_every)
+    transient = sim.number("transient", 10.0, min=0.0)
     seed = sim.number("seed", 0, min=0)
     if seed != int(seed):
         raise sim.fail("seed", f"expected a whole number, found {seed}")
@@ -354,6 +360,7 @@ def load_mission(path: str | Path, overrides: Mapping[str, Any] | None = None) -
         resolved_paths[str(rname)] = rpath
     rsec.finish(extra_valid=rsec.keys())
 
+    health = HealthLimits.from_yaml(top)
     schemes = []
     if "cooperation" in top:
         tasks = {n: s.cooperative_task for n, s in robots.items()}
@@ -370,4 +377,4 @@ def load_mission(path: str | Path, overrides: Mapping[str, Any] | None = None) -
                                for p in plugins]
     resolved = {k: v for k, v in resolved.items() if not str(k).startswith("x-")}
     return Mission(name, path, resolved, dt, duration, integrator, log_every, current, robots, schemes,
-                   plugins, int(seed))
+                   plugins, int(seed), transient, health)

@@ -115,7 +115,8 @@ def fig_controller(log, summary, path: Path) -> bool:
     if not robots:
         return False
     t = log["t"]
-    after = t > TRANSIENT
+    transient = summary.get("transient", TRANSIENT)
+    after = t > transient
     fig, axes = plt.subplots(2 * len(robots), 2, figsize=(11, 6 * len(robots)), squeeze=False)
     for r, (name, info) in enumerate(robots):
         spec = info["controller_figure"]
@@ -131,7 +132,7 @@ def fig_controller(log, summary, path: Path) -> bool:
                     ax.plot(t[sel], s[sel, i], lw=0.8, label=dofs[i].split(" ")[0])
                 if col == 1:
                     band = f", dotted: +-{spec.get('band_label', 'band')}" if bands is not None else ""
-                    ax.set_title(f"zoom after t = {TRANSIENT:g} s{band}", fontsize=8)
+                    ax.set_title(f"zoom after t = {transient:g} s{band}", fontsize=8)
                     if bands is not None and hi > lo:
                         a = bands[lo:hi].max()
                         ax.axhline(a, color="k", ls=":", lw=0.8)
@@ -188,7 +189,7 @@ def fig_tracking(log, summary, path: Path) -> bool:
         axes[r, 0].legend(ncol=3, fontsize=7)
         e = np.linalg.norm(p - pd, axis=1) * 1e3
         axes[r, 1].semilogy(t, np.maximum(e, 1e-4), lw=0.8)
-        axes[r, 1].axvline(TRANSIENT, color="k", ls=":", lw=0.8)
+        axes[r, 1].axvline(summary.get("transient", TRANSIENT), color="k", ls=":", lw=0.8)
         axes[r, 1].set_ylabel(f"{name}: |p_e - p_d| [mm]", fontsize=8)
         for ax in axes[r]:
             ax.grid(alpha=0.3, which="both")

@@ -14,11 +14,13 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from ..config import load_yaml
 from ..exceptions import ConfigError, OutputExistsError
 from ..sim.simulation import Simulation, SimulationResult, ee_attitude_error_deg
+from .health import assess, robot_findings
 from .info import gain_check
 
-TRANSIENT = 10.0  # [s] the paper's "after the initial transient"
+TRANSIENT = 10.0  # [s] the default of simulation.transient (the paper's "after the initial transient")
 
 
 def prepare_output(out: Path, force: bool) -> Path:
@@ -118,7 +120,7 @@ def summarize(result: SimulationResult, sim: Simulation) -> dict:
     """The figures of merit of a run (see the README, "Results")."""
     log, mission = result.log, sim.mission
     t = log["t"]
-    after = t > TRANSIENT
+    after = t > mission.transient
     span = float(t[after][-1] - t[after][0]) if after.sum() > 1 else 0.0
     out: dict = {"mission": mission.name, "status": result.status, "message": result.message,
                  "simulated_time": float(t[-1]) if t.size else 0.0, "samples": int(t.size),
@@ -126,7 +128,7 @@ def summarize(result: SimulationResult, sim: Simulation) -> dict:
                  "real_time_factor": (float(t[-1]) / result.wall_time) if result.wall_time > 0 and t.size
                  else None,
                  "dt": mission.dt, "integrator": mission.integrator,
-                 "transient": TRANSIENT, "cooperation": [], "robots": {}}
+                 "transient": mission.transient, "cooperation": [], "robots": {}}
     for s in sim.schemes:
         out["cooperation"].append({"type": s.type_name, "robots": s.robots, "figure": s.figure(),
                                    "markers": s.markers()})
@@ -137,6 +139,9 @@ def summarize(result: SimulationResult, sim: Simulation) -> dict:
         # the gains the controller reached against the sampled-stability limits (docs/control.md)
         run = {k: log[f"{name}.{k}"] for k in sr.controller.signals()}
         out["robots"][name]["gain_warnings"] = gain_check(sr.setup, mission, run)
+    findings = {name: robot_findings(log, sr, out["robots"][name], after, mission.health, mission.transient)
+                for name, sr in sim.robots.items()}
+    out["health"] = assess(result.status, result.message, sim.robots, findings)
     return out
 
 
@@ -164,3 +169,27 @@ def read_log(folder: Path) -> dict[str, np.ndarray]:
         raise ConfigError(folder, "", "no log.npz in this folder (is it a uvms results folder?)")
     with np.load(path) as f:
         return {k: f[k] for k in f.files}
+
+
+def mission_robots(results_dir: Path) -> dict:
+    """Robots named by ``results_dir/mission.yaml``, loaded, in the mission's order."""
+    from ..model.robot import load_robot
+
+    mission = results_dir / "mission.yaml"
+    if not mission.is_file():
+        raise ConfigError(mission, "", "missing: the results folder has no mission.yaml naming its robots")
+    robots = load_yaml(mission).get("robots")
+    if not isinstance(robots, dict) or not robots:
+        raise ConfigError(mission, "robots", "expected a mapping robot name -> {path: robot directory}")
+    out = {}
+    for name, entry in robots.items():
+        path = entry.get("path") if isinstance(entry, dict) else None
+        if not isinstance(path, str) or not path:
+            raise ConfigError(mission, f"robots.{name}.path", "expected the robot's directory")
+        p = Path(path).expanduser()
+        if not p.is_absolute():
+            p = mission.parent / p
+        if not p.exists():
+            raise ConfigError(mission, f"robots.{name}.path", f"robot directory not found: {p}")
+        out[str(name)] = load_robot(p)
+    return out

@@ -10,8 +10,10 @@ from pathlib import Path
 
 import yaml
 
+from ..compiled import kernels_cached
 from ..exceptions import ConfigError, MissionError, OutputExistsError, UvmsError
 from ..sim.simulation import Simulation
+from .health import health_lines
 from .info import gain_warnings
 from .mission import load_mission
 from .results import prepare_output, write_results
@@ -25,12 +27,18 @@ class Progress:
         self.stream = stream if stream is not None else sys.stderr
         self.every = every
         self._last = -1e9
+        self._tenth = 0
         self.tty = self.stream.isatty()
 
     def __call__(self, t: float, wall: float) -> None:
         now = time.perf_counter()
         final = t >= self.duration - 1e-9
-        if now - self._last < self.every and not final:
+        if not self.tty:  # a log file or a pipe: one line per tenth of the mission
+            tenth = int(10 * t / self.duration + 1e-9) if self.duration > 0 else 10
+            if tenth <= self._tenth and not final:
+                return
+            self._tenth = tenth
+        elif now - self._last < self.every and not final:
             return
         self._last = now
         frac = min(1.0, t / self.duration) if self.duration > 0 else 1.0
@@ -40,7 +48,7 @@ class Progress:
                 f"real-time factor {rtf:5.2f}x")
         if self.tty:
             self.stream.write("\r" + line + ("\n" if final else ""))
-        elif final or int(now) % 10 == 0:
+        else:
             self.stream.write(line + "\n")
         self.stream.flush()
 
@@ -87,7 +95,8 @@ def run_mission(mission_path: Path, out: Path | None = None, duration: float | N
     if mission.dt > mission.duration:
         raise MissionError(mission_path, "--dt", f"dt = {mission.dt} s exceeds the duration "
                            f"{mission.duration} s")
-    out = Path(out) if out is not None else Path("results") / mission.name
+    # the file's name, not its `name:` key: a copy of a mission with other gains keeps the key
+    out = Path(out) if out is not None else Path("results") / Path(mission_path).stem
     if html and (out / "mission.html").exists() and not force:
         raise OutputExistsError(f"{out / 'mission.html'}: exists; use --force to replace it")
     sim = Simulation(mission)  # before the output folder: a mission refused leaves nothing behind
@@ -111,6 +120,9 @@ def run_mission(mission_path: Path, out: Path | None = None, duration: float | N
             print(f"uvms: {line}", file=sys.stderr)
         for line in gain_warnings(mission):
             print(f"uvms: warning: robot {line}", file=sys.stderr)
+    if not quiet and not kernels_cached():
+        print("uvms: compiling the simulation kernels (the first run after installing or changing uvms; "
+              "about a minute, then cached)", file=sys.stderr)
     compile_time = sim.prepare()
     if compile_time > 2.0 and not quiet:
         print(f"compiled the simulation's step in {compile_time:.0f} s (the first run after installation, "
@@ -119,15 +131,16 @@ def run_mission(mission_path: Path, out: Path | None = None, duration: float | N
     result = sim.run(progress=None if quiet else Progress(mission.duration), on_sample=on_sample)
     summary = write_results(out, result, sim)
     if not quiet:
-        for name, rs in summary["robots"].items():
-            for line in rs["gain_warnings"]:
-                print(f"uvms: warning: after the run, robot '{name}' {line}", file=sys.stderr)
+        for line in health_lines(summary["health"]):
+            print(f"uvms: {line}", file=sys.stderr)
+    files = [out / "log.npz", out / "summary.json", out / "mission.yaml"]
     if plots and result.log["t"].size > 1:
         from .plots import make_figures
-        make_figures(out)
+        files += make_figures(out)
     if html:
         from .viewer import write_html
-        write_html(out, force=True)
+        files.append(write_html(out, force=True))
+    summary["files"] = [p.name for p in files]
     if result.status != "completed":
         raise SimulationStopped(result.status, result.message, out)
     return out, summary
@@ -162,7 +175,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
         return 130 if exc.status == "interrupted" else 1
     rtf = summary.get("real_time_factor")
     print(f"results written to {out.resolve()}  (simulated {summary['simulated_time']:.1f} s in "
-          f"{summary['wall_time']:.1f} s, real-time factor {rtf:.2f}x)")
+          f"{summary['wall_time']:.1f} s, real-time factor {rtf:.2f}x): {', '.join(summary['files'])}")
+    if args.strict and summary["health"]["verdict"] != "healthy":
+        print("uvms: --strict: the health verdict has warnings", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -186,6 +202,7 @@ def register_cli(sub) -> None:
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="set a dotted mission key, e.g. robots.phoenix.controller.beta=60 (repeatable)")
     run.add_argument("--no-plots", action="store_true", help="do not draw the figures")
+    run.add_argument("--strict", action="store_true", help="exit with status 1 if the health verdict warns")
     run.add_argument("--force", action="store_true", help="overwrite an existing results folder")
     run.add_argument("--html", action="store_true", help="also write a 3-D recording mission.html")
     run.add_argument("--live", action="store_true", help="stream the run to a local meshcat viewer")

@@ -41,9 +41,9 @@ import umsgpack
 from meshcat.animation import Animation, AnimationClip
 from meshcat.servers.tree import SceneTree, find_node, walk
 
-from ..config import load_yaml
 from ..exceptions import ConfigError, OutputExistsError, UrdfError
 from ..model.conventions import matrix_to_quat, quat_to_pin
+from .results import mission_robots
 
 # The one NED -> meshcat (z-up) conversion: rotation of pi about x (north stays north, east -> -y,
 # down -> -z, i.e. up is +z). Proper rotation, so nothing is mirrored.
@@ -514,30 +514,6 @@ def _html_page(window: _RecordingWindow, title: str, legend: str, t0: float, t1:
 
 
 # -- results folder ---------------------------------------------------------------------------------
-def _mission_robots(results_dir: Path) -> dict:
-    """Robots named by ``results_dir/mission.yaml``, loaded, in the mission's order."""
-    from ..model.robot import load_robot
-
-    mission = results_dir / "mission.yaml"
-    if not mission.is_file():
-        raise ConfigError(mission, "", "missing: the results folder has no mission.yaml naming its robots")
-    robots = load_yaml(mission).get("robots")
-    if not isinstance(robots, dict) or not robots:
-        raise ConfigError(mission, "robots", "expected a mapping robot name -> {path: robot directory}")
-    out = {}
-    for name, entry in robots.items():
-        path = entry.get("path") if isinstance(entry, dict) else None
-        if not isinstance(path, str) or not path:
-            raise ConfigError(mission, f"robots.{name}.path", "expected the robot's directory")
-        p = Path(path).expanduser()
-        if not p.is_absolute():
-            p = mission.parent / p
-        if not p.exists():
-            raise ConfigError(mission, f"robots.{name}.path", f"robot directory not found: {p}")
-        out[str(name)] = load_robot(p)
-    return out
-
-
 def _log_array(log, log_path: Path, key: str, shape_tail: tuple, n: int | None) -> np.ndarray:
     if key not in log.files:
         raise ConfigError(log_path, key, "missing array in the simulation log")
@@ -594,7 +570,7 @@ def _read_results(results_dir: Path):
     """Robots, times, the markers and their log arrays (NaN rows filled from the nearest finite
     one), configurations and end-effector positions."""
     log_path = results_dir / "log.npz"
-    robots = _mission_robots(results_dir)
+    robots = mission_robots(results_dir)
     with np.load(log_path) as log:
         t = _log_array(log, log_path, "t", (), None)
         n = len(t)
@@ -866,7 +842,8 @@ class LiveView:
 
 # -- command line -----------------------------------------------------------------------------------
 def _view(args: argparse.Namespace) -> int:
-    path = write_html(args.dir, out=args.out, fps=args.fps, force=args.force)
+    # the folder's own recording is derived from its log: replaced without --force
+    path = write_html(args.dir, out=args.out, fps=args.fps, force=args.force or args.out is None)
     print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
     return 0
 
@@ -878,7 +855,8 @@ def register_cli(subparsers) -> None:
     p.add_argument("--out", default=None, help="output file (default DIR/mission.html)")
     p.add_argument("--fps", type=float, default=DEFAULT_FPS,
                    help=f"animation frames per simulated second (default {DEFAULT_FPS:g})")
-    p.add_argument("--force", action="store_true", help="replace an existing output file")
+    p.add_argument("--force", action="store_true",
+                   help="replace an existing --out file (DIR/mission.html is always replaced)")
     p.set_defaults(func=_view)
 
 

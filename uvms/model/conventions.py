@@ -25,9 +25,10 @@ def skew(a: np.ndarray) -> np.ndarray:
 
 
 def quat_from_pin(q_xyzw: np.ndarray) -> np.ndarray:
-    """Pinocchio's scalar-last quaternion -> uvms' scalar-first ``[eta, eps]``."""
+    """Pinocchio's scalar-last quaternion -> uvms' scalar-first ``[eta, eps]`` (the last axis
+    of an array of them: rows of a log too)."""
     q = np.asarray(q_xyzw, dtype=float)
-    return np.array([q[3], q[0], q[1], q[2]])
+    return q[..., [3, 0, 1, 2]]
 
 
 def quat_to_pin(q_wxyz: np.ndarray) -> np.ndarray:

@@ -373,8 +373,13 @@ def _thrusters(top: Section, urdf: yourdfpy.URDF) -> tuple[Thruster, ...]:
     return tuple(out)
 
 
-def read_description(path: str | Path) -> RobotDescription:
+def read_description(path: str | Path, water_density: float | None = None) -> RobotDescription:
     """Read and validate a robot directory (or its robot.yaml).
+
+    ``water_density`` [kg/m^3]: the water the robot is in (a mission's), which replaces the
+    description's ``environment.water_density`` (its value for the robot alone: ``uvms info``,
+    the Python API) in every quantity derived from rho: buoyancy, added mass and damping from
+    the geometry, SNAME coefficients given non-dimensionally.
 
     Raises:
         RobotDescriptionError, UrdfError: with the file, key and expectation in one line.
@@ -387,7 +392,8 @@ def read_description(path: str | Path) -> RobotDescription:
     urdf = read_urdf(urdf_path, yaml_path, "urdf")
 
     env_sec = top.section("environment", {})
-    env = Environment(env_sec.number("water_density", 1025.0, min=0.0, strict_min=True),
+    rho = env_sec.number("water_density", 1025.0, min=0.0, strict_min=True)
+    env = Environment(rho if water_density is None else float(water_density),
                       env_sec.number("gravity", 9.81, min=0.0))
     env_sec.finish()
 

@@ -357,6 +357,7 @@ def _current(current: CurrentLike | Current) -> Current:
     return current if isinstance(current, Current) else Current(current)
 
 
-def load_robot(path: str | Path) -> Robot:
-    """Load a robot directory (or robot.yaml), validated; see :mod:`uvms.model.description`."""
-    return Robot(read_description(path))
+def load_robot(path: str | Path, water_density: float | None = None) -> Robot:
+    """Load a robot directory (or robot.yaml), validated; see :mod:`uvms.model.description`.
+    ``water_density``: the water it is in [kg/m^3] (default: its description's)."""
+    return Robot(read_description(path, water_density))

@@ -114,8 +114,10 @@ def _client(workers: int | None, scheduler: str | None):
     main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
     try:
+        # CRITICAL: a worker whose scheduler went first at Ctrl-C logs its lost heartbeat with a
+        # traceback at ERROR; a run's own failures reach the table, not the log
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                               silence_logs=logging.ERROR)
+                               silence_logs=logging.CRITICAL)
     finally:
         if main:
             signal.signal(signal.SIGINT, previous)

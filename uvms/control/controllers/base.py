@@ -175,6 +175,13 @@ class DynamicController:
         samples after the initial transient), merged into that robot's summary."""
         return {}
 
+    def health(self, log: dict[str, np.ndarray], name: str, after: np.ndarray,
+               dof_names: list[str]) -> list[dict]:
+        """Checks of the health verdict that only this controller knows (each made with
+        :func:`uvms.app.health.finding`: check, ok, message, value, limit) from the log of robot
+        ``name`` (``after``: the samples after the transient; ``dof_names`` to name them)."""
+        return []
+
     def figure(self) -> dict | None:
         """What the results figure of this controller shows (stored in summary.json, so that
         ``uvms plot`` can redraw it): ``signal`` (a log key suffix of the robot, one value per

@@ -1,0 +1,74 @@
+"""What a user sees of the command line: --version, where results go, what the run prints, and
+that the README's own sequence (make run, then uvms view) works."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from uvms import __version__
+from uvms.app.mission import load_mission
+
+ROOT = Path(__file__).resolve().parents[1]
+MISSION = ROOT / "config/missions/eelume_alone.yaml"
+UVMS = [sys.executable, "-m", "uvms.app.cli"]
+
+
+def run_cli(*args, cwd=None) -> subprocess.CompletedProcess:
+    return subprocess.run([*UVMS, *map(str, args)], capture_output=True, text=True, timeout=300, cwd=cwd)
+
+
+def test_version():
+    rc = run_cli("--version")
+    assert rc.returncode == 0 and rc.stdout.strip() == f"uvms {__version__}"
+
+
+def test_a_copy_of_a_mission_writes_to_a_folder_of_its_own_name(tmp_path):
+    """The copy keeps the original's `name:`; its results go to results/<file name>."""
+    data = yaml.safe_load(MISSION.read_text().replace("../../robots", str(ROOT / "robots")))
+    copy = tmp_path / "eelume_beta60.yaml"
+    data["robots"]["eelume"]["controller"]["beta"] = 60.0
+    copy.write_text(yaml.safe_dump(data))
+    rc = run_cli("run", copy, "--no-plots", "--duration", "0.5", cwd=tmp_path)
+    assert rc.returncode == 0, rc.stderr
+    assert (tmp_path / "results/eelume_beta60/summary.json").is_file()
+    assert not (tmp_path / "results/eelume_alone").exists()
+    # the final line lists the files written
+    assert rc.stdout.strip().endswith("log.npz, summary.json, mission.yaml")
+
+
+def test_progress_in_a_log_file_is_one_line_per_tenth(tmp_path):
+    rc = run_cli("run", MISSION, "--out", tmp_path / "r", "--no-plots", "--duration", "20")
+    lines = [x for x in rc.stderr.splitlines() if "real-time factor" in x]
+    assert rc.returncode == 0 and 9 <= len(lines) <= 11, rc.stderr
+    assert lines[-1].split("t =")[1].strip().startswith("20.00 / 20.0")
+
+
+def test_view_after_run_html_replaces_its_own_recording(tmp_path):
+    """`make run` writes mission.html; `uvms view` on the same folder then replaces it."""
+    out = tmp_path / "r"
+    assert run_cli("run", MISSION, "--out", out, "--no-plots", "--duration", "0.5", "--html").returncode == 0
+    first = (out / "mission.html").stat().st_mtime_ns
+    rc = run_cli("view", out)
+    assert rc.returncode == 0, rc.stderr
+    assert (out / "mission.html").stat().st_mtime_ns > first
+    other = tmp_path / "other.html"
+    other.write_text("mine")
+    rc = run_cli("view", out, "--out", other)  # a file of the user's: still refused without --force
+    assert rc.returncode == 2 and other.read_text() == "mine"
+
+
+def test_the_water_density_is_the_missions(tmp_path):
+    """The mission's environment.water_density sets the robots' buoyancy: rho g V per link."""
+    data = yaml.safe_load(MISSION.read_text().replace("../../robots", str(ROOT / "robots")))
+    data["environment"]["water_density"] = 1000.0
+    path = tmp_path / "fresh.yaml"
+    path.write_text(yaml.safe_dump(data))
+    fresh = load_mission(path).robots["eelume"].robot
+    sea = load_mission(MISSION).robots["eelume"].robot
+    assert fresh.rho == 1000.0 and sea.rho == 1025.0
+    np.testing.assert_allclose(fresh.hydro.up, sea.hydro.up * 1000.0 / 1025.0, rtol=1e-12)
