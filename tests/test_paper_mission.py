@@ -125,4 +125,6 @@ def test_compare_tabulates_agsta_against_pid(paper_run, pid_run, tmp_path):
     want = [paper_run[1]["robots"]["phoenix"]["ee_position_error"]["max"] * 1e3,
             pid_run[1]["robots"]["phoenix"]["ee_position_error"]["max"] * 1e3]
     assert [float(c) for c in cells] == pytest.approx(want, rel=1e-2)
+    diff = float(row.split("|")[4].split("(")[0])  # the PID run against the first, AGSTA
+    assert diff == pytest.approx(want[1] - want[0], rel=1e-2, abs=1e-3)
     assert "(agsta)" in text and "(pid)" in text

@@ -262,6 +262,35 @@ def test_browser_renders_the_robots(request, page, min_differ, min_coloured, tmp
     assert robot_coloured > min_coloured, f"only {robot_coloured:.2%} of the pixels have the robots' colours"
 
 
+def _dump_dom(exe: str, page: Path, tmp_path: Path, budget_ms: int = 4000) -> str:
+    """The page's DOM after ``budget_ms`` of virtual time in headless Chromium."""
+    cmd = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
+           "--enable-unsafe-swiftshader", f"--user-data-dir={tmp_path / 'profile'}", "--window-size=1024,768",
+           f"--virtual-time-budget={budget_ms}", "--dump-dom", page.resolve().as_uri()]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=120).stdout
+
+
+def test_the_page_plays_by_itself_and_has_its_controls(results, mission_html, tmp_path):
+    """A visible play/pause button and time slider; the recording starts playing when the page
+    opens (the clock has moved after a few seconds), or stays at t = 0 with --paused."""
+    exe = _chromium()
+    if exe is None:
+        if os.environ.get("CI"):
+            pytest.fail("no Chromium (.ci/run installs it)")
+        pytest.skip("no Chromium on this machine")
+    dom = _dump_dom(exe, mission_html, tmp_path)
+    # playing, or played to the end of this short recording (then the button offers a replay)
+    assert re.search(r'id="uvms-play"[^>]*>(pause|replay)<', dom), "not playing after load"
+    assert 'id="uvms-slider"' in dom
+    t = float(re.search(r'id="uvms-clock">([0-9.]+) s<', dom).group(1))
+    assert t > 0.5
+    paused = tmp_path / "paused.html"
+    assert main(["view", str(results), "--out", str(paused), "--paused"]) == 0
+    dom = _dump_dom(exe, paused, tmp_path)
+    assert re.search(r'id="uvms-play"[^>]*>play<', dom)
+    assert re.search(r'id="uvms-clock">0\.0 s<', dom)
+
+
 # -- live view --------------------------------------------------------------------------------------
 def _listening(port: int) -> list[str]:
     """Local addresses (hex, /proc/net/tcp*) listening on ``port``."""

@@ -1,5 +1,8 @@
 """``uvms compare DIR DIR ...``: results folders side by side, a table and a figure.
 
+The table has a column per run and, for every run after the first, its difference from the
+first (absolute and in per cent).
+
 For every robot the runs share: the end-effector position and attitude errors after the initial
 transient (max, RMS), the peak and RMS actuator commands after the transient (thrusters and
 joints apart, also as a fraction of the limits), the input total variation per second relative
@@ -63,6 +66,15 @@ def _fmt(x) -> str:
     return f"{x:.3g}" if abs(x) < 1e4 else f"{x:.0f}"
 
 
+def _diff(x, ref) -> str:
+    """x - ref, and relative to ref when ref is not zero."""
+    if x is None or ref is None:
+        return "-"
+    d = x - ref
+    rel = f" ({100 * d / abs(ref):+.0f} %)" if ref else ""
+    return f"{d:+.3g}{rel}"
+
+
 def table(runs: list[tuple[str, dict, dict]]) -> str:
     """Markdown: one block per robot the runs share, one column per run."""
     robots = [r for r in runs[0][2]["robots"] if all(r in s["robots"] for _, _, s in runs)]
@@ -73,9 +85,13 @@ def table(runs: list[tuple[str, dict, dict]]) -> str:
         rows = [_row(name, log, s["robots"][name], s.get("transient", TRANSIENT)) for _, log, s in runs]
         ctrl = [s["robots"][name].get("controller", "?") for _, _, s in runs]
         heads = [f"{label} ({c})" for (label, _, _), c in zip(runs, ctrl, strict=True)]
-        lines += ["", f"**{name}**", "", "| | " + " | ".join(heads) + " |", "|---" * (len(runs) + 1) + "|"]
+        # each later run against the first: the difference, and as a percentage of the first
+        heads += [f"{label} - {runs[0][0]}" for label, _, _ in runs[1:]]
+        cols = len(heads) + 1
+        lines += ["", f"**{name}**", "", "| | " + " | ".join(heads) + " |", "|---" * cols + "|"]
         for key in rows[0]:
-            lines.append(f"| {key} | " + " | ".join(_fmt(r[key]) for r in rows) + " |")
+            diffs = [_diff(r[key], rows[0][key]) for r in rows[1:]]
+            lines.append(f"| {key} | " + " | ".join([_fmt(r[key]) for r in rows] + diffs) + " |")
     return "\n".join(lines) + "\n"
 
 

@@ -3,8 +3,11 @@
 The six figures of the paper's section 6 when the mission has them: the cooperation scheme's
 signals (Fig. 1), end-effector orientation (Fig. 2), base attitude (Fig. 3), joint angles
 (Fig. 4), the controller's signals (Fig. 5: AGSTA's sliding surfaces, PID's configuration
-error; each controller says what in summary.json) and the actuators (Fig. 6); then each robot's
-end-effector position against its reference and the error (Fig. 7, not in the paper). A figure
+error; each controller says what in summary.json) and the actuators (Fig. 6, with a row zoomed
+after the transient); then, not in the paper, each robot's end-effector position against its
+reference (Fig. 7), every tracking error on a log scale (Fig. 8), the base position and yaw
+(Fig. 9) and the adaptive gains (Fig. 10). Components of a vector are drawn from wide to thin
+lines, so that two that coincide both stay visible. A figure
 is drawn only for what the mission has (no cooperation, no joints, no end-effector task: no
 figure).
 """
@@ -25,8 +28,12 @@ from .results import TRANSIENT, atomic_write, read_log  # noqa: E402
 
 FIGURES = ("fig1_operation_point_virtual_line.png", "fig2_end_effector_orientation.png",
            "fig3_base_attitude.png", "fig4_joint_angles.png", "fig5_controller_signals.png",
-           "fig6_actuators.png", "fig7_end_effector_tracking.png")
+           "fig6_actuators.png", "fig7_end_effector_tracking.png", "fig8_tracking_errors.png",
+           "fig9_base_position_yaw.png", "fig10_adaptive_gains.png")
 XYZ = ("x", "y", "z")
+# the components of a vector drawn from wide to thin, so that curves that coincide (L_x and L_z
+# of the paper's line direction (1, 0, 1)) stay visible, one inside the other
+LINE_WIDTHS = (2.6, 1.6, 0.8)
 
 
 def _save(fig, path: Path) -> None:
@@ -44,8 +51,8 @@ def fig_cooperation(log, summary, path: Path) -> bool:
     fig, axes = plt.subplots(len(pairs), 1, figsize=(8, 3 * len(pairs)), sharex=True, squeeze=False)
     for ax, (key, ref) in zip(axes[:, 0], pairs, strict=True):
         for i, c in enumerate(("C0", "C1", "C2")):
-            ax.plot(t, log[key][:, i], c, label=f"{key}_{XYZ[i]}")
-            ax.plot(t, log[ref][:, i], c + "--", label=f"{ref},{XYZ[i]}")
+            ax.plot(t, log[key][:, i], c, lw=LINE_WIDTHS[i], label=f"{key}_{XYZ[i]}")
+            ax.plot(t, log[ref][:, i], c + "--", lw=LINE_WIDTHS[i] * 0.6, label=f"{ref},{XYZ[i]}")
         ax.set_ylabel(f"{key} [m] (NED)")
         ax.legend(ncol=3, fontsize=8)
         ax.grid(alpha=0.3)
@@ -76,8 +83,9 @@ def _per_robot(log, names: list[str], path: Path, title: str, ylabel: str, draw,
 def fig_orientation(log, summary, path: Path) -> bool:
     def draw(ax, name, t):
         for i, c in enumerate(("C0", "C1", "C2")):
-            ax.plot(t, log[f"{name}.ee_quat"][:, i + 1], c, label=f"eps_{i + 1}")
-            ax.plot(t, log[f"{name}.ee_quat_d"][:, i + 1], c + "--", label=f"eps_d,{i + 1}")
+            ax.plot(t, log[f"{name}.ee_quat"][:, i + 1], c, lw=LINE_WIDTHS[i], label=f"eps_{i + 1}")
+            ax.plot(t, log[f"{name}.ee_quat_d"][:, i + 1], c + "--", lw=LINE_WIDTHS[i] * 0.6,
+                    label=f"eps_d,{i + 1}")
 
     names = [n for n in summary["robots"] if f"{n}.ee_quat_d" in log]
     return _per_robot(log, names, path, "End-effector orientation, vector part of the quaternion (Fig. 2)",
@@ -151,24 +159,114 @@ def fig_controller(log, summary, path: Path) -> bool:
 
 
 def fig_actuators(log, summary, path: Path) -> bool:
+    """Per robot, thrusters (or base forces) and joint torques: the whole run, and a second row
+    zoomed after the transient, scaled to what the actuators do there (the first second's
+    peaks, kN on Phoenix, would hide the tenths of a newton-metre that follow)."""
     t = log["t"]
     names = list(summary["robots"])
-    fig, axes = plt.subplots(len(names), 2, figsize=(11, 3 * len(names)), squeeze=False, sharex=True)
+    transient = summary.get("transient", TRANSIENT)
+    after = t > transient
+    fig, axes = plt.subplots(2 * len(names), 2, figsize=(11, 5.2 * len(names)), squeeze=False)
     for r, name in enumerate(names):
         u = log[f"{name}.u"]
         act = summary["robots"][name]["actuator_names"]
         is_joint = joint_mask(act)
         for col, mask, unit in ((0, ~is_joint, "thrust [N] / base [N, Nm]"), (1, is_joint, "torque [Nm]")):
-            ax = axes[r, col]
-            for i in np.flatnonzero(mask):
-                ax.plot(t, u[:, i], lw=0.8, label=act[i])
-            ax.set_ylabel(f"{name}: {unit}", fontsize=8)
-            if mask.any():
-                ax.legend(fontsize=7, ncol=3)
+            for row, sel in ((2 * r, slice(None)), (2 * r + 1, after)):
+                ax = axes[row, col]
+                for k, i in enumerate(np.flatnonzero(mask)):
+                    ax.plot(t[sel], u[sel, i], lw=LINE_WIDTHS[k % 3], label=act[i])
+                zoom = row == 2 * r + 1
+                ax.set_ylabel(f"{name}: {unit}" + ("\nafter the transient" if zoom else ""), fontsize=8)
+                if zoom:
+                    ax.set_title(f"zoom after t = {transient:g} s", fontsize=8)
+                if mask.any() and not zoom:
+                    ax.legend(fontsize=7, ncol=3)
+                ax.grid(alpha=0.3)
+                ax.set_xlabel("time [s]", fontsize=8)
+    fig.suptitle("Applied thruster forces and joint torques (Fig. 6)")
+    _save(fig, path)
+    return True
+
+
+def fig_errors(log, summary, path: Path) -> bool:
+    """Every tracking error on a log scale: per robot the end-effector position [mm] and attitude
+    [deg] errors; the cooperation scheme's errors (|P - P_d|, |L - L_d|) [mm]."""
+    robots = [n for n in summary["robots"] if f"{n}.ee_pos_d" in log]
+    pairs = [p for c in summary.get("cooperation", []) if c.get("figure")
+             for p in c["figure"]["pairs"] if p[0] in log and p[1] in log]
+    if not robots and not pairs:
+        return False
+    t = log["t"]
+    panels = len(robots) + (1 if pairs else 0)
+    fig, axes = plt.subplots(panels, 1, figsize=(9, 2.8 * panels), sharex=True, squeeze=False)
+    for ax, name in zip(axes[:, 0], robots, strict=False):
+        e = 1e3 * np.linalg.norm(log[f"{name}.ee_pos"] - log[f"{name}.ee_pos_d"], axis=1)
+        ax.semilogy(t, np.maximum(e, 1e-4), lw=0.9, label="position [mm]")
+        if f"{name}.ee_quat_d" in log:
+            from ..sim.simulation import ee_attitude_error_deg
+
+            a = ee_attitude_error_deg(log[f"{name}.ee_quat"], log[f"{name}.ee_quat_d"])
+            ax.semilogy(t, np.maximum(a, 1e-6), lw=0.9, label="attitude [deg]")
+        ax.set_ylabel(f"{name}: end effector", fontsize=8)
+    if pairs:
+        ax = axes[len(robots), 0]
+        for key, ref in pairs:
+            e = 1e3 * np.linalg.norm(log[key] - log[ref], axis=1)
+            ax.semilogy(t, np.maximum(e, 1e-4), lw=0.9, label=f"|{key} - {ref}| [mm]")
+        ax.set_ylabel("cooperation", fontsize=8)
+    for ax in axes[:, 0]:
+        ax.axvline(summary.get("transient", TRANSIENT), color="k", ls=":", lw=0.8)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.suptitle("Tracking errors (dotted: the end of the transient)")
+    _save(fig, path)
+    return True
+
+
+def fig_base(log, summary, path: Path) -> bool:
+    """Per robot the base position (NED) and yaw."""
+    names = list(summary["robots"])
+    t = log["t"]
+    fig, axes = plt.subplots(len(names), 2, figsize=(11, 2.8 * len(names)), sharex=True, squeeze=False)
+    for r, name in enumerate(names):
+        p = log[f"{name}.q"][:, :3]
+        for i in range(3):
+            axes[r, 0].plot(t, p[:, i], lw=LINE_WIDTHS[i], label=f"{'NED'[i]}")
+        axes[r, 0].set_ylabel(f"{name}: base position [m]", fontsize=8)
+        axes[r, 0].legend(fontsize=7, ncol=3)
+        axes[r, 1].plot(t, np.rad2deg(np.unwrap(log[f"{name}.rpy"][:, 2])), lw=0.9)
+        axes[r, 1].set_ylabel(f"{name}: yaw [deg]", fontsize=8)
+        for ax in axes[r]:
             ax.grid(alpha=0.3)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
-    fig.suptitle("Applied thruster forces and joint torques (Fig. 6)")
+    fig.suptitle("Base position (NED) and yaw")
+    _save(fig, path)
+    return True
+
+
+def fig_adaptive(log, summary, path: Path) -> bool:
+    """The adaptive gains a controller logs (its figure's ``adaptive`` signal: AGSTA's k1,
+    eq. 34a) per degree of freedom, log scale."""
+    robots = [(n, r["controller_figure"]["adaptive"]) for n, r in summary["robots"].items()
+              if (r.get("controller_figure") or {}).get("adaptive")
+              and f"{n}.{r['controller_figure']['adaptive']}" in log]
+    if not robots:
+        return False
+    t = log["t"]
+    fig, axes = plt.subplots(len(robots), 1, figsize=(9, 3 * len(robots)), sharex=True, squeeze=False)
+    for ax, (name, key) in zip(axes[:, 0], robots, strict=True):
+        k = log[f"{name}.{key}"]
+        dofs = summary["robots"][name]["dof_names"]
+        for i in range(k.shape[1]):
+            ax.semilogy(t, np.maximum(k[:, i], 1e-12), lw=LINE_WIDTHS[i % 3], label=dofs[i].split(" ")[0])
+        ax.set_ylabel(f"{name}: {key} [-]", fontsize=8)
+        ax.legend(fontsize=7, ncol=5)
+        ax.grid(alpha=0.3, which="both")
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.suptitle("Adaptive gains (AGSTA's k1, eq. 34a)")
     _save(fig, path)
     return True
 
@@ -206,7 +304,7 @@ def make_figures(folder: Path) -> list[Path]:
     log = read_log(folder)
     summary = json.loads((folder / "summary.json").read_text())
     funcs = (fig_cooperation, fig_orientation, fig_base_attitude, fig_joints, fig_controller, fig_actuators,
-             fig_tracking)
+             fig_tracking, fig_errors, fig_base, fig_adaptive)
     paths = []
     for func, name in zip(funcs, FIGURES, strict=True):
         if func(log, summary, folder / name):

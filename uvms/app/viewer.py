@@ -274,13 +274,16 @@ class _Scene:
         return f"{ROOT}/robots/{name}/{self.robots[name].model.names[joint]}"
 
     # static objects
-    def load(self, vis: meshcat.Visualizer, lo: np.ndarray, hi: np.ndarray, floor_depth: float) -> None:
-        """Create every object; ``lo``/``hi`` (NED) bound what should be in view."""
-        self.centre = 0.5 * (np.asarray(lo, dtype=float) + np.asarray(hi, dtype=float))
+    def load(self, vis: meshcat.Visualizer, lo: np.ndarray, hi: np.ndarray, floor_depth: float,
+             view: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+        """Create every object; ``lo``/``hi`` (NED) bound the mission (the floor spans it),
+        ``view`` (lo, hi) what the camera frames at the start (default: the mission)."""
+        v_lo, v_hi = (lo, hi) if view is None else view
+        self.centre = 0.5 * (np.asarray(v_lo, dtype=float) + np.asarray(v_hi, dtype=float))
         vis[ROOT].set_transform(scene_root_transform(self.centre))
         vis["/Grid"].set_property("visible", False)
         vis["/Axes"].set_property("visible", False)
-        self._camera(vis, lo, hi)
+        self._camera(vis, np.asarray(v_lo, dtype=float), np.asarray(v_hi, dtype=float))
         for name in self.robots:
             geom = self.geom[name]
             for go in geom.geometryObjects:
@@ -304,9 +307,11 @@ class _Scene:
                 color=REF_COLOR, opacity=0.35, transparent=True))
 
     def _camera(self, vis, lo: np.ndarray, hi: np.ndarray) -> None:
-        """Orbit camera about the mission's centre (the origin), from the south-east, above."""
-        extent = float(max(np.max(hi - lo), 2.0))
-        offset_ned = (1.1 * extent + 3.0) * np.array([-0.62, 0.55, -0.56])
+        """Orbit camera about the centre of what it frames (the origin), from the south-east,
+        above, at a distance that fills most of the view with it (a 0.8-m ROV as a 40-m
+        formation: fov 50 deg spans 0.93 d at distance d)."""
+        extent = float(max(np.max(hi - lo), 0.5))
+        offset_ned = (1.3 * extent + 1.0) * np.array([-0.62, 0.55, -0.56])
         offset = NED_TO_MESHCAT[:3, :3] @ offset_ned
         cam = mg.PerspectiveCamera(fov=50, near=0.05, far=max(500.0, 20.0 * extent))
         vis["/Cameras/default/rotated"].set_object(cam)
@@ -449,10 +454,18 @@ body {{ margin: 0; background: linear-gradient({bg_top}, {bg_bottom}); }}
 #uvms-time {{ font: bold 20px monospace; }}
 #uvms-caption span.sw {{ display: inline-block; width: 12px; height: 12px; margin-right: 5px;
   vertical-align: middle; border: 1px solid #000; }}
+#uvms-controls {{ position: absolute; left: 50%; bottom: 14px; transform: translateX(-50%);
+  width: min(720px, 90vw); display: flex; gap: 10px; align-items: center; padding: 6px 10px;
+  background: rgba(0, 0, 0, 0.45); color: #fff; font: 14px sans-serif; border-radius: 6px; }}
+#uvms-play {{ font: bold 14px sans-serif; width: 70px; cursor: pointer; }}
+#uvms-slider {{ flex: 1; }}
 </style></head>
 <body>
 <div id="meshcat-pane"></div>
 <div id="uvms-caption"><div id="uvms-time">t = 0.00 s</div>{legend}</div>
+<div id="uvms-controls"><button id="uvms-play" type="button">play</button>
+<input id="uvms-slider" type="range" min="0" max="{duration}" step="any" value="0">
+<span id="uvms-clock">0.0 s</span></div>
 <script>
 {meshcat_js}
 </script>
@@ -466,12 +479,27 @@ var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
     for (var i = 0; i < s.length; i++) {{ bytes[i] = s.charCodeAt(i); }}
     viewer.handle_command_bytearray(bytes);
   }}
-  var t0 = {t0}, t1 = {t1};
+  var t0 = {t0}, t1 = {t1}, duration = {duration};
   var label = document.getElementById("uvms-time");
+  var button = document.getElementById("uvms-play");
+  var slider = document.getElementById("uvms-slider");
+  var clock = document.getElementById("uvms-clock");
+  var a = viewer.animator, dragging = false;
+  button.onclick = function () {{
+    if (a.playing) {{ a.pause(); }}
+    else {{ if (a.time >= duration - 1e-6) {{ a.seek(0); }} a.play(); }}
+  }};
+  slider.oninput = function () {{ dragging = true; a.pause(); a.seek(parseFloat(slider.value)); }};
+  slider.onchange = function () {{ dragging = false; }};
+  if ({autoplay}) {{ a.play(); }}
   function tick() {{
-    var a = viewer.animator;
-    var t = t0 + ((a && a.time) ? a.time : 0);
+    var time = (a && a.time) ? a.time : 0;
+    if (a.playing && time >= duration) {{ a.pause(); }}  // the end: the button offers to replay
+    var t = t0 + time;
     label.textContent = "t = " + t.toFixed(2) + " s / " + t1.toFixed(1) + " s";
+    clock.textContent = t.toFixed(1) + " s";
+    button.textContent = a.playing ? "pause" : (time >= duration - 1e-6 ? "replay" : "play");
+    if (!dragging) {{ slider.value = time; }}
     requestAnimationFrame(tick);
   }}
   tick();
@@ -499,18 +527,19 @@ def _legend(names: list[str], floor_depth: float, floor_step: float, markers: di
         rows.append(f"{swatch(REF_COLOR)}references {' and '.join(refs)}")
     rows.append(f"sea-floor grid: {floor_step:g} m squares at {floor_depth:g} m depth; "
                 "axes at the NED origin (red N, green E, blue down)")
-    rows.append("before playback the traces show the whole mission; "
-                "play: Open Controls &rarr; Animations &rarr; default &rarr; play")
+    rows.append("play, pause and the time slider at the bottom; drag to orbit, scroll to zoom")
     return "".join(f"<div>{r}</div>" for r in rows)
 
 
-def _html_page(window: _RecordingWindow, title: str, legend: str, t0: float, t1: float) -> str:
+def _html_page(window: _RecordingWindow, title: str, legend: str, t0: float, t1: float,
+               autoplay: bool = True) -> str:
     cmds = [base64.b64encode(c).decode("ascii") for c in window.commands()]
     return _PAGE.format(title=title, legend=legend, meshcat_js=_meshcat_js(),
                         bg_top="rgb({}, {}, {})".format(*BACKGROUND_TOP),
                         bg_bottom="rgb({}, {}, {})".format(*BACKGROUND_BOTTOM),
                         commands="[\n" + ",\n".join(json.dumps(c) for c in cmds) + "]",
-                        t0=json.dumps(float(t0)), t1=json.dumps(float(t1)))
+                        t0=json.dumps(float(t0)), t1=json.dumps(float(t1)),
+                        duration=json.dumps(float(t1 - t0)), autoplay="true" if autoplay else "false")
 
 
 # -- results folder ---------------------------------------------------------------------------------
@@ -590,7 +619,7 @@ def _read_results(results_dir: Path):
 
 
 def write_html(results_dir: str | Path, out: str | Path | None = None, fps: float = DEFAULT_FPS,
-               force: bool = False) -> Path:
+               force: bool = False, autoplay: bool = True) -> Path:
     """Write the mission of a results folder as one self-contained, animated HTML page.
 
     Args:
@@ -598,6 +627,7 @@ def write_html(results_dir: str | Path, out: str | Path | None = None, fps: floa
         out: Output file; default ``results_dir/mission.html``.
         fps: Animation frames per simulated second (the log is sampled at its nearest samples).
         force: Replace an existing output file.
+        autoplay: Start playing when the page opens (the page has play/pause and a slider).
 
     Returns:
         The path written.
@@ -641,9 +671,14 @@ def write_html(results_dir: str | Path, out: str | Path | None = None, fps: floa
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     floor_depth = float(np.ceil(hi[2] + 1.0 + max(0.05 * float(np.max(hi - lo)), 1.0)))
 
+    # the camera frames the robots as they start (a small robot moving far is not a speck)
+    start = np.vstack([scene.extent_points(name, qs[name][idx[0]]) for name in robots])
+    start = start[np.all(np.isfinite(start), axis=1)]
+    view = (start.min(axis=0), start.max(axis=0)) if start.size else None
+
     window = _RecordingWindow()
     vis = meshcat.Visualizer(window=window)
-    scene.load(vis, lo, hi, floor_depth)
+    scene.load(vis, lo, hi, floor_depth, view)
     vis["/Background"].set_property("visible", False)  # the page's own gradient shows through
     anim = Animation(default_framerate=fps)
     target = _AnimationTarget(anim, fps)
@@ -670,7 +705,7 @@ def write_html(results_dir: str | Path, out: str | Path | None = None, fps: floa
 
     page = _html_page(window, f"uvms mission: {results_dir.resolve().name}",
                       _legend(list(robots), floor_depth, scene.floor_step, markers),
-                      t[0], t[idx[-1]])
+                      t[0], t[idx[-1]], autoplay)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp")
     try:
@@ -843,7 +878,8 @@ class LiveView:
 # -- command line -----------------------------------------------------------------------------------
 def _view(args: argparse.Namespace) -> int:
     # the folder's own recording is derived from its log: replaced without --force
-    path = write_html(args.dir, out=args.out, fps=args.fps, force=args.force or args.out is None)
+    path = write_html(args.dir, out=args.out, fps=args.fps, force=args.force or args.out is None,
+                      autoplay=not args.paused)
     print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
     return 0
 
@@ -857,6 +893,7 @@ def register_cli(subparsers) -> None:
                    help=f"animation frames per simulated second (default {DEFAULT_FPS:g})")
     p.add_argument("--force", action="store_true",
                    help="replace an existing --out file (DIR/mission.html is always replaced)")
+    p.add_argument("--paused", action="store_true", help="open the page paused at t = 0 (default: it plays)")
     p.set_defaults(func=_view)
 
 

@@ -240,7 +240,7 @@ class Agsta(DynamicController):
         return out
 
     def figure(self) -> dict:
-        return {"signal": "sigma", "label": "sliding surface sigma (eq. 31)",
+        return {"signal": "sigma", "adaptive": "k1", "label": "sliding surface sigma (eq. 31)",
                 "units": ["m/s, rad/s", "rad/s"], "bands": self.gains.alpha_m.tolist(),
                 "band_label": "alpha_m"}
 

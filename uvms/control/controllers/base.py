@@ -187,7 +187,8 @@ class DynamicController:
         ``uvms plot`` can redraw it): ``signal`` (a log key suffix of the robot, one value per
         degree of freedom: one of :meth:`signals` or the robot's own, such as ``xi_err``),
         ``label``, ``units`` (base, joints) and optionally ``bands``
-        (per DOF, drawn as +-band in the zoom after the transient) with ``band_label``."""
+        (per DOF, drawn as +-band in the zoom after the transient) with ``band_label``, and
+        ``adaptive`` (a signal of adaptive gains, drawn on a log scale: AGSTA's ``k1``)."""
         return None
 
     @classmethod
