@@ -72,3 +72,14 @@ def test_the_water_density_is_the_missions(tmp_path):
     sea = load_mission(MISSION).robots["eelume"].robot
     assert fresh.rho == 1000.0 and sea.rho == 1025.0
     np.testing.assert_allclose(fresh.hydro.up, sea.hydro.up * 1000.0 / 1025.0, rtol=1e-12)
+
+
+def test_a_cold_kernel_cache_is_recognised(tmp_path, monkeypatch):
+    """`uvms run` says it compiles before it does: an empty cache folder is cold, the one the
+    test session has used is warm (this module's runs compiled or loaded the step)."""
+    from uvms.compiled import kernels_cached
+
+    assert run_cli("run", MISSION, "--out", tmp_path / "w", "--no-plots", "--duration", "0.1").returncode == 0
+    assert kernels_cached()
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "empty"))
+    assert not kernels_cached()

@@ -262,6 +262,29 @@ def test_browser_renders_the_robots(request, page, min_differ, min_coloured, tmp
     assert robot_coloured > min_coloured, f"only {robot_coloured:.2%} of the pixels have the robots' colours"
 
 
+def test_the_camera_frames_a_small_robot(tmp_path):
+    """The 0.8-m box ROV alone: the camera starts at 1.3 times the robots' extent (+ 1 m), so the
+    hull fills a good part of the view. Measured with Chromium 150: 7.4 % of the pixels have its
+    orange (at the distance the camera had before, 1.1 x max(extent, 2 m) + 3 m, about 1.3 %)."""
+    exe = _chromium()
+    if exe is None:
+        if os.environ.get("CI"):
+            pytest.fail("no Chromium (.ci/run installs it)")
+        pytest.skip("no Chromium on this machine")
+    from uvms.app.runner import run_mission
+
+    out, _ = run_mission(ROOT / "config/missions/box_rov_alone.yaml", tmp_path / "rov", duration=1.0,
+                         plots=False, html=True, quiet=True)
+    png = tmp_path / "rov.png"
+    cmd = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
+           "--enable-unsafe-swiftshader", f"--user-data-dir={tmp_path / 'profile'}", "--window-size=1024,768",
+           f"--screenshot={png}", "--virtual-time-budget=3000", (out / "mission.html").resolve().as_uri()]
+    subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    img = imread(png)[..., :3] * 255.0
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    assert float(np.mean((r > 120) & (r - b > 80) & (g < r))) > 0.03
+
+
 def _dump_dom(exe: str, page: Path, tmp_path: Path, budget_ms: int = 4000) -> str:
     """The page's DOM after ``budget_ms`` of virtual time in headless Chromium."""
     cmd = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
