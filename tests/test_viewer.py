@@ -227,6 +227,17 @@ def _chromium() -> str | None:
     return None
 
 
+def _headless(exe: str, tmp_path: Path, *args) -> subprocess.CompletedProcess:
+    """Headless Chromium at 1024 x 768 with WebGL in software, on a page (the last argument)."""
+    *flags, page = args
+    cmd = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+           "--disable-component-update", "--disable-sync", "--no-first-run",
+           "--use-angle=swiftshader", "--enable-unsafe-swiftshader",  # WebGL in software
+           f"--user-data-dir={tmp_path / 'profile'}", "--window-size=1024,768", *flags,
+           Path(page).resolve().as_uri()]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+
+
 # Per page, the least fraction of pixels (below the caption) that differ from the background and the
 # least that have the robots' colours. Measured with Chromium 150 (swiftshader): the pair 8.7 % and
 # 3.6 %; the lone Eelume, one slender robot, 4.1 % and 0.56 %, hence its own, lower bounds (an empty
@@ -244,12 +255,7 @@ def test_browser_renders_the_robots(request, page, min_differ, min_coloured, tmp
         pytest.skip(reason)
     mission_html = request.getfixturevalue(page)
     png = tmp_path / "mission.png"
-    cmd = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-           "--disable-component-update", "--disable-sync", "--no-first-run",
-           "--use-angle=swiftshader", "--enable-unsafe-swiftshader",  # WebGL in software
-           f"--user-data-dir={tmp_path / 'profile'}", "--window-size=1024,768", f"--screenshot={png}",
-           "--virtual-time-budget=5000", mission_html.resolve().as_uri()]
-    run = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    run = _headless(exe, tmp_path, f"--screenshot={png}", "--virtual-time-budget=5000", mission_html)
     assert png.is_file(), f"no screenshot; chromium said: {run.stderr[-2000:]}"
     img = imread(png)[..., :3] * 255.0
     assert img.shape[:2] == (768, 1024)
@@ -276,10 +282,7 @@ def test_the_camera_frames_a_small_robot(tmp_path):
     out, _ = run_mission(ROOT / "config/missions/box_rov_alone.yaml", tmp_path / "rov", duration=1.0,
                          plots=False, html=True, quiet=True)
     png = tmp_path / "rov.png"
-    cmd = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
-           "--enable-unsafe-swiftshader", f"--user-data-dir={tmp_path / 'profile'}", "--window-size=1024,768",
-           f"--screenshot={png}", "--virtual-time-budget=3000", (out / "mission.html").resolve().as_uri()]
-    subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    _headless(exe, tmp_path, f"--screenshot={png}", "--virtual-time-budget=3000", out / "mission.html")
     img = imread(png)[..., :3] * 255.0
     r, g, b = img[..., 0], img[..., 1], img[..., 2]
     assert float(np.mean((r > 120) & (r - b > 80) & (g < r))) > 0.03
@@ -287,10 +290,7 @@ def test_the_camera_frames_a_small_robot(tmp_path):
 
 def _dump_dom(exe: str, page: Path, tmp_path: Path, budget_ms: int = 4000) -> str:
     """The page's DOM after ``budget_ms`` of virtual time in headless Chromium."""
-    cmd = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
-           "--enable-unsafe-swiftshader", f"--user-data-dir={tmp_path / 'profile'}", "--window-size=1024,768",
-           f"--virtual-time-budget={budget_ms}", "--dump-dom", page.resolve().as_uri()]
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=120).stdout
+    return _headless(exe, tmp_path, f"--virtual-time-budget={budget_ms}", "--dump-dom", page).stdout
 
 
 def test_the_page_plays_by_itself_and_has_its_controls(results, mission_html, tmp_path):

@@ -11,6 +11,7 @@ radians. On any other key the suffix is an unknown key. A section that follows a
 from __future__ import annotations
 
 import difflib
+import re
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -25,14 +26,68 @@ _MISSING = REQUIRED
 ANGLE_KEYS = frozenset({"rpy", "joints", "target", "angle", "angles"})
 
 
-def load_yaml(path: Path, error: type[ConfigError] = ConfigError) -> dict:
-    """Parse a YAML file whose top level must be a mapping."""
+_BOOL, _FLOAT = "tag:yaml.org,2002:bool", "tag:yaml.org,2002:float"
+
+
+class StrictLoader(yaml.SafeLoader):
+    """PyYAML's safe loader with YAML 1.2's core schema for plain scalars and no duplicate keys.
+
+    YAML 1.1, PyYAML's default, reads ``no``, ``yes``, ``on``, ``off`` as booleans (a robot named
+    ``no`` became ``False``) and ``1e-3`` (no dot) as a string; here only ``true``/``false`` are
+    booleans and ``1e-3`` is a number. A key given twice in one mapping (a robot defined twice,
+    ``dt`` twice) is an error instead of the last value silently winning; keys merged in with
+    ``<<: *anchor`` may be overridden, as YAML intends.
+    """
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            seen: dict = {}
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    first = seen.get(key)
+                except TypeError:  # an unhashable key: PyYAML's own error follows
+                    continue
+                if first is not None:
+                    raise yaml.constructor.ConstructorError(
+                        None, None, f"duplicate key '{key}' (first at line {first.line + 1})",
+                        key_node.start_mark)
+                seen[key] = key_node.start_mark
+        return super().construct_mapping(node, deep=deep)
+
+
+StrictLoader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers if tag not in (_BOOL, _FLOAT)]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+StrictLoader.add_implicit_resolver(_BOOL, re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF"))
+StrictLoader.add_implicit_resolver(  # after int's: 10 stays an int
+    _FLOAT, re.compile(r"^(?:[-+]?(?:\.[0-9]+|[0-9][0-9_]*(?:\.[0-9_]*)?)(?:[eE][-+]?[0-9]+)?"
+                       r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$"), list("-+0123456789."))
+
+
+def read_text(path: Path, error: type[ConfigError] = ConfigError) -> str:
+    """A text file as UTF-8 (a byte-order mark allowed); anything else is a one-line error."""
     try:
-        text = Path(path).read_text()
+        raw = Path(path).read_bytes()
     except OSError as exc:
         raise error(path, "", f"cannot read file ({exc.strerror})") from None
+    if b"\0" in raw:
+        raise error(path, "", "not a text file (it contains NUL bytes)")
     try:
-        data = yaml.safe_load(text)
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = raw[:exc.start].count(b"\n") + 1
+        raise error(path, "", f"not UTF-8 text: byte 0x{raw[exc.start]:02x} on line {line} (save the file "
+                    "as UTF-8)") from None
+
+
+def load_yaml(path: Path, error: type[ConfigError] = ConfigError) -> dict:
+    """Parse a YAML file (:class:`StrictLoader`) whose top level must be a mapping."""
+    text = read_text(path, error)
+    try:
+        data = yaml.load(text, Loader=StrictLoader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = f" at line {mark.line + 1}" if mark is not None else ""

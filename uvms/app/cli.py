@@ -6,6 +6,7 @@ Every error a user can cause prints one line ``uvms: error: ...`` and exits with
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from ..exceptions import UvmsError
@@ -62,6 +63,10 @@ def main(argv: list[str] | None = None) -> int:
     except UvmsError as exc:
         print(f"uvms: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # the reader went away (`uvms info ROBOT | head`): stop quietly, as `yes | head` does
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

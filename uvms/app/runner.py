@@ -11,6 +11,7 @@ from pathlib import Path
 import yaml
 
 from ..compiled import kernels_cached
+from ..config import StrictLoader
 from ..exceptions import ConfigError, MissionError, OutputExistsError, UvmsError
 from ..sim.simulation import Simulation
 from .health import health_lines
@@ -62,13 +63,7 @@ def parse_sets(items: list[str]) -> dict:
         if not eq or not key.strip():
             raise UvmsError(f"--set {item}: expected KEY=VALUE, e.g. --set robots.phoenix.controller.beta=60")
         try:
-            value = yaml.safe_load(text)
-            if isinstance(value, str):  # YAML 1.1 reads 1e-3 (no dot) as text: it is a number here
-                try:
-                    value = float(value)
-                except ValueError:
-                    pass
-            out[key.strip()] = value
+            out[key.strip()] = yaml.load(text, Loader=StrictLoader)  # noqa: S506 - safe, YAML 1.2 scalars
         except yaml.YAMLError as exc:
             raise UvmsError(f"--set {item}: the value is not valid YAML ({getattr(exc, 'problem', exc)})") \
                 from None
@@ -116,6 +111,11 @@ def run_mission(mission_path: Path, out: Path | None = None, duration: float | N
             lg = s.log.data
             view.update(t, {n: lg[f"{n}.q"][i] for n in s.robots}, {k: lg[k][i] for k in keys if k in lg})
     if not quiet:
+        late = [t for t in sim.event_times() if t > mission.duration + 1e-9]
+        if late:
+            times = ", ".join(f"{t:g}" for t in late)
+            print(f"uvms: warning: set-points at t = {times} s are after the end of the mission "
+                  f"({mission.duration:g} s): they never apply", file=sys.stderr)
         for line in sim.slow_path:
             print(f"uvms: {line}", file=sys.stderr)
         for line in gain_warnings(mission):

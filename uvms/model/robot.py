@@ -187,7 +187,7 @@ class Robot:
         """The own workspace at (q, v) after the Pinocchio pass and the kinematics update."""
         p = self.plant
         p.kin.q[:] = self.check_configuration(q)
-        p.kin.v[:] = 0.0 if v is None else np.asarray(v, dtype=float)
+        p.kin.v[:] = 0.0 if v is None else self._vector(v, "velocity zeta")
         p.vc[:], p.ac[:] = _current(current)(t)
         p.pinocchio_pass()
         update(p.kin.ref)
@@ -319,9 +319,19 @@ class Robot:
     def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                          current: CurrentLike | Current = None, t: float = 0.0) -> np.ndarray:
         """zeta_dot from eq. (2) for generalized forces tau (nv) [N, Nm]."""
+        tau = self._vector(tau, "generalized forces tau")
         p = self._at(q, v, current, t)
-        acceleration_at(p.ref, p.kin.q, p.kin.v, np.asarray(tau, dtype=float))
+        acceleration_at(p.ref, p.kin.q, p.kin.v, tau)
         return p.acc.copy()
+
+    def _vector(self, x, what: str) -> np.ndarray:
+        """An array of nv finite numbers, or a StateError (no broadcasting of a short one)."""
+        x = np.asarray(x, dtype=float)
+        if x.shape != (self.nv,):
+            raise StateError(f"{self.name}: expected {what} of size {self.nv}, found shape {x.shape}")
+        if not np.all(np.isfinite(x)):
+            raise StateError(f"{self.name}: {what} has non-finite entries")
+        return x
 
     # -- actuation ----------------------------------------------------------------------------
     @property

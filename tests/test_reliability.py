@@ -1,0 +1,113 @@
+"""Bad input of the kinds issue 12 lists, table-driven: each is one line naming the file and the
+key (exit 2, no traceback), or, where the input is valid under YAML 1.2, read as meant."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from uvms import load_robot
+from uvms.app.mission import load_mission
+from uvms.exceptions import StateError
+
+ROOT = Path(__file__).resolve().parents[1]
+MISSION = ROOT / "config/missions/eelume_alone.yaml"
+UVMS = [sys.executable, "-m", "uvms.app.cli"]
+
+
+def mission_text() -> str:
+    return MISSION.read_text().replace("../../robots", str(ROOT / "robots"))
+
+
+def run_cli(*args) -> subprocess.CompletedProcess:
+    return subprocess.run([*UVMS, *map(str, args)], capture_output=True, text=True, timeout=300)
+
+
+def latin1(text: str) -> bytes:
+    return text.replace("# Eelume alone", "# Eelume seule, pr\u00e9cis\u00e9ment").encode("latin-1")
+
+
+# (case id, the bytes of the mission file, what the one error line must contain)
+BAD_MISSIONS = [
+    ("latin-1", lambda: latin1(mission_text()), "not UTF-8 text: byte 0xe9 on line 1"),
+    ("binary", lambda: b"\x00\x01\x02garbage\xff", "not a text file"),
+    ("duplicate-dt", lambda: mission_text().replace("  dt: 0.001", "  dt: 0.001\n  dt: 0.002").encode(),
+     "duplicate key 'dt'"),
+    ("robot-twice", lambda: mission_text().replace("robots:\n", "robots:\n  eelume: {path: x}\n", 1).encode(),
+     "duplicate key 'eelume'"),
+    ("log-every-fraction", lambda: mission_text().replace("log_every: 10", "log_every: 1.5").encode(),
+     "simulation.log_every: expected a whole number of steps, found 1.5"),
+]
+
+
+@pytest.mark.parametrize("case, content, expected", BAD_MISSIONS, ids=[c[0] for c in BAD_MISSIONS])
+def test_a_bad_mission_file_is_one_line(tmp_path, case, content, expected):
+    path = tmp_path / "m.yaml"
+    path.write_bytes(content())
+    out = tmp_path / "out"
+    rc = run_cli("run", path, "--out", out)
+    lines = rc.stderr.strip().splitlines()
+    assert rc.returncode == 2 and len(lines) == 1, rc.stderr
+    assert lines[0].startswith(f"uvms: error: {path}") and expected in lines[0], lines[0]
+    assert not out.exists()
+
+
+def test_a_robot_description_not_in_utf8_names_its_file(tmp_path):
+    robot = tmp_path / "eelume"
+    robot.mkdir()
+    for f in (ROOT / "robots/eelume").iterdir():
+        (robot / f.name).write_bytes(f.read_bytes())
+    text = (robot / "robot.yaml").read_text()
+    (robot / "robot.yaml").write_bytes(("# pr\u00e9cis\n" + text).encode("latin-1"))
+    rc = run_cli("info", robot)
+    assert rc.returncode == 2 and rc.stderr.startswith(f"uvms: error: {robot / 'robot.yaml'}: not UTF-8")
+
+
+def test_yaml_12_scalars(tmp_path):
+    """A robot named `no` stays `no` (YAML 1.1 read it as false), and 1e-3 is a number."""
+    d = yaml.safe_load(mission_text())
+    text = yaml.safe_dump(d).replace("eelume:", "'no':", 1).replace("dt: 0.001", "dt: 1e-3")
+    assert "'no':" in text and "dt: 1e-3" in text
+    path = tmp_path / "m.yaml"
+    path.write_text(text.replace("'no':", "no:"))
+    m = load_mission(path)
+    assert list(m.robots) == ["no"] and m.dt == 0.001
+
+
+def test_set_points_after_the_end_are_flagged(tmp_path):
+    rc = run_cli("run", MISSION, "--out", tmp_path / "r", "--no-plots", "--duration", "3")
+    assert rc.returncode == 0
+    assert "set-points at t = 5" in rc.stderr and "after the end of the mission (3 s)" in rc.stderr
+
+
+def test_a_closed_pipe_is_not_a_traceback():
+    p = subprocess.run(" ".join([*UVMS, "info", str(ROOT / "robots/eelume")]) + " | head -n 1", shell=True,
+                       capture_output=True, text=True, timeout=120)
+    assert p.stdout.count("\n") == 1 and "Traceback" not in p.stderr and "BrokenPipe" not in p.stderr
+
+
+@pytest.mark.parametrize("change, words", [
+    ("q_short", "configuration of size"), ("v_short", "velocity zeta of size"),
+    ("tau_one", "generalized forces tau of size"), ("quat_zero", "zero or non-finite quaternion"),
+    ("tau_nan", "non-finite"),
+])
+def test_the_python_api_checks_its_state(change, words):
+    rb = load_robot(ROOT / "robots/eelume")
+    q, v, tau = rb.neutral(), np.zeros(rb.nv), np.zeros(rb.nv)
+    if change == "q_short":
+        q = q[:-1]
+    elif change == "v_short":
+        v = v[:-1]
+    elif change == "tau_one":
+        tau = np.zeros(1)  # was broadcast to every entry
+    elif change == "quat_zero":
+        q[3:7] = 0.0
+    else:
+        tau[2] = np.nan
+    with pytest.raises(StateError, match=words):
+        rb.forward_dynamics(q, v, tau)
