@@ -111,3 +111,62 @@ def test_the_python_api_checks_its_state(change, words):
         tau[2] = np.nan
     with pytest.raises(StateError, match=words):
         rb.forward_dynamics(q, v, tau)
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("rel") / "run"
+    assert run_cli("run", MISSION, "--out", out, "--no-plots", "--duration", "0.5").returncode == 0
+    assert not (out / ".uvms-run.lock").exists()  # released at the end
+    return out
+
+
+@pytest.mark.parametrize("damage", ["truncated_log", "garbage_log", "corrupt_summary"])
+def test_a_damaged_results_folder_is_one_line(short_run, tmp_path, damage):
+    folder = tmp_path / "copy"
+    folder.mkdir()
+    for f in short_run.iterdir():
+        (folder / f.name).write_bytes(f.read_bytes())
+    if damage == "truncated_log":
+        data = (folder / "log.npz").read_bytes()
+        (folder / "log.npz").write_bytes(data[: len(data) // 2])
+        what = "log.npz: unreadable log"
+    elif damage == "garbage_log":
+        (folder / "log.npz").write_bytes(b"PK\x03\x04" + b"\x00" * 100)
+        what = "log.npz: unreadable log"
+    else:
+        (folder / "summary.json").write_text("{broken")
+        what = "summary.json: unreadable summary"
+    commands = [("plot", folder), ("export", folder, "--format", "csv"), ("compare", folder, short_run,
+                                                                          "--out", tmp_path / "cmp")]
+    if damage != "corrupt_summary":
+        commands.append(("view", folder))
+    for cmd in commands:
+        rc = run_cli(*cmd)
+        lines = rc.stderr.strip().splitlines()
+        assert rc.returncode == 2 and len(lines) == 1 and what in lines[0], (cmd, rc.stderr)
+
+
+def test_output_paths_that_cannot_be_written(tmp_path):
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    rc = run_cli("run", MISSION, "--out", afile / "sub", "--no-plots", "--duration", "0.1")
+    assert rc.returncode == 2 and "cannot write the results folder" in rc.stderr, rc.stderr
+
+
+def test_a_results_folder_in_use_is_refused_and_a_stale_lock_is_not(tmp_path):
+    """A live process's lock (this test's own process stands for a running uvms) refuses a second
+    run into the folder; the lock of a process that is gone does not."""
+    import os
+
+    out = tmp_path / "r"
+    out.mkdir()
+    (out / ".uvms-run.lock").write_text(str(os.getpid()))
+    rc = run_cli("run", MISSION, "--out", out, "--no-plots", "--duration", "0.1", "--force")
+    assert rc.returncode == 2 and "in use by another uvms run" in rc.stderr
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
+                          text=True).stdout.strip()
+    (out / ".uvms-run.lock").write_text(dead)
+    rc = run_cli("run", MISSION, "--out", out, "--no-plots", "--duration", "0.1", "--force")
+    assert rc.returncode == 0, rc.stderr
+    assert (out / "summary.json").is_file() and not (out / ".uvms-run.lock").exists()

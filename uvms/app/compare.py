@@ -15,22 +15,18 @@ over time, one line per run. Both are written into ``--out`` (``comparison.md``,
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import numpy as np
 
 from ..exceptions import ConfigError
 from ..model.actuators import joint_mask
-from .results import TRANSIENT, atomic_write, read_log
+from .results import TRANSIENT, atomic_write, read_log, read_summary
 
 
 def _load(folder: Path) -> tuple[str, dict, dict]:
     folder = Path(folder)
-    summary_path = folder / "summary.json"
-    if not summary_path.is_file():
-        raise ConfigError(folder, "", "no summary.json in this folder (is it a uvms results folder?)")
-    summary = json.loads(summary_path.read_text())
+    summary = read_summary(folder)
     return folder.name, read_log(folder), summary
 
 

@@ -32,19 +32,12 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import ConfigError, OutputExistsError, UvmsError
+from ..exceptions import OutputExistsError, UvmsError
 from ..model.conventions import matrix_to_quat, quat_from_pin
-from .results import atomic_write, mission_robots, read_log
+from .results import atomic_write, mission_robots, read_log, read_summary
 
 XYZ = ("x", "y", "z")
 QUAT = ("eta", "eps1", "eps2", "eps3")
-
-
-def _summary(folder: Path) -> dict:
-    path = folder / "summary.json"
-    if not path.is_file():
-        raise ConfigError(folder, "", "no summary.json in this folder (is it a uvms results folder?)")
-    return json.loads(path.read_text())
 
 
 def _dof_units(info: dict) -> list[str]:
@@ -124,7 +117,7 @@ def _write_csv(path: Path, t: np.ndarray, columns: list[tuple[str, np.ndarray, l
 
 def export_csv(folder: Path, out: Path) -> list[Path]:
     """``<robot>.csv`` per robot and ``mission.csv`` into ``out``; returns the files."""
-    log, summary = read_log(folder), _summary(folder)
+    log, summary = read_log(folder), read_summary(folder)
     t = log["t"]
     out.mkdir(parents=True, exist_ok=True)
     files = []
@@ -240,7 +233,7 @@ def export_mcap(folder: Path, path: Path, force: bool = False) -> Path:
     from foxglove.channels import FrameTransformsChannel, SceneUpdateChannel
     from foxglove.messages import FrameTransform, FrameTransforms, SceneUpdate, Vector3
 
-    log, summary = read_log(folder), _summary(folder)
+    log, summary = read_log(folder), read_summary(folder)
     robots = mission_robots(folder)
     t = log["t"]
     if path.exists() and not force:

@@ -14,7 +14,6 @@ figure).
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import matplotlib
@@ -24,7 +23,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..model.actuators import joint_mask
-from .results import TRANSIENT, atomic_write, read_log  # noqa: E402
+from .results import TRANSIENT, atomic_write, read_log, read_summary  # noqa: E402
 
 FIGURES = ("fig1_operation_point_virtual_line.png", "fig2_end_effector_orientation.png",
            "fig3_base_attitude.png", "fig4_joint_angles.png", "fig5_controller_signals.png",
@@ -302,7 +301,7 @@ def make_figures(folder: Path) -> list[Path]:
     """Draw the figures this mission has into ``folder`` from its log.npz and summary.json."""
     folder = Path(folder)
     log = read_log(folder)
-    summary = json.loads((folder / "summary.json").read_text())
+    summary = read_summary(folder)
     funcs = (fig_cooperation, fig_orientation, fig_base_attitude, fig_joints, fig_controller, fig_actuators,
              fig_tracking, fig_errors, fig_base, fig_adaptive)
     paths = []

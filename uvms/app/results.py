@@ -9,6 +9,8 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -28,11 +30,55 @@ def prepare_output(out: Path, force: bool) -> Path:
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise OutputExistsError(f"{out}: exists and is not a folder")
-    if out.is_dir() and any(out.iterdir()) and not force:
+    lock = out / LOCK
+    if lock.is_file():
+        pid = _lock_owner(lock)
+        if pid is not None:
+            raise OutputExistsError(f"{out}: in use by another uvms run (process {pid}); wait for it, or "
+                                    "choose another --out")
+    if out.is_dir() and any(p.name != LOCK for p in out.iterdir()) and not force:
         raise OutputExistsError(f"{out}: output folder exists; use --force to overwrite it "
                                 "(or --out to write elsewhere)")
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        if lock.is_file():
+            lock.unlink(missing_ok=True)  # stale: its process is gone (checked above)
+        # O_EXCL: of two runs started into the same folder at once, one gets it
+        fd = os.open(lock, os.O_WRONLY | os.O_CREAT | os.O_EXCL)
+        os.write(fd, str(os.getpid()).encode())
+        os.close(fd)
+    except FileExistsError:
+        raise OutputExistsError(f"{out}: in use by another uvms run; choose another --out") from None
+    except OSError as exc:
+        raise OutputExistsError(f"{out}: cannot write the results folder ({exc.strerror})") from None
     return out
+
+
+LOCK = ".uvms-run.lock"  # the process that owns a results folder while it runs
+
+
+def _lock_owner(lock: Path) -> int | None:
+    """The live process that holds a results folder's lock, or None (stale or unreadable)."""
+    try:
+        pid = int(lock.read_text().strip())
+    except (OSError, ValueError):
+        return None
+    if pid == os.getpid():
+        return None
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return None
+    except PermissionError:
+        return pid
+    return pid
+
+
+def release_output(out: Path) -> None:
+    """Remove the run's lock of a results folder (at the end of the run, whatever its end)."""
+    lock = Path(out) / LOCK
+    if lock.is_file() and _lock_owner(lock) is None:
+        lock.unlink(missing_ok=True)
 
 
 def atomic_write(path: Path, write) -> None:
@@ -162,13 +208,35 @@ def write_results(out: Path, result: SimulationResult, sim: Simulation) -> dict:
     return summary
 
 
+# what numpy and zipfile raise on a log.npz cut short, overwritten or with a damaged entry
+CORRUPT = (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error)
+
+
 def read_log(folder: Path) -> dict[str, np.ndarray]:
-    """log.npz of a results folder, with a clear error when it is missing."""
+    """log.npz of a results folder, with a one-line error when it is missing or unreadable."""
     path = Path(folder) / "log.npz"
     if not path.is_file():
         raise ConfigError(folder, "", "no log.npz in this folder (is it a uvms results folder?)")
-    with np.load(path) as f:
-        return {k: f[k] for k in f.files}
+    try:
+        with np.load(path) as f:
+            return {k: f[k] for k in f.files}
+    except CORRUPT as exc:
+        raise ConfigError(path, "", f"unreadable log ({type(exc).__name__}: {exc}); run the mission "
+                          "again") from None
+
+
+def read_summary(folder: Path) -> dict:
+    """summary.json of a results folder, with a one-line error when it is missing or unreadable."""
+    path = Path(folder) / "summary.json"
+    if not path.is_file():
+        raise ConfigError(folder, "", "no summary.json in this folder (is it a uvms results folder?)")
+    try:
+        summary = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ConfigError(path, "", f"unreadable summary ({exc}); `uvms run` writes it") from None
+    if not isinstance(summary, dict) or not isinstance(summary.get("robots"), dict):
+        raise ConfigError(path, "robots", "expected the summary `uvms run` writes")
+    return summary
 
 
 def mission_robots(results_dir: Path) -> dict:

@@ -17,7 +17,7 @@ from ..sim.simulation import Simulation
 from .health import health_lines
 from .info import gain_warnings
 from .mission import load_mission
-from .results import prepare_output, write_results
+from .results import prepare_output, release_output, write_results
 
 
 class Progress:
@@ -96,6 +96,15 @@ def run_mission(mission_path: Path, out: Path | None = None, duration: float | N
         raise OutputExistsError(f"{out / 'mission.html'}: exists; use --force to replace it")
     sim = Simulation(mission)  # before the output folder: a mission refused leaves nothing behind
     out = prepare_output(out, force)
+    try:
+        return _run_into(out, mission, sim, plots, html, live, quiet)
+    finally:
+        release_output(out)
+
+
+def _run_into(out: Path, mission, sim: Simulation, plots: bool, html: bool, live: bool,
+              quiet: bool) -> tuple[Path, dict]:
+    """The run proper, into a prepared (and locked) results folder."""
     on_sample = None
     if live:
         from .viewer import LiveView, marker_keys

@@ -43,7 +43,7 @@ from meshcat.servers.tree import SceneTree, find_node, walk
 
 from ..exceptions import ConfigError, OutputExistsError, UrdfError
 from ..model.conventions import matrix_to_quat, quat_to_pin
-from .results import mission_robots
+from .results import CORRUPT, mission_robots
 
 # The one NED -> meshcat (z-up) conversion: rotation of pi about x (north stays north, east -> -y,
 # down -> -z, i.e. up is +z). Proper rotation, so nothing is mirrored.
@@ -600,6 +600,16 @@ def _read_results(results_dir: Path):
     one), configurations and end-effector positions."""
     log_path = results_dir / "log.npz"
     robots = mission_robots(results_dir)
+    try:
+        return _read_log_file(results_dir, log_path, robots)
+    except CORRUPT as exc:
+        raise ConfigError(log_path, "", f"unreadable log ({type(exc).__name__}: {exc}); run the mission "
+                          "again") from None
+
+
+def _read_log_file(results_dir: Path, log_path: Path, robots: dict):
+    if not log_path.is_file():
+        raise ConfigError(results_dir, "", "no log.npz in this folder (is it a uvms results folder?)")
     with np.load(log_path) as log:
         t = _log_array(log, log_path, "t", (), None)
         n = len(t)
