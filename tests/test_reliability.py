@@ -170,3 +170,44 @@ def test_a_results_folder_in_use_is_refused_and_a_stale_lock_is_not(tmp_path):
     rc = run_cli("run", MISSION, "--out", out, "--no-plots", "--duration", "0.1", "--force")
     assert rc.returncode == 0, rc.stderr
     assert (out / "summary.json").is_file() and not (out / ".uvms-run.lock").exists()
+
+
+def eelume_copy(tmp_path: Path, urdf=lambda s: s, yaml_text=lambda s: s) -> Path:
+    robot = tmp_path / "eelume"
+    robot.mkdir()
+    (robot / "eelume.urdf").write_text(urdf((ROOT / "robots/eelume/eelume.urdf").read_text()))
+    (robot / "robot.yaml").write_text(yaml_text((ROOT / "robots/eelume/robot.yaml").read_text()))
+    return robot
+
+
+LINK5 = ('<mass value="7.9950"/><inertia ixx="0.028882" ixy="0" ixz="0" iyy="0.105651" iyz="0" '
+         'izz="0.105651"/>')
+INERTIAL5 = f'<inertial><origin xyz="0.185 0 0.02" rpy="0 0 0"/>{LINK5}</inertial>'
+BAD_URDFS = [
+    ("nan-mass", lambda s: s.replace('<mass value="7.9950"/>', '<mass value="nan"/>'),
+     lambda s: s, "link 'link5'.inertial.mass: expected a finite mass >= 0"),
+    ("triangle", lambda s: s.replace(LINK5, '<mass value="8"/><inertia ixx="1.0" ixy="0" ixz="0" iyy="0.1" '
+                                            'iyz="0" izz="0.1"/>'),
+     lambda s: s, "link 'link5'.inertial.inertia: principal moments"),
+    ("not-psd", lambda s: s.replace(LINK5, '<mass value="8"/><inertia ixx="0.1" ixy="0.5" ixz="0" iyy="0.1" '
+                                           'iyz="0" izz="0.1"/>'),
+     lambda s: s, "not positive semi-definite"),
+    ("volume-no-inertial", lambda s: s.replace(INERTIAL5, ""),
+     lambda s: s, "links.link5.volume: link 'link5' displaces water but has no <inertial>"),
+    ("massless-joint", lambda s: s.replace(INERTIAL5, ""),
+     lambda s: s.replace("  link5: {<<: *eel, volume: 0.0078}\n", "")
+     .replace("  joint4: {armature: 1.0}\n", ""),
+     "M(theta) is singular: joint4"),
+    # urdfdom's own "Error:" line becomes part of the one line, instead of reaching stderr first
+    ("urdfdom-error", lambda s: s.replace('<parent link="link4"/>', '<parent link="link9"/>'), lambda s: s,
+     "Pinocchio cannot build the model: Failed to build tree: parent link [link9]"),
+]
+
+
+@pytest.mark.parametrize("case, urdf, robot_yaml, expected", BAD_URDFS, ids=[c[0] for c in BAD_URDFS])
+def test_a_non_physical_robot_is_one_line(tmp_path, case, urdf, robot_yaml, expected):
+    robot = eelume_copy(tmp_path, urdf, robot_yaml)
+    rc = run_cli("info", robot)
+    lines = rc.stderr.strip().splitlines()
+    assert rc.returncode == 2 and len(lines) == 1, rc.stderr
+    assert lines[0].startswith("uvms: error: ") and expected in lines[0], lines[0]

@@ -128,11 +128,33 @@ def read_urdf(urdf_path: Path, yaml_path: Path, key: str) -> yourdfpy.URDF:
     if not urdf.link_map:
         raise UrdfError(urdf_path, "", "malformed URDF: no <link> elements")
     for name, link in urdf.link_map.items():
-        inertial = link.inertial
-        if inertial is not None and inertial.mass is not None and inertial.mass < 0:
-            raise UrdfError(urdf_path, f"link '{name}'.inertial.mass",
-                            f"expected a mass >= 0, found {inertial.mass}")
+        if link.inertial is not None:
+            check_inertial(urdf_path, name, link.inertial)
     return urdf
+
+
+def check_inertial(urdf_path: Path, link: str, inertial) -> None:
+    """A physical rigid body: a finite mass >= 0 and a rotational inertia that is symmetric
+    positive semi-definite and obeys the triangle inequality of principal moments
+    (I_1 <= I_2 + I_3, which a real mass distribution always does)."""
+    where = f"link '{link}'.inertial"
+    m = inertial.mass
+    if m is None or not np.isfinite(m) or m < 0:
+        raise UrdfError(urdf_path, f"{where}.mass", f"expected a finite mass >= 0, found {m}")
+    I = np.asarray(inertial.inertia if inertial.inertia is not None else np.zeros((3, 3)), dtype=float)
+    if not np.all(np.isfinite(I)):
+        raise UrdfError(urdf_path, f"{where}.inertia", "expected finite ixx ... izz")
+    scale = max(float(np.abs(I).max()), 1e-300)
+    moments = np.linalg.eigvalsh(0.5 * (I + I.T))
+    tol = 1e-9 * scale
+    shown = np.array2string(moments, precision=4)
+    if moments.min() < -tol:
+        raise UrdfError(urdf_path, f"{where}.inertia", f"not positive semi-definite (principal moments "
+                        f"{shown}; check |ixy| <= sqrt(ixx iyy) and the signs)")
+    if moments.max() > moments.sum() - moments.max() + tol:
+        raise UrdfError(urdf_path, f"{where}.inertia", f"principal moments {shown} break the triangle "
+                        "inequality (the largest exceeds the sum of the others): no mass distribution "
+                        "has them")
 
 
 def link_primitive(urdf: yourdfpy.URDF, link: str) -> Primitive | None:
@@ -332,6 +354,9 @@ def _link_hydro(sec: Section, link: str, urdf: yourdfpy.URDF, env: Environment) 
     prim = link_primitive(urdf, link)
     R, p = _origin(sec, _hydro_frame(prim))
     vol = sec.raw("volume", 0.0)
+    if vol not in (0, 0.0) and urdf.link_map[link].inertial is None:
+        raise sec.fail("volume", f"link '{link}' displaces water but has no <inertial> in the URDF: buoyancy "
+                       "would act on a massless link; give it a mass and inertia")
     if vol == "geometry":
         if prim is None:
             raise sec.fail("volume", "'geometry' needs a collision/visual primitive in the URDF")

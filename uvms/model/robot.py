@@ -10,7 +10,11 @@ its own (:attr:`Robot.plant`). A simulation makes one workspace per robot
 
 from __future__ import annotations
 
+import os
+import sys
+import tempfile
 from collections.abc import Callable
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -28,6 +32,30 @@ from .tree import kinematic_tree
 
 BASE_DOF_NAMES = ("u (surge)", "v (sway)", "w (heave)", "p (roll)", "q (pitch)", "r (yaw)")
 CurrentLike = None | np.ndarray | Callable[[float], np.ndarray]
+
+
+@contextmanager
+def native_stderr():
+    """Hold what C++ code (urdfdom inside Pinocchio) writes to the process's stderr, so that its
+    ``Error:`` lines do not reach the terminal ahead of uvms's one-line message; yields a function
+    that returns the first line held (or "")."""
+    held: list[str] = []
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):  # no file descriptor 2 (an embedding without one): nothing to hold
+        yield lambda: ""
+        return
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield lambda: held[0] if held else ""
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            lines = [x.strip() for x in tmp.read().decode("utf-8", "replace").splitlines() if x.strip()]
+            held += [x.removeprefix("Error:").strip() for x in lines]
 
 
 class Current:
@@ -107,10 +135,11 @@ class Robot:
         self.description = desc
         self.name = desc.name
         try:
-            model = pin.buildModelFromUrdf(str(desc.urdf_path), pin.JointModelFreeFlyer())
+            with native_stderr() as said:
+                model = pin.buildModelFromUrdf(str(desc.urdf_path), pin.JointModelFreeFlyer())
         except Exception as exc:  # Pinocchio raises ValueError/RuntimeError on bad URDFs
-            raise UrdfError(desc.urdf_path, "", f"Pinocchio cannot build the model: "
-                            f"{str(exc).splitlines()[0]}") from None
+            why = said() or str(exc).splitlines()[0]
+            raise UrdfError(desc.urdf_path, "", f"Pinocchio cannot build the model: {why}") from None
         env = desc.environment
         model.gravity = pin.Motion(np.array([0.0, 0.0, env.gravity]), np.zeros(3))
         for jname, value in desc.armature.items():
@@ -150,6 +179,7 @@ class Robot:
         self.mass = float(sum(model.inertias[j].mass for j in range(1, model.njoints)))
         self.plant = self.new_plant()  # the workspace of this object's own functions
         self._check_actuation()
+        self._check_inertia()
 
     # -- workspaces ---------------------------------------------------------------------------
     def new_plant(self, q: np.ndarray | None = None, v: np.ndarray | None = None, *,
@@ -194,6 +224,24 @@ class Robot:
         return p
 
     # -- construction checks ------------------------------------------------------------------
+    def _check_inertia(self) -> None:
+        """M(theta) (rigid body, armature and added mass) positive definite at the neutral
+        configuration: a joint that moves no mass and no added mass would make eq. (2) singular,
+        and the run would fail mid-way."""
+        M = self.mass_matrix(self.neutral())
+        d = np.diag(M)
+        scale = float(np.abs(d).max())
+        weak = [self.dof_names[i] for i in range(self.nv) if d[i] <= 1e-12 * scale]
+        if not weak:
+            try:
+                np.linalg.cholesky(M)
+                return
+            except np.linalg.LinAlgError:
+                weak = ["(coupled)"]
+        raise UrdfError(self.description.urdf_path, "inertial", f"M(theta) is singular: {', '.join(weak)} "
+                        "move(s) no mass, inertia or added mass; give the links they carry an <inertial> "
+                        "(or the joint an armature in robot.yaml)")
+
     def _check_actuation(self) -> None:
         B = self.thrust_matrix(self.neutral())
         s = np.linalg.svd(B, compute_uv=False)
