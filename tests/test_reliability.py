@@ -211,3 +211,28 @@ def test_a_non_physical_robot_is_one_line(tmp_path, case, urdf, robot_yaml, expe
     lines = rc.stderr.strip().splitlines()
     assert rc.returncode == 2 and len(lines) == 1, rc.stderr
     assert lines[0].startswith("uvms: error: ") and expected in lines[0], lines[0]
+
+
+def test_sigterm_keeps_the_partial_results(tmp_path):
+    """`kill` (SIGTERM) during a run: the loop stops, the log up to then and the summary are
+    written (status terminated, health failed), exit 143; the folder's lock is released."""
+    import json
+    import signal
+
+    out = tmp_path / "r"
+    p = subprocess.Popen([*UVMS, "run", str(MISSION), "--out", str(out), "--no-plots"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first = p.stderr.readline()
+    while first and "real-time factor" not in first:  # the first progress line: inside the loop
+        first = p.stderr.readline()
+    p.send_signal(signal.SIGTERM)
+    _, rest = p.communicate(timeout=120)
+    err = first + rest
+    assert p.returncode == 143, err
+    assert "Traceback" not in err and "terminated (SIGTERM) at t = " in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "terminated" and summary["health"]["verdict"] == "failed"
+    with np.load(out / "log.npz") as log:
+        t = log["t"]
+    assert 0 < t[-1] < 150.0 and t[-1] == pytest.approx(summary["simulated_time"])
+    assert not (out / ".uvms-run.lock").exists()

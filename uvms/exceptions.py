@@ -72,3 +72,9 @@ class SimulationDiverged(UvmsError):
         self.robot = robot
         self.quantity = quantity
         super().__init__(f"simulation diverged at t = {time:.3f} s: robot '{robot}', {quantity}")
+
+
+class Terminated(BaseException):
+    """SIGTERM arrived during a run (``kill``, a batch system's time limit): the run stops like
+    on Ctrl-C, and its partial results are written with the status ``terminated``. A
+    BaseException, like KeyboardInterrupt, so that no ``except Exception`` swallows it."""

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import math
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -12,7 +14,7 @@ import yaml
 
 from ..compiled import kernels_cached
 from ..config import StrictLoader
-from ..exceptions import ConfigError, MissionError, OutputExistsError, UvmsError
+from ..exceptions import ConfigError, MissionError, OutputExistsError, Terminated, UvmsError
 from ..sim.simulation import Simulation
 from .health import health_lines
 from .info import gain_warnings
@@ -97,14 +99,41 @@ def run_mission(mission_path: Path, out: Path | None = None, duration: float | N
     sim = Simulation(mission)  # before the output folder: a mission refused leaves nothing behind
     out = prepare_output(out, force)
     try:
-        return _run_into(out, mission, sim, plots, html, live, quiet)
+        with TermGuard() as guard:
+            return _run_into(out, mission, sim, plots, html, live, quiet, guard)
     finally:
         release_output(out)
 
 
+class TermGuard:
+    """SIGTERM during a run: while the loop runs (``armed``) it raises
+    :class:`~uvms.exceptions.Terminated`, so the loop stops and its partial results are written
+    (as on Ctrl-C); afterwards it is held until the results are written, so that they are never
+    cut short. The handler before is restored at the end."""
+
+    def __init__(self) -> None:
+        self.armed, self.pending, self._previous = False, False, None
+
+    def _handler(self, signum, frame) -> None:
+        if self.armed:
+            self.armed = False
+            raise Terminated()
+        self.pending = True
+
+    def __enter__(self) -> TermGuard:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGTERM, self._handler)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGTERM, self._previous)
+
+
 def _run_into(out: Path, mission, sim: Simulation, plots: bool, html: bool, live: bool,
-              quiet: bool) -> tuple[Path, dict]:
+              quiet: bool, guard: TermGuard) -> tuple[Path, dict]:
     """The run proper, into a prepared (and locked) results folder."""
+    guard.armed = True  # SIGTERM stops the start-up (nothing to keep yet) and the loop (partial results)
     on_sample = None
     if live:
         from .viewer import LiveView, marker_keys
@@ -137,7 +166,10 @@ def _run_into(out: Path, mission, sim: Simulation, plots: bool, html: bool, live
         print(f"compiled the simulation's step in {compile_time:.0f} s (the first run after installation, "
               "after a change to uvms, or of a new combination of robot, task and controller types; numba "
               "caches it for the next runs)", file=sys.stderr)
-    result = sim.run(progress=None if quiet else Progress(mission.duration), on_sample=on_sample)
+    try:
+        result = sim.run(progress=None if quiet else Progress(mission.duration), on_sample=on_sample)
+    finally:
+        guard.armed = False  # from here SIGTERM waits until the results are written
     summary = write_results(out, result, sim)
     if not quiet:
         for line in health_lines(summary["health"]):
@@ -152,6 +184,8 @@ def _run_into(out: Path, mission, sim: Simulation, plots: bool, html: bool, live
     summary["files"] = [p.name for p in files]
     if result.status != "completed":
         raise SimulationStopped(result.status, result.message, out)
+    if guard.pending:  # SIGTERM while the results were written: they are complete, now stop
+        raise SimulationStopped("terminated", "SIGTERM after the run, while its results were written", out)
     return out, summary
 
 
@@ -179,9 +213,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
         out, summary = run_mission(Path(args.mission), args.out, args.duration, args.dt,
                                    plots=not args.no_plots, force=args.force, html=args.html,
                                    live=args.live, sets=parse_sets(args.set))
+    except (KeyboardInterrupt, Terminated) as exc:  # during the start-up: no results yet
+        what = "interrupted" if isinstance(exc, KeyboardInterrupt) else "terminated (SIGTERM)"
+        print(f"uvms: {what} before the simulation started; no results written", file=sys.stderr)
+        return 130 if isinstance(exc, KeyboardInterrupt) else 143
     except SimulationStopped as exc:
         print(f"uvms: {exc}", file=sys.stderr)
-        return 130 if exc.status == "interrupted" else 1
+        return {"interrupted": 130, "terminated": 143}.get(exc.status, 1)
     rtf = summary.get("real_time_factor")
     print(f"results written to {out.resolve()}  (simulated {summary['simulated_time']:.1f} s in "
           f"{summary['wall_time']:.1f} s, real-time factor {rtf:.2f}x): {', '.join(summary['files'])}")

@@ -18,7 +18,7 @@ import numba
 import numpy as np
 
 from ..control.cooperation.base import CooperationScheme
-from ..exceptions import MissionError, SimulationDiverged
+from ..exceptions import MissionError, SimulationDiverged, Terminated
 from ..model.dynamics import acceleration_at
 from . import integrate, sensing
 from .log import Log, LogKeyError, available_memory
@@ -57,7 +57,7 @@ def divergence_message(status: int, value: float) -> str:
 @dataclass
 class SimulationResult:
     log: dict[str, np.ndarray]
-    status: str  # "completed", "diverged" or "interrupted"
+    status: str  # "completed", "diverged", "interrupted" or "terminated"
     message: str
     wall_time: float
     simulated_time: float
@@ -273,6 +273,8 @@ class Simulation:
             status, message = "diverged", str(exc)
         except KeyboardInterrupt:
             status, message = "interrupted", f"interrupted by the user at t = {t:.3f} s"
+        except Terminated:
+            status, message = "terminated", f"terminated (SIGTERM) at t = {t:.3f} s"
         wall = time.perf_counter() - start
         if progress is not None:
             progress(t, wall)
