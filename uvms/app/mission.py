@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from ..config import Section, load_yaml, set_dotted, unshared
+from ..config import Section, closest, load_yaml, set_dotted, unshared
 from ..control.controllers import DynamicController, build_controller
 from ..control.cooperation import CooperationScheme, build_cooperation
 from ..control.tasks import build_task
@@ -20,12 +20,13 @@ from ..control.weights import SCHEMA as WEIGHT
 from ..control.weights import JointLimitWeight
 from ..exceptions import ConfigError, MissionError, StateError
 from ..model.actuators import Fault
-from ..model.conventions import normalize_quat, quat_to_pin, rpy_to_quat
+from ..model.conventions import matrix_to_quat, normalize_quat, quat_to_pin, rpy_to_quat
+from ..model.payload import load_payload
 from ..model.robot import Mismatch, Robot, load_robot
 from ..model.water import CurrentModel
 from ..schema import Computed, Key, Schema
 from ..sim.integrate import METHODS
-from ..sim.robot import RobotSetup
+from ..sim.robot import ObjectSetup, RobotSetup
 from ..sim.sensing import Noise
 from .health import HEALTH, HealthLimits
 from .plugins import load_plugins
@@ -119,6 +120,26 @@ INITIAL = Schema("Initial state", (
         "m/s, rad/s", Computed("0"), size="6 + n"),
 ), "A robot's `initial` state.")
 
+OBJECT_INITIAL = Schema("Object initial pose", (
+    Key("position", "numbers", "The object frame's origin in NED.", "m", [0.0, 0.0, 0.0], size="3"),
+    Key("rpy", "numbers", "Its attitude, roll, pitch, yaw (ZYX) in NED (not with `quaternion`).", "rad",
+        [0.0, 0.0, 0.0], size="3"),
+    Key("quaternion", "numbers", "Its attitude [eta, eps1, eps2, eps3], scalar first (not with `rpy`).", "",
+        Computed("from rpy"), size="4"),
+), "The object's `initial` pose (it starts at rest, held).")
+
+OBJECT = Schema("Object", (
+    Key("path", "string", "The object's directory (robot.yaml + URDF: one rigid body with its grasp "
+        "frames, no actuators; docs/transport.md), relative to the mission file."),
+    Key("initial", "mapping", "The initial pose.", "", Computed("at the origin, level"),
+        schema=OBJECT_INITIAL),
+    Key("grasps", "mapping", "Robot name -> the object's link (URDF) whose frame that robot's end "
+        "effector holds rigidly from t = 0; at least one. The base pose of a robot that holds the "
+        "object follows from its grasp and its initial joints."),
+    Key("stabilisation_time", "number", "T_c of the constraint stabilisation (the relative velocity "
+        "of a grasp after a step is -violation / T_c); > 4 dt.", "s", Computed("10 dt")),
+), "The `object` robots carry (closed-chain dynamics, docs/transport.md).")
+
 ROBOT = Schema("Robot", (
     Key("path", "string", "The robot's directory (robot.yaml + URDF), relative to the mission file "
         "(docs/vehicles.md)."),
@@ -149,6 +170,8 @@ MISSION = Schema("Mission", (
         schema=ENVIRONMENT),
     Key("robots", "mapping", "The robots by name (at least one); each name prefixes its log keys.",
         schema=Schema("Robots", (Key("<robot name>", "mapping", "One robot.", schema=ROBOT),))),
+    Key("object", "mapping", "A rigid object held by robots (closed chain).", "", Computed("none"),
+        schema=OBJECT),
     Key("cooperation", "mapping", "A cooperation scheme over some of the robots (a mapping with a "
         "`type`, see the cooperation types).", "", Computed("none: every robot on its own"),
         registry="cooperation"),
@@ -175,10 +198,43 @@ class Mission:
     seed: int = 0
     transient: float = 10.0
     health: HealthLimits = field(default_factory=lambda: HealthLimits())
+    object: ObjectSetup | None = None
 
 
-def _initial_state(sec: Section, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+def _held_state(s: Section, robot: Robot,
+                pose: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The state of a robot whose end effector holds the object: at rest, its joints from
+    ``initial.joints``, its base placed so that the end effector has the pose (R, p) in NED."""
+    for key in ("rpy", "quaternion", "base_position", "end_effector_position", "velocity"):
+        if key in s.data or f"{key}_deg" in s.data:
+            raise s.fail(key, "the base pose of a robot that holds the object follows from its grasp "
+                         "(object.grasps), and it starts at rest: give only 'joints'")
+    q = _joints(s, robot)
+    R_be, p_be = robot.end_effector_pose(q)[1], robot.end_effector_pose(q)[0]
+    R_t, p_t = pose
+    R_b = R_t @ R_be.T
+    q[3:7] = quat_to_pin(matrix_to_quat(R_b))
+    q[:3] = p_t - R_b @ p_be
+    s.finish()
+    return q, np.zeros(robot.nv)
+
+
+def _joints(s: Section, robot: Robot) -> np.ndarray:
+    """The neutral configuration with ``joints`` (within the limits)."""
+    joints = s.vector("joints", robot.n_joints, [0.0] * robot.n_joints)
+    bad = (joints < robot.joint_lower) | (joints > robot.joint_upper)
+    if np.any(bad):
+        raise s.fail("joints", f"initial joint angles outside the limits of {robot.name} for "
+                     f"{[robot.joint_names[i] for i in np.flatnonzero(bad)]}")
+    q = robot.neutral()
+    q[7:] = joints
+    return q
+
+
+def _initial_state(sec: Section, robot: Robot, held: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
     s = sec.section("initial", {})
+    if held is not None:
+        return _held_state(s, robot, held)
     if "quaternion" in s and "rpy" in s:
         raise s.fail("quaternion", "give the attitude either as 'rpy' / 'rpy_deg' or as 'quaternion', "
                      "not both")
@@ -190,14 +246,8 @@ def _initial_state(sec: Section, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
             raise s.fail("quaternion", f"a zero quaternion is not an attitude ({q_raw.tolist()})") from None
     else:
         quat = rpy_to_quat(s.vector("rpy", 3, [0.0, 0.0, 0.0]))
-    joints = s.vector("joints", robot.n_joints, [0.0] * robot.n_joints)
-    bad = (joints < robot.joint_lower) | (joints > robot.joint_upper)
-    if np.any(bad):
-        raise s.fail("joints", f"initial joint angles outside the limits of {robot.name} for "
-                     f"{[robot.joint_names[i] for i in np.flatnonzero(bad)]}")
-    q = robot.neutral()
+    q = _joints(s, robot)
     q[3:7] = quat_to_pin(quat)
-    q[7:] = joints
     if "end_effector_position" in s and "base_position" in s:
         raise s.fail("", "give either 'base_position' or 'end_effector_position', not both")
     if "end_effector_position" in s:
@@ -282,7 +332,55 @@ def _levels(sec: Section, robot: Robot, q0: np.ndarray, v0: np.ndarray) -> list[
     return levels
 
 
-def _robot_setup(sec: Section, name: str, mission_dir: Path, rho: float) -> tuple[RobotSetup, str]:
+def _object(top: Section, mission_dir: Path, rho: float, dt: float) -> ObjectSetup | None:
+    """The mission's carried object, or None."""
+    if "object" not in top:
+        return None
+    sec = top.section("object")
+    path = (mission_dir / sec.string("path")).resolve()
+    try:
+        payload = load_payload(path, water_density=rho)
+    except ConfigError as exc:
+        if not path.exists():
+            raise sec.fail("path", f"object directory '{path}' does not exist") from None
+        raise exc
+    s = sec.section("initial", {})
+    if "quaternion" in s and "rpy" in s:
+        raise s.fail("quaternion", "give the attitude either as 'rpy' / 'rpy_deg' or as 'quaternion', "
+                     "not both")
+    if "quaternion" in s:
+        q_raw = s.vector("quaternion", 4)
+        try:
+            quat = normalize_quat(q_raw)
+        except StateError:
+            raise s.fail("quaternion", f"a zero quaternion is not an attitude ({q_raw.tolist()})") from None
+    else:
+        quat = rpy_to_quat(s.vector("rpy", 3, [0.0, 0.0, 0.0]))
+    q0 = payload.configuration(s.vector("position", 3, [0.0, 0.0, 0.0]), quat)
+    s.finish()
+    gs = sec.section("grasps")
+    if not gs.keys():
+        raise gs.fail("", "expected at least one 'robot: link' entry")
+    grasps, frames = {}, {}
+    for robot in gs.keys():
+        link = gs.string(str(robot))
+        try:
+            frames[str(robot)] = payload.frame(link)
+        except KeyError:
+            raise gs.fail(str(robot), f"link '{link}' is not a link of the object's URDF"
+                          f"{closest(link, payload.links())}; its links: {payload.links()}") from None
+        grasps[str(robot)] = link
+    gs.finish(extra_valid=gs.keys())
+    T_c = sec.number("stabilisation_time", 10.0 * dt, min=0.0, strict_min=True)
+    if T_c <= 4.0 * dt:
+        raise sec.fail("stabilisation_time", f"expected more than 4 dt = {4 * dt:g} s (the explicit "
+                       f"Euler step of the stabilisation oscillates below), found {T_c:g}")
+    sec.finish()
+    return ObjectSetup(payload, q0, grasps, frames, T_c)
+
+
+def _robot_setup(sec: Section, name: str, mission_dir: Path, rho: float,
+                 held: tuple | None = None) -> tuple[RobotSetup, str]:
     raw_path = sec.string("path")
     path = (mission_dir / raw_path).resolve()
     try:
@@ -294,7 +392,7 @@ def _robot_setup(sec: Section, name: str, mission_dir: Path, rho: float) -> tupl
     if "ee_orientation" in sec.data:  # the key of uvms 0.1, not in the schema
         raise sec.fail("ee_orientation", "the end-effector attitude reference is now the 'orientation' "
                        "section of the end_effector_configuration task (same keys)")
-    q0, v0 = _initial_state(sec, robot)
+    q0, v0 = _initial_state(sec, robot, held)
     levels = _levels(sec, robot, q0, v0)
     weight = JointLimitWeight.from_yaml(sec.section("weight"), robot) if "weight" in sec \
         else JointLimitWeight.none(robot)
@@ -350,21 +448,25 @@ def load_mission(path: str | Path, overrides: Mapping[str, Any] | None = None) -
     current = _current(env)
     env.finish()
 
+    carried = _object(top, path.parent, rho, dt)
     rsec = top.section("robots")
     if not rsec.keys():
         raise rsec.fail("", "expected at least one robot")
     robots, resolved_paths = {}, {}
     for rname in rsec.keys():
-        setup, rpath = _robot_setup(rsec.section(str(rname)), str(rname), path.parent, rho)
+        held = carried.end_effector_pose(str(rname)) if carried and str(rname) in carried.grasps else None
+        setup, rpath = _robot_setup(rsec.section(str(rname)), str(rname), path.parent, rho, held)
         robots[str(rname)] = setup
         resolved_paths[str(rname)] = rpath
     rsec.finish(extra_valid=rsec.keys())
+    if carried is not None:
+        _check_carried(top, carried, robots, integrator)
 
     health = HealthLimits.from_yaml(top)
     schemes = []
     if "cooperation" in top:
         tasks = {n: s.cooperative_task for n, s in robots.items()}
-        schemes.append(build_cooperation(top.section("cooperation"), tasks))
+        schemes.append(build_cooperation(top.section("cooperation"), tasks, carried))
     for key in data:
         if str(key).startswith("x-"):
             top.raw(str(key))
@@ -376,5 +478,18 @@ def load_mission(path: str | Path, overrides: Mapping[str, Any] | None = None) -
         resolved["plugins"] = [str((path.parent / p).resolve()) if p.endswith(".py") or "/" in p else p
                                for p in plugins]
     resolved = {k: v for k, v in resolved.items() if not str(k).startswith("x-")}
+    if carried is not None:
+        resolved["object"] = dict(data["object"], path=str(carried.payload.description.yaml_path.parent))
     return Mission(name, path, resolved, dt, duration, integrator, log_every, current, robots, schemes,
-                   plugins, int(seed), transient, health)
+                   plugins, int(seed), transient, health, carried)
+
+
+def _check_carried(top: Section, carried: ObjectSetup, robots: dict, integrator: str) -> None:
+    """Every grasp names a robot; the closed chain runs with the Euler step."""
+    for r in carried.grasps:
+        if r not in robots:
+            raise top.fail(f"object.grasps.{r}", f"'{r}' is not a robot of the mission{closest(r, robots)}; "
+                           f"robots: {sorted(robots)}")
+    if integrator != "euler":
+        raise top.fail("simulation.integrator", "a mission with an object runs the closed chain with the "
+                       "'euler' step only (rk4 would need the constrained accelerations at every stage)")

@@ -398,8 +398,13 @@ def _thrusters(top: Section, urdf: yourdfpy.URDF) -> tuple[Thruster, ...]:
     return tuple(out)
 
 
-def read_description(path: str | Path, water_density: float | None = None) -> RobotDescription:
+def read_description(path: str | Path, water_density: float | None = None,
+                     payload: bool = False) -> RobotDescription:
     """Read and validate a robot directory (or its robot.yaml).
+
+    ``payload``: the description of an object that robots carry (:mod:`uvms.model.payload`):
+    the same file without actuators (no ``thrusters``, ``base_actuation`` or ``joints``), whose
+    ``end_effector`` defaults to the base link.
 
     ``water_density`` [kg/m^3]: the water the robot is in (a mission's), which replaces the
     description's ``environment.water_density`` (its value for the robot alone: ``uvms info``,
@@ -431,7 +436,7 @@ def read_description(path: str | Path, water_density: float | None = None) -> Ro
     if roots != [base_link]:
         raise top.fail("base_link", f"'{base_link}' must be the URDF's root link "
                        f"({roots}), to which the free-flyer joint attaches")
-    end_effector = top.string("end_effector")
+    end_effector = top.string("end_effector", base_link) if payload else top.string("end_effector")
     if end_effector not in urdf.link_map:
         raise top.fail("end_effector", f"link '{end_effector}' is not in the URDF"
                        f"{closest(end_effector, urdf.link_map)}; valid links: {sorted(urdf.link_map)}")
@@ -447,7 +452,7 @@ def read_description(path: str | Path, water_density: float | None = None) -> Ro
     links_sec.finish(extra_valid=links_sec.keys())
 
     armature = {}
-    if "joints" in top:
+    if "joints" in top and not payload:
         jsec = top.section("joints")
         movable = sorted(n for n, j in urdf.joint_map.items() if j.type != "fixed")
         for jname in jsec.keys():
@@ -459,9 +464,9 @@ def read_description(path: str | Path, water_density: float | None = None) -> Ro
             js.finish()
         jsec.finish(extra_valid=jsec.keys())
 
-    thrusters = _thrusters(top, urdf)
+    thrusters = () if payload else _thrusters(top, urdf)
     base_act = None
-    if "base_actuation" in top:
+    if "base_actuation" in top and not payload:
         ba = top.section("base_actuation")
         base_act = np.concatenate((ba.vector("max_force", 3, min=0.0),
                                    ba.vector("max_moment", 3, min=0.0)))

@@ -121,6 +121,40 @@ class RobotSetup:
         return next((t for t in self.tasks if t.cooperative), None)
 
 
+@dataclass
+class ObjectSetup:
+    """The carried object of a mission (:mod:`uvms.model.payload`), as read from its YAML.
+
+    Attributes:
+        grasps: robot name -> the object's link whose frame that robot's end effector holds,
+            in the closed chain's order.
+        frames: robot name -> that frame's placement (R, p) in the object's body frame.
+        stabilisation_time: T_c of the constraint stabilisation [s]
+            (:mod:`uvms.model.closed_chain`).
+    """
+
+    payload: object  # Payload
+    q0: np.ndarray  # (7,) [p, quaternion (x, y, z, w)]
+    grasps: dict[str, str]
+    frames: dict[str, tuple[np.ndarray, np.ndarray]]
+    stabilisation_time: float
+
+    @property
+    def position(self) -> np.ndarray:
+        return self.q0[:3].copy()
+
+    @property
+    def quaternion(self) -> np.ndarray:
+        """The initial attitude, scalar first."""
+        return np.array([self.q0[6], self.q0[3], self.q0[4], self.q0[5]])
+
+    def end_effector_pose(self, robot: str) -> tuple[np.ndarray, np.ndarray]:
+        """Where robot's end effector is at t = 0: its grasp frame's (R, p) in NED."""
+        R_o = Robot.base_rotation(self.q0)
+        R_g, p_g = self.frames[robot]
+        return R_o @ R_g, self.q0[:3] + R_o @ p_g
+
+
 class SimRobot:
     """A robot of a running simulation: its state arrays and compiled state.
 

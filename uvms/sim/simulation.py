@@ -19,7 +19,9 @@ import numpy as np
 
 from ..control.cooperation.base import CooperationScheme
 from ..exceptions import MissionError, SimulationDiverged, Terminated
+from ..model.closed_chain import Grasps
 from ..model.dynamics import acceleration_at
+from ..model.kinematics import update
 from . import integrate, sensing
 from .log import Log, LogKeyError, available_memory
 from .robot import SimRobot
@@ -32,7 +34,9 @@ from .step import (
     MAX_ANGULAR_SPEED,
     MAX_LINEAR_SPEED,
     NON_FINITE,
+    Carried,
     MissionLoop,
+    NoObject,
     NoScheme,
     Team,
     finish_step,
@@ -98,10 +102,15 @@ class Simulation:
         # stream 0 of the run's seed: the current (further streams for other random processes)
         self.water = mission.current.water(mission.duration, np.random.default_rng([mission.seed, 0]))
         self.robots = {name: SimRobot(s, self.water) for name, s in mission.robots.items()}
+        self.grasps = self._grasps(mission)
         self.schemes = list(mission.schemes)
         for scheme in self.schemes:
             ee = [self.robots[n].sensed.ee_pos for n in scheme.robots]
-            targets = [mission.robots[n].cooperative_task.attach_cooperation() for n in scheme.robots]
+            tasks = [mission.robots[n].cooperative_task for n in scheme.robots]
+            targets = [t.attach_cooperation(attitude=True) if scheme.attitude else t.attach_cooperation()
+                       for t in tasks]
+            if scheme.needs_object:
+                scheme.attach_object(self.grasps)
             scheme.attach(ee, targets)
             if not scheme.compiled and type(scheme).references is CooperationScheme.references:
                 raise MissionError(mission.file, "cooperation.type", f"cooperation type "
@@ -111,12 +120,44 @@ class Simulation:
         team_sources = {"t": self.clock, "current": self.water.vc}
         for s in self.schemes:
             team_sources.update(s.signals())
-        self._check_log_size(mission, [r.log_sources() for r in self.robots.values()] + [team_sources])
+        object_sources = self._object_sources()
+        self._check_log_size(mission, [r.log_sources() for r in self.robots.values()]
+                             + [team_sources, object_sources])
         for r in self.robots.values():
             r.attach_log(self.log)
         compiled_schemes = tuple(s.state for s in self.schemes if s.compiled)
+        carried = NoObject() if self.grasps is None else \
+            Carried(self.grasps, self.log.channels(object_sources), np.zeros(1))
         self.team = Team(self.water, compiled_schemes or (NoScheme(),),
-                         self.log.channels(team_sources, scalar=("t",)), self.clock)
+                         self.log.channels(team_sources, scalar=("t",)), self.clock, carried)
+
+    def _grasps(self, mission) -> Grasps | None:
+        """The closed chain of the mission's object (:mod:`uvms.model.closed_chain`), or None."""
+        obj = mission.object
+        if obj is None:
+            return None
+        staged = [n for n in obj.grasps if self.robots[n].staged]
+        if staged:
+            raise MissionError(mission.file, f"robots.{staged[0]}", "a robot that holds the object needs "
+                               "compiled tasks and controller (the closed chain is solved inside the "
+                               f"compiled step): {', '.join(self.robots[staged[0]].python_parts)} has none")
+        self.object_q, self.object_v = obj.q0.copy(), np.zeros(6)
+        self.object_plant = obj.payload.new_plant(self.object_q, self.object_v, water=self.water)
+        update(self.object_plant.kin.ref)
+        names = list(obj.grasps)
+        return Grasps.build(self.object_plant, [self.robots[n].plant for n in names],
+                            [obj.frames[n] for n in names], names, obj.stabilisation_time)
+
+    def _object_sources(self) -> dict[str, np.ndarray]:
+        """The carried object's logged arrays (none without one)."""
+        g = self.grasps
+        if g is None:
+            return {}
+        kin = self.object_plant.kin
+        src = {"object.pos": kin.ee_pos, "object.quat": kin.ee_quat, "object.nu": kin.v,
+               "constraint_error": g.error, "constraint_angle": g.angle, "internal_force": g.internal}
+        src.update({f"{n}.grasp_wrench": g.wrench[i] for i, n in enumerate(g.names)})
+        return src
 
     def _check_log_size(self, mission, sources: list[dict]) -> None:
         """Refuse, before allocating it, a log that would not fit in the memory available."""
@@ -194,7 +235,8 @@ class Simulation:
         if entry is not None:
             code = entry(ms, dt, row, mode)
             if code >= 0:
-                failed = self._diverged(compiled[code // 16], code % 16, t + dt)
+                failed = self._diverged(compiled[code // 16] if code // 16 < len(compiled) else None,
+                                        code % 16, t + dt)
         else:
             team_references(self.team.ref, row)
         for r in self._staged:
@@ -235,6 +277,8 @@ class Simulation:
             r.measure()
         self._passes = [p for r in self.robots.values() for p in (r.plant.pinocchio_pass, r.sensor_pass())
                         if p is not None]
+        if self.grasps is not None:
+            self._passes.append(self.object_plant.pinocchio_pass)
         self._staged = [r for r in self.robots.values() if r.staged]
         self._python_schemes = [s for s in self.schemes if not s.compiled]
         euler = self.mission.integrator == "euler"
@@ -280,8 +324,11 @@ class Simulation:
             progress(t, wall)
         return SimulationResult(lg.trimmed(), status, message, wall, t)
 
-    @staticmethod
-    def _diverged(r: SimRobot, status: int, t: float) -> SimulationDiverged:
+    def _diverged(self, r: SimRobot | None, status: int, t: float) -> SimulationDiverged:
+        """The divergence of robot r (None: the carried object)."""
+        if r is None:
+            why = divergence_message(status, float(self.team.carried.diag[0]))
+            return SimulationDiverged(t, "object", why)
         return SimulationDiverged(t, r.name, divergence_message(status, float(r.diag[0])))
 
 

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import literal_unroll
 
-from ..compiled import njit, struct
+from ..compiled import generic, njit, struct
 from ..control.allocation import allocate_step
 from ..control.controllers.base import advance_reference, control, tracking_errors
 from ..control.cooperation.base import advance as scheme_advance
@@ -41,6 +41,7 @@ from ..control.cooperation.base import references
 from ..control.priority import solve
 from ..control.tasks.base import advance, fill
 from ..model.actuators import thrust_matrix
+from ..model.closed_chain import Grasps, constrain
 from ..model.dynamics import acceleration
 from ..model.kinematics import ee_jacobian, update
 from ..model.water import Water, water_at
@@ -60,13 +61,42 @@ MAX_ANGULAR_SPEED = 100.0  # [rad/s] base and joints
 @dataclass(frozen=True)
 class Team:
     """The mission-level part of a step: the water every plant feels, the compiled cooperation
-    schemes and the mission's log channels (time, current, the schemes' signals); ``clock[0]``
-    is the time of the step (and of the row being logged)."""
+    schemes, the mission's log channels (time, current, the schemes' signals) and the carried
+    object (:class:`Carried`, or :class:`NoObject`); ``clock[0]`` is the time of the step (and of
+    the row being logged)."""
 
     water: Water
     schemes: tuple
     log: object
     clock: np.ndarray
+    carried: object
+
+
+@struct
+@dataclass(frozen=True)
+class Carried:
+    """An object held by robots (:mod:`uvms.model.closed_chain`), its log channels (pose,
+    grasp wrenches, violations, internal forces) and ``diag[0]``, the offending value when its
+    state diverges."""
+
+    grasps: Grasps
+    log: object
+    diag: np.ndarray
+
+
+@struct
+@dataclass(frozen=True)
+class NoObject:
+    """Stands in for the carried object of a mission without one."""
+
+    unused: int = 0
+
+
+# couple(carried, dt, row, mode): the closed-chain accelerations, the object's log row and (mode
+# EULER_STEP) its step; returns its status
+couple = generic("couple", 4)
+# held(carried): whether robots hold an object (their Euler step then follows couple)
+held = generic("held", 1)
 
 
 @struct
@@ -229,21 +259,40 @@ def team_advance(team, dt):  # pragma: no cover - compiled
 @njit(cache=True, fastmath=False)
 def mission_step(ms, dt, row, mode):  # pragma: no cover - compiled
     """One step of the team and every compiled robot after their Pinocchio pass (every robot
-    steps even after one diverged, so that all of them log this instant).
+    steps even after one diverged, so that all of them log this instant). With a carried
+    object, every robot first computes its unconstrained zeta_dot, the closed-chain solve
+    corrects them (:func:`uvms.model.closed_chain.constrain`), and then each one steps.
 
     Returns:
-        -1, or 16 * j + status for the first robot j whose new state diverged.
+        -1, or 16 * j + status for the first robot j whose new state diverged (j = the number
+        of robots: the object).
     """
-    team_references(ms.team, row)
+    team = ms.team
+    team_references(team, row)
+    coupled = held(team.carried)
+    inner = CONTROL_AND_ACCELERATION if coupled else mode
     failed = -1
     j = 0
     for r in literal_unroll(ms.robots):
-        code = robot_step(r, dt, row, mode)
+        code = robot_step(r, dt, row, inner)
         if code != 0 and failed < 0:
             failed = 16 * j + code
         j += 1
+    if coupled:
+        code = couple(team.carried, dt, row, mode)
+        if code != 0 and failed < 0:
+            failed = 16 * j + code
+        if mode == EULER_STEP:
+            j = 0
+            for r in literal_unroll(ms.robots):
+                kin = r.plant.kin
+                euler_step(kin.q, kin.v, r.plant.acc, dt)
+                code = finish_step(r, dt)
+                if code != 0 and failed < 0:
+                    failed = 16 * j + code
+                j += 1
     if mode != CONTROL_ONLY:
-        team_advance(ms.team, dt)
+        team_advance(team, dt)
     return failed
 
 
@@ -287,3 +336,40 @@ def _no_advance(s, dt):  # pragma: no cover - compiled
 
 references.register(NoScheme, _no_references)
 scheme_advance.register(NoScheme, _no_advance)
+
+
+@njit(cache=True, fastmath=False)
+def _carry(c, dt, row, mode):  # pragma: no cover - compiled
+    constrain(c.grasps, dt)
+    if row >= 0:
+        record(c.log, row)
+    if mode == CONTROL_ONLY:
+        return 0
+    obj = c.grasps.obj
+    kin = obj.kin
+    euler_step(kin.q, kin.v, obj.acc, dt)
+    status = state_status(kin.q, kin.v, c.diag)
+    if status == 0:
+        update(kin)
+    return status
+
+
+@njit(cache=True, fastmath=False)
+def _no_carry(c, dt, row, mode):  # pragma: no cover - compiled
+    return 0
+
+
+@njit(cache=True, fastmath=False)
+def _held(c):  # pragma: no cover - compiled
+    return True
+
+
+@njit(cache=True, fastmath=False)
+def _not_held(c):  # pragma: no cover - compiled
+    return False
+
+
+couple.register(Carried, _carry)
+couple.register(NoObject, _no_carry)
+held.register(Carried, _held)
+held.register(NoObject, _not_held)

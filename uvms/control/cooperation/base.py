@@ -51,6 +51,11 @@ class CooperationScheme(ABC):
 
     type_name: ClassVar[str] = "cooperation"
     schema: ClassVar[Schema | None] = None
+    # a scheme that moves the mission's carried object: from_yaml(sec, tasks, carried) and
+    # attach_object(grasps) before attach
+    needs_object: ClassVar[bool] = False
+    # the scheme gives the end-effector attitude reference too: targets (p_d, v_d, q_d, w_d)
+    attitude: ClassVar[bool] = False
     state = None
 
     def __init__(self, robots: list[str]) -> None:
@@ -172,7 +177,9 @@ def check_robots(sec: Section, names: list, tasks: dict, minimum: int = 2) -> li
     return [str(r) for r in names]
 
 
-def build_cooperation(sec: Section, tasks: dict) -> CooperationScheme:
-    scheme = registered(sec, COOPERATION_TYPES, "cooperation").from_yaml(sec, tasks)
+def build_cooperation(sec: Section, tasks: dict, carried=None) -> CooperationScheme:
+    """The mission's scheme; ``carried``: its :class:`~uvms.sim.robot.ObjectSetup`, or None."""
+    cls = registered(sec, COOPERATION_TYPES, "cooperation")
+    scheme = cls.from_yaml(sec, tasks, carried) if cls.needs_object else cls.from_yaml(sec, tasks)
     sec.finish()
     return scheme

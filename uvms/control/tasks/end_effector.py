@@ -34,7 +34,9 @@ class EndEffectorState:
 
     ``external[0] = 1``: the position reference ``p_d`` and the velocity ``v_d`` come from a
     cooperation scheme, whose velocity command already contains the position feedback (eq. 9);
-    else they are the ``position`` reference model's output.
+    else they are the ``position`` reference model's output. ``external[0] = 2``: the attitude
+    reference too, ``q_x`` (scalar first) and its body rate ``w_x`` (a scheme that carries an
+    object: the grasp fixes the end effector's attitude).
     """
 
     gain: np.ndarray  # (6,)
@@ -48,6 +50,8 @@ class EndEffectorState:
     log_q: np.ndarray  # (4,) logged attitude (eta >= 0) and reference (same hemisphere)
     log_qd: np.ndarray
     x: np.ndarray  # (6,) the task value [p_e; eps_e] of eq. (15)
+    q_x: np.ndarray  # (4,) the scheme's attitude reference (external[0] = 2)
+    w_x: np.ndarray  # (3,) the angular velocity command, world axes [rad/s]
 
 
 @njit(cache=True, fastmath=False)
@@ -77,7 +81,8 @@ def _prepare(t, kin):  # pragma: no cover - compiled
         for a in range(3):
             t.p_d[a] = pos.out[a]
             t.v_d[a] = pos.xd[a]
-    qr, qa = t.attitude.out, kin.ee_quat
+    qr = t.q_x if t.external[0] == 2 else t.attitude.out
+    qa = kin.ee_quat
     s0 = -1.0 if qr[0] < 0.0 else 1.0
     qd = t.q_d
     for a in range(4):
@@ -120,6 +125,17 @@ def _fill(t, kin, J, c):  # pragma: no cover - compiled
     feedback_included = t.external[0] != 0
     for i in range(3):
         c[i] = t.v_d[i] if feedback_included else t.v_d[i] + gain[i] * (t.p_d[i] - kin.ee_pos[i])
+    if t.external[0] == 2:
+        # the scheme's angular velocity command (world axes, feedback included): eps_e_dot of
+        # that rotation, T_eps(q_e) R_e^T omega, so that the task asks J_ang zeta = omega exactly
+        w = t.w_x
+        a0 = R_e[0, 0] * w[0] + R_e[1, 0] * w[1] + R_e[2, 0] * w[2]
+        a1 = R_e[0, 1] * w[0] + R_e[1, 1] * w[1] + R_e[2, 1] * w[2]
+        a2 = R_e[0, 2] * w[0] + R_e[1, 2] * w[1] + R_e[2, 2] * w[2]
+        c[3] = t00 * a0 + t01 * a1 + t02 * a2
+        c[4] = t10 * a0 + t11 * a1 + t12 * a2
+        c[5] = t20 * a0 + t21 * a1 + t22 * a2
+        return
     err0, err1, err2 = _attitude_error(q_e, q_d)
     d0, d1, d2, d3 = q_d[0], q_d[1], q_d[2], q_d[3]
     # T_eps(q_d) w_d
@@ -143,7 +159,8 @@ def _error(t, kin, e):  # pragma: no cover - compiled
 def _advance(t, dt):  # pragma: no cover - compiled
     if t.external[0] == 0:
         vector_reference_step(t.position, dt)
-    quaternion_reference_step(t.attitude, dt)
+    if t.external[0] != 2:
+        quaternion_reference_step(t.attitude, dt)
 
 
 fill.register(EndEffectorState, _fill)
@@ -184,16 +201,20 @@ class EndEffectorConfiguration(CompiledTask):
     ), "x_a = [p_e; eps_e] (eq. 14-18): the end effector's position in NED and its attitude.")
 
     def __init__(self, name: str, gain: np.ndarray, position: VectorReference,
-                 attitude: QuaternionReference, position_given: bool = False) -> None:
+                 attitude: QuaternionReference, position_given: bool = False,
+                 orientation_given: bool = False) -> None:
         super().__init__(name, 6, gain)
-        self.position_given = position_given
+        self.position_given, self.orientation_given = position_given, orientation_given
         self.state = EndEffectorState(self.gain, position, attitude, np.zeros(1, dtype=np.int64),
                                       np.zeros(3), np.zeros(3), np.zeros(4), np.zeros(4), np.zeros(4),
-                                      np.zeros(4), np.zeros(6))
+                                      np.zeros(4), np.zeros(6), attitude.out.copy(), np.zeros(3))
 
-    def attach_cooperation(self) -> tuple[np.ndarray, np.ndarray]:
-        self.state.external[0] = 1
-        return self.state.p_d, self.state.v_d
+    def attach_cooperation(self, attitude: bool = False) -> tuple[np.ndarray, ...]:
+        """Take the position reference (and with ``attitude`` the attitude reference) from a
+        cooperation scheme: returns the arrays it writes, (p_d, v_d) or (p_d, v_d, q_d, w_d)."""
+        s = self.state
+        s.external[0] = 2 if attitude else 1
+        return (s.p_d, s.v_d, s.q_x, s.w_x) if attitude else (s.p_d, s.v_d)
 
     @property
     def cooperating(self) -> bool:
@@ -201,7 +222,8 @@ class EndEffectorConfiguration(CompiledTask):
 
     def schedules(self) -> list[Schedule]:
         s = self.state
-        return [r.schedule for r in ((s.position,) if not self.cooperating else ()) + (s.attitude,)]
+        own = (() if self.cooperating else (s.position,)) + ((s.attitude,) if s.external[0] != 2 else ())
+        return [r.schedule for r in own]
 
     def signals(self) -> dict[str, np.ndarray]:
         s = self.state
@@ -223,4 +245,5 @@ class EndEffectorConfiguration(CompiledTask):
                                "from the NED axes, near the half-turn where T_eps of eq. (18) is singular "
                                f"(|eta| = {abs(q[0]):.3f} < {ETA_MIN}): turn the robot's heading by 90 deg")
         os_.finish()
-        return cls(sec.string("name", "end_effector"), gain, position, attitude, pos_given)
+        return cls(sec.string("name", "end_effector"), gain, position, attitude, pos_given,
+                   "orientation" in sec)
