@@ -6,7 +6,9 @@ signals (Fig. 1), end-effector orientation (Fig. 2), base attitude (Fig. 3), joi
 error; each controller says what in summary.json) and the actuators (Fig. 6, with a row zoomed
 after the transient); then, not in the paper, each robot's end-effector position against its
 reference (Fig. 7), every tracking error on a log scale (Fig. 8), the base position and yaw
-(Fig. 9) and the adaptive gains (Fig. 10). Components of a vector are drawn from wide to thin
+(Fig. 9), the adaptive gains (Fig. 10) and, with a carried object, its pose errors, the grasp
+wrenches, the internal forces and the constraint violation (Fig. 11). Components of a vector
+are drawn from wide to thin
 lines, so that two that coincide both stay visible. A figure
 is drawn only for what the mission has (no cooperation, no joints, no end-effector task: no
 figure).
@@ -28,7 +30,7 @@ from .results import TRANSIENT, atomic_write, read_log, read_summary  # noqa: E4
 FIGURES = ("fig1_operation_point_virtual_line.png", "fig2_end_effector_orientation.png",
            "fig3_base_attitude.png", "fig4_joint_angles.png", "fig5_controller_signals.png",
            "fig6_actuators.png", "fig7_end_effector_tracking.png", "fig8_tracking_errors.png",
-           "fig9_base_position_yaw.png", "fig10_adaptive_gains.png")
+           "fig9_base_position_yaw.png", "fig10_adaptive_gains.png", "fig11_transport.png")
 XYZ = ("x", "y", "z")
 # the components of a vector drawn from wide to thin, so that curves that coincide (L_x and L_z
 # of the paper's line direction (1, 0, 1)) stay visible, one inside the other
@@ -297,13 +299,57 @@ def fig_tracking(log, summary, path: Path) -> bool:
     return True
 
 
+def fig_transport(log, summary, path: Path) -> bool:
+    """A carried object: its position [mm] and attitude [deg] errors, every grasp's force and
+    moment on the object (NED), the internal (squeeze) forces and the constraint violation."""
+    if "object.pos" not in log or "object.pos_d" not in log:
+        return False
+    from ..sim.simulation import ee_attitude_error_deg
+
+    t = log["t"]
+    grasps = [n for n in summary["robots"] if f"{n}.grasp_wrench" in log]
+    fig, axes = plt.subplots(2 + len(grasps), 1, figsize=(9, 2.6 * (2 + len(grasps))), sharex=True,
+                             squeeze=False)
+    ax = axes[0, 0]
+    ax.plot(t, 1e3 * np.linalg.norm(log["object.pos"] - log["object.pos_d"], axis=1), lw=1.0,
+            label="position error [mm]")
+    ax.plot(t, ee_attitude_error_deg(log["object.quat"], log["object.quat_d"]), lw=1.0,
+            label="attitude error [deg]")
+    ax.set_ylabel("object", fontsize=8)
+    for ax, name in zip(axes[1:-1, 0], grasps, strict=True):
+        w = log[f"{name}.grasp_wrench"]
+        for i in range(3):
+            ax.plot(t, w[:, i], f"C{i}", lw=LINE_WIDTHS[i], label=f"F_{XYZ[i]} [N]")
+            ax.plot(t, w[:, 3 + i], f"C{i}--", lw=LINE_WIDTHS[i] * 0.6, label=f"M_{XYZ[i]} [N m]")
+        ax.set_ylabel(f"{name} on the object", fontsize=8)
+    ax = axes[-1, 0]
+    f = log["internal_force"]
+    for j in range(f.shape[1]):
+        label = "internal force [N]" if f.shape[1] == 1 else f"internal force {j} [N]"
+        ax.plot(t, f[:, j], lw=1.0, label=label)
+    ax.set_ylabel("squeeze (> 0)", fontsize=8)
+    viol = ax.twinx()
+    viol.semilogy(t, np.maximum(1e3 * np.nanmax(log["constraint_error"], axis=1), 1e-9), "k:", lw=0.8,
+                  label="constraint violation [mm]")
+    viol.set_ylabel("violation [mm]", fontsize=8)
+    viol.legend(fontsize=7, loc="lower right")
+    for ax in axes[:, 0]:
+        ax.axvline(summary.get("transient", TRANSIENT), color="k", ls=":", lw=0.8)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, ncol=3, loc="upper right")
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.suptitle("Carried object: pose errors, grasp wrenches (NED), internal force")
+    _save(fig, path)
+    return True
+
+
 def make_figures(folder: Path) -> list[Path]:
     """Draw the figures this mission has into ``folder`` from its log.npz and summary.json."""
     folder = Path(folder)
     log = read_log(folder)
     summary = read_summary(folder)
     funcs = (fig_cooperation, fig_orientation, fig_base_attitude, fig_joints, fig_controller, fig_actuators,
-             fig_tracking, fig_errors, fig_base, fig_adaptive)
+             fig_tracking, fig_errors, fig_base, fig_adaptive, fig_transport)
     paths = []
     for func, name in zip(funcs, FIGURES, strict=True):
         if func(log, summary, folder / name):
