@@ -26,13 +26,18 @@ from uvms.app.mission import load_mission
 from uvms.model.closed_chain import constrain, grasp_map, point_drift
 from uvms.model.dynamics import acceleration
 from uvms.model.hydrodynamics import ALL_PARTS, DAMPING
-from uvms.model.kinematics import ee_jacobian, update
+from uvms.model.kinematics import update
 from uvms.sim.integrate import euler_step
 from uvms.sim.simulation import Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
 TRANSPORT = ROOT / "config" / "missions" / "transport.yaml"
 LWA = pin.LOCAL_WORLD_ALIGNED
+
+
+def run_cli(*args, timeout: float = 300) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "uvms.app.cli", *map(str, args)], capture_output=True,
+                          text=True, timeout=timeout)
 
 
 def closed_chain(overrides: dict | None = None) -> Simulation:
@@ -157,7 +162,7 @@ def test_constrained_accelerations_balance_every_body(rng):
     om, od = payload.model, payload.model.createData()
     pin.forwardKinematics(om, od, sim.object_q, sim.object_v, sim.object_plant.acc)
     pin.updateFramePlacements(om, od)
-    for i, name in enumerate(g.names):
+    for name in g.names:
         r = sim.robots[name]
         model, data = r.robot.model, r.robot.model.createData()
         pin.forwardKinematics(model, data, r.q, r.v, r.plant.acc)
@@ -205,8 +210,7 @@ def test_constraint_violation_stays_below_a_micrometre_for_a_minute():
 @pytest.fixture(scope="module")
 def transport_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("transport")
-    proc = subprocess.run([sys.executable, "-m", "uvms.app.cli", "run", str(TRANSPORT), "--out", str(out), "--force"],
-                          capture_output=True, text=True, timeout=900)
+    proc = run_cli("run", TRANSPORT, "--out", out, "--force", timeout=900)
     assert proc.returncode == 0, proc.stderr[-2000:]
     return out, json.loads((out / "summary.json").read_text()), dict(np.load(out / "log.npz"))
 
@@ -241,6 +245,36 @@ def test_transport_log_keys(transport_run):
     np.testing.assert_allclose(log["object.pos"][-1], [3.0, 1.0, 5.0], atol=0.02)
     yaw = np.degrees(2 * np.arctan2(log["object.quat"][-1, 3], log["object.quat"][-1, 0]))
     assert yaw == pytest.approx(30.0, abs=0.5)
+
+
+def test_transport_export_names_the_object_columns(transport_run, tmp_path):
+    """CSV: the object's and the grasps' columns with names and units; MCAP: the object's frame
+    on /tf at its logged pose."""
+    out, _, log = transport_run
+    proc = run_cli("export", out, "--format", "csv", "--out", tmp_path / "csv")
+    assert proc.returncode == 0, proc.stderr
+    header = (tmp_path / "csv" / "mission.csv").read_text().splitlines()[0]
+    for col in ("object.quat.eta [-]", "object.nu.r [rad/s]", "constraint_error.grasp1 [m]",
+                "internal_force.pair0 [N]", "object.pos.z [m]"):
+        assert f'"{col}"' in header, col
+    assert '"eelume.grasp_wrench.M_z [Nm]"' in (tmp_path / "csv" / "eelume.csv").read_text().splitlines()[0]
+    mcap = tmp_path / "mission.mcap"
+    proc = run_cli("export", out, "--format", "mcap", "--out", mcap)
+    assert proc.returncode == 0, proc.stderr
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    reader = make_reader(mcap.open("rb"), decoder_factories=[DecoderFactory()])
+    for _, _, message, decoded in reader.iter_decoded_messages(topics=["/tf"]):
+        frames = {tf.child_frame_id: tf for tf in decoded.transforms}
+        i = int(np.argmin(np.abs(log["t"] - message.log_time * 1e-9)))
+        obj = frames["object"]
+        np.testing.assert_allclose([obj.translation.x, obj.translation.y, obj.translation.z],
+                                   log["object.pos"][i], atol=1e-12)
+        w = log["object.quat"][i]
+        np.testing.assert_allclose([obj.rotation.w, obj.rotation.x, obj.rotation.y, obj.rotation.z], w,
+                                   atol=1e-12)
+        assert "object_reference" in frames
 
 
 # -- bad input ----------------------------------------------------------------------------------------
@@ -300,8 +334,7 @@ def _orientation(d):
 ])
 def test_bad_transport_mission_is_one_line(tmp_path, edit, key, words):
     path = write_mission(tmp_path, edit)
-    proc = subprocess.run([sys.executable, "-m", "uvms.app.cli", "run", str(path), "--out", str(tmp_path / "out")],
-                          capture_output=True, text=True, timeout=300)
+    proc = run_cli("run", path, "--out", tmp_path / "out")
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
@@ -313,8 +346,7 @@ def test_bad_transport_mission_is_one_line(tmp_path, edit, key, words):
 def test_object_without_mass_is_one_line(tmp_path, mass):
     obj = write_object(tmp_path, mass)
     path = write_mission(tmp_path, lambda d: d["object"].update(path=str(obj)))
-    proc = subprocess.run([sys.executable, "-m", "uvms.app.cli", "run", str(path), "--out", str(tmp_path / "out")],
-                          capture_output=True, text=True, timeout=300)
+    proc = run_cli("run", path, "--out", tmp_path / "out")
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr

@@ -76,6 +76,8 @@ def robot_columns(key: str, width: int, info: dict) -> list[tuple[str, str]]:
         return [(c, "-") for c in QUAT]
     if key == "rpy":
         return [("roll", "rad"), ("pitch", "rad"), ("yaw", "rad")]
+    if key == "grasp_wrench":  # on the carried object, NED axes, about the grasp point
+        return [(f"F_{c}", "N") for c in XYZ] + [(f"M_{c}", "Nm") for c in XYZ]
     if key == "sigma" and width == len(dofs):
         return list(zip(short, _dof_units(info), strict=True))
     if key in ("k1", "integral", "frozen") and width == len(dofs):
@@ -86,6 +88,14 @@ def robot_columns(key: str, width: int, info: dict) -> list[tuple[str, str]]:
 def mission_columns(key: str, width: int) -> list[tuple[str, str]]:
     if key == "current":
         return [("north", "m/s"), ("east", "m/s"), ("down", "m/s")]
+    if key in ("object.quat", "object.quat_d"):
+        return [(c, "-") for c in QUAT]
+    if key == "object.nu":
+        return [(c, "m/s") for c in ("u", "v", "w")] + [(c, "rad/s") for c in ("p", "q", "r")]
+    if key in ("constraint_error", "constraint_angle"):  # one column per grasp
+        return [(f"grasp{i}", "m" if key == "constraint_error" else "rad") for i in range(width)]
+    if key == "internal_force":  # one column per pair of grasps
+        return [(f"pair{i}", "N") for i in range(width)]
     if width == 3:
         return [(c, "m") for c in XYZ]
     return [(f"{i}", "") for i in range(width)]
@@ -275,6 +285,17 @@ def export_mcap(folder: Path, path: Path, force: bool = False) -> Path:
                             timestamp=stamp, parent_frame_id="ned", child_frame_id=f"{name}/{frame}",
                             translation=Vector3(x=p[0], y=p[1], z=p[2]),
                             rotation=Quaternion(x=w[1], y=w[2], z=w[3], w=w[0])))
+            for key in ("object", "object_reference"):  # a carried object's frame (and its reference)
+                pk, qk = ("object.pos", "object.quat") if key == "object" else \
+                    ("object.pos_d", "object.quat_d")
+                if pk in log and qk in log:
+                    from foxglove.messages import Quaternion
+
+                    p, w = log[pk][i], log[qk][i]
+                    transforms.append(FrameTransform(
+                        timestamp=stamp, parent_frame_id="ned", child_frame_id=key,
+                        translation=Vector3(x=p[0], y=p[1], z=p[2]),
+                        rotation=Quaternion(x=w[1], y=w[2], z=w[3], w=w[0])))
             for key in ("P", "P_d"):  # the cooperation's operation point (and its reference)
                 if key in log and np.asarray(log[key]).shape[1:] == (3,):
                     p = log[key][i]
