@@ -320,6 +320,10 @@ def _held_pose(d):
     d["robots"]["phoenix"]["initial"]["rpy_deg"] = [0.0, 0.0, 90.0]
 
 
+def _robot_named_object(d):
+    d["robots"]["object"] = d["robots"].pop("eelume")
+
+
 def _orientation(d):
     d["robots"]["eelume"]["tasks"][0][0]["orientation"] = {"rpy_deg": [0.0, 0.0, -90.0]}
 
@@ -331,6 +335,7 @@ def _orientation(d):
     (_rk4, "simulation.integrator", "'euler' step only"),
     (_held_pose, "robots.phoenix.initial.rpy", "follows from its grasp"),
     (_orientation, "cooperation.robots", "attitude reference comes from the grasp"),
+    (_robot_named_object, "robots.object", "names the carried object"),
 ])
 def test_bad_transport_mission_is_one_line(tmp_path, edit, key, words):
     path = write_mission(tmp_path, edit)

@@ -453,6 +453,9 @@ def load_mission(path: str | Path, overrides: Mapping[str, Any] | None = None) -
     if not rsec.keys():
         raise rsec.fail("", "expected at least one robot")
     robots, resolved_paths = {}, {}
+    if "object" in rsec.keys():
+        raise rsec.fail("object", "'object' names the carried object (its log keys object.*): give the "
+                        "robot another name")
     for rname in rsec.keys():
         held = carried.end_effector_pose(str(rname)) if carried and str(rname) in carried.grasps else None
         setup, rpath = _robot_setup(rsec.section(str(rname)), str(rname), path.parent, rho, held)

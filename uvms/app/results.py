@@ -12,6 +12,7 @@ import tempfile
 import zipfile
 import zlib
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import yaml
@@ -21,6 +22,9 @@ from ..exceptions import ConfigError, OutputExistsError
 from ..sim.simulation import Simulation, SimulationResult, ee_attitude_error_deg
 from .health import assess, robot_findings
 from .info import gain_check
+
+if TYPE_CHECKING:
+    from ..model.payload import Payload
 
 TRANSIENT = 10.0  # [s] the default of simulation.transient (the paper's "after the initial transient")
 
@@ -239,6 +243,19 @@ def read_summary(folder: Path) -> dict:
     return summary
 
 
+def _entry_dir(mission: Path, key: str, entry, what: str) -> Path:
+    """The directory ``entry["path"]`` of a mission.yaml entry (relative to the folder), checked."""
+    path = entry.get("path") if isinstance(entry, dict) else None
+    if not isinstance(path, str) or not path:
+        raise ConfigError(mission, f"{key}.path", f"expected the {what}'s directory")
+    p = Path(path).expanduser()
+    if not p.is_absolute():
+        p = mission.parent / p
+    if not p.exists():
+        raise ConfigError(mission, f"{key}.path", f"{what} directory not found: {p}")
+    return p
+
+
 def mission_robots(results_dir: Path) -> dict:
     """Robots named by ``results_dir/mission.yaml``, loaded, in the mission's order."""
     from ..model.robot import load_robot
@@ -249,15 +266,26 @@ def mission_robots(results_dir: Path) -> dict:
     robots = load_yaml(mission).get("robots")
     if not isinstance(robots, dict) or not robots:
         raise ConfigError(mission, "robots", "expected a mapping robot name -> {path: robot directory}")
-    out = {}
-    for name, entry in robots.items():
-        path = entry.get("path") if isinstance(entry, dict) else None
-        if not isinstance(path, str) or not path:
-            raise ConfigError(mission, f"robots.{name}.path", "expected the robot's directory")
-        p = Path(path).expanduser()
-        if not p.is_absolute():
-            p = mission.parent / p
-        if not p.exists():
-            raise ConfigError(mission, f"robots.{name}.path", f"robot directory not found: {p}")
-        out[str(name)] = load_robot(p)
-    return out
+    return {str(name): load_robot(_entry_dir(mission, f"robots.{name}", entry, "robot"))
+            for name, entry in robots.items()}
+
+
+def mission_object(results_dir: Path) -> tuple[Payload, dict[str, str]] | None:
+    """The carried object of ``results_dir/mission.yaml``, or None without one.
+
+    Returns:
+        ``(payload, grasps)``: the :class:`~uvms.model.payload.Payload` loaded from
+        ``object.path`` and ``object.grasps``, robot name -> the object's link it holds, in the
+        mission's order.
+    """
+    from ..model.payload import load_payload
+
+    mission = results_dir / "mission.yaml"
+    entry = load_yaml(mission).get("object") if mission.is_file() else None
+    if entry is None:
+        return None
+    grasps = entry.get("grasps") if isinstance(entry, dict) else None
+    if not isinstance(grasps, dict) or not grasps:
+        raise ConfigError(mission, "object.grasps", "expected a mapping robot name -> object link")
+    return (load_payload(_entry_dir(mission, "object", entry, "object")),
+            {str(r): str(link) for r, link in grasps.items()})

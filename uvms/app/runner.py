@@ -136,10 +136,12 @@ def _run_into(out: Path, mission, sim: Simulation, plots: bool, html: bool, live
     guard.armed = True  # SIGTERM stops the start-up (nothing to keep yet) and the loop (partial results)
     on_sample = None
     if live:
-        from .viewer import LiveView, marker_keys
-        markers = _markers(sim)
-        keys = marker_keys(markers)
-        view = LiveView({n: s.robot for n, s in mission.robots.items()}, markers=markers)
+        from .viewer import LiveView, view_keys
+        obj, markers = mission.object, _markers(sim)
+        grasps = list(obj.grasps) if obj else []
+        keys = view_keys(markers, obj is not None, grasps)
+        view = LiveView({n: s.robot for n, s in mission.robots.items()}, markers=markers,
+                        payload=obj.payload if obj else None, grasps=grasps)
         if not quiet:
             print(f"live view: {view.url}", file=sys.stderr)
 

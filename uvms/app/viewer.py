@@ -2,9 +2,9 @@
 
 The scene (every robot from its URDF visual geometry, end-effector traces, the cooperation
 schemes' markers such as the operation point P and the virtual lines with their references, a
-sea-floor grid and a time caption) is built
-by one class, :class:`_Scene`, and drawn either into a live meshcat server (:class:`LiveView`) or
-into a recording that becomes one HTML page (:func:`write_html`).
+carried object from its own URDF with the grasp forces as arrows, a sea-floor grid and a time
+caption) is built by one class, :class:`_Scene`, and drawn either into a live meshcat server
+(:class:`LiveView`) or into a recording that becomes one HTML page (:func:`write_html`).
 
 Frames: everything uvms draws sits under one meshcat node, ``/meshcat/uvms``, whose transform
 (:func:`scene_root_transform`) is the rotation :data:`NED_TO_MESHCAT` (pi about the north axis:
@@ -31,7 +31,9 @@ import os
 import subprocess
 import sys
 import time
+from collections.abc import Iterable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import meshcat
 import meshcat.geometry as mg
@@ -43,7 +45,10 @@ from meshcat.servers.tree import SceneTree, find_node, walk
 
 from ..exceptions import ConfigError, OutputExistsError, UrdfError
 from ..model.conventions import matrix_to_quat, quat_to_pin
-from .results import CORRUPT, mission_robots
+from .results import CORRUPT, mission_object, mission_robots
+
+if TYPE_CHECKING:
+    from ..model.payload import Payload
 
 # The one NED -> meshcat (z-up) conversion: rotation of pi about x (north stays north, east -> -y,
 # down -> -z, i.e. up is +z). Proper rotation, so nothing is mirrored.
@@ -58,6 +63,13 @@ TRACE_COLORS = [0x40E0FF, 0xE040FB, 0xFFB020, 0xFFFFFF, 0xFF5050, 0xB090FF, 0xFF
 P_COLOR = 0xFFFFFF
 REF_COLOR = 0x5CFF5C
 FLOOR_COLOR = 0x7D9BB3
+FORCE_COLOR = 0xFF3030  # grasp-force arrows: red, unlike the yellow pipe and the robots' hulls
+# Grasp-force arrows: 0.1 m per N. The transport mission's grasps carry a few N (up to about 7 N,
+# ~10 N in a hard turn), i.e. arrows of 0.3 to 1 m next to its 2-m pipe: seen from the camera's
+# distance, yet shorter than the pipe.
+FORCE_SCALE = 0.1  # [m/N]
+_ARROW_RADIUS, _HEAD_RADIUS, _HEAD_LENGTH = 0.03, 0.07, 0.15  # [m]
+OBJECT = "object"  # the carried object's entry among the scene's bodies (log keys object.pos, ...)
 _MAX_TRACE_PIECES = 300  # per robot in the HTML: pieces last 1 frame to 1 s of simulated time
 _LIVE_TRACE_CHUNK = 100  # points per live trace segment (older segments are never resent)
 _LIVE_CAPTION_PERIOD = 0.25  # [s wall] between live time-caption updates
@@ -248,6 +260,36 @@ def marker_keys(markers: dict) -> list[str]:
     return list(dict.fromkeys(keys))
 
 
+def object_configuration(pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
+    """The carried object's free-flyer configuration(s) [p, quaternion x y z w] (Pinocchio
+    layout) from its logged ``object.pos`` (..., 3) and scalar-first ``object.quat`` (..., 4)."""
+    quat = np.asarray(quat, dtype=float)
+    # quat_to_pin reorders the first axis: rows of a log go through it transposed
+    return np.concatenate((np.asarray(pos, dtype=float), quat_to_pin(quat.T).T), axis=-1)
+
+
+def grasp_keys(grasps: Iterable[str]) -> list[str]:
+    """The log keys the grasp-force arrows of robots ``grasps`` read: where each starts (the end
+    effector, which holds the grasp point) and the wrench on the object."""
+    return [f"{r}.{k}" for r in grasps for k in ("ee_pos", "grasp_wrench")]
+
+
+def view_keys(markers: dict, carried: bool, grasps: Iterable[str]) -> list[str]:
+    """Every log key the 3-D view reads besides the robots' q: the markers', the carried
+    object's pose (if ``carried``) and the grasp forces'."""
+    obj = ["object.pos", "object.quat"] if carried else []
+    return list(dict.fromkeys(marker_keys(markers) + obj + grasp_keys(grasps)))
+
+
+def _along_y(vec: np.ndarray) -> tuple[np.ndarray, float]:
+    """The rotation that turns meshcat's cylinder axis (y) along ``vec``, and its length."""
+    vec = np.asarray(vec, dtype=float)
+    length = float(np.linalg.norm(vec))
+    R = (pin.Quaternion.FromTwoVectors(_E_Y, vec / length).toRotationMatrix()
+         if length > 1e-9 else np.eye(3))
+    return R, length
+
+
 class _Scene:
     """Objects and per-frame poses of a mission scene, the same for the live view and the HTML.
 
@@ -259,19 +301,43 @@ class _Scene:
             log keys (actual, desired) drawn as spheres; ``lines``, each a log key of a vector and
             its reference, drawn as a cylinder centred at an anchor (``at``/``at_d`` log keys, or
             ``between`` two robots: the midpoint of their end effectors, actual or desired).
+        payload: The carried object (a :class:`~uvms.model.payload.Payload`), or None. It is one
+            more body entry, :data:`OBJECT`, drawn and posed like a robot from its configuration
+            (:func:`object_configuration`).
+        grasps: Robots whose grasp force on the object is drawn as an arrow (log keys
+            :func:`grasp_keys`): from the end effector along the force, :data:`FORCE_SCALE` m per N.
+
+    Raises:
+        ConfigError: A robot is named like the object's entry, :data:`OBJECT`.
     """
 
-    def __init__(self, robots: dict, markers: dict | None = None) -> None:
+    def __init__(self, robots: dict, markers: dict | None = None, payload: Payload | None = None,
+                 grasps: Iterable[str] = ()) -> None:
         self.robots = dict(robots)
         self.markers = markers or {"points": [], "lines": []}
+        self.grasps = list(grasps)
+        self.models = dict(self.robots)  # every posed body: the robots, then the object
+        if payload is not None:
+            if OBJECT in self.robots:
+                raise ConfigError("mission.yaml", f"robots.{OBJECT}", f"the 3-D view calls the carried "
+                                  f"object '{OBJECT}': give the robot another name")
+            self.models[OBJECT] = payload
         self.geom, self.bodies = {}, {}
-        for name, robot in self.robots.items():
+        for name, robot in self.models.items():
             geom = visual_geometry(robot.model, robot.description.urdf_path)
             self.geom[name] = geom
             self.bodies[name] = sorted({go.parentJoint for go in geom.geometryObjects})
 
     def body_path(self, name: str, joint: int) -> str:
-        return f"{ROOT}/robots/{name}/{self.robots[name].model.names[joint]}"
+        group = f"robots/{name}" if name in self.robots else OBJECT  # the one other body: the object
+        return f"{ROOT}/{group}/{self.models[name].model.names[joint]}"
+
+    def force_path(self, robot: str) -> str:
+        return f"{ROOT}/grasp_forces/{robot}"
+
+    def keys(self) -> list[str]:
+        """Every log key :meth:`pose` reads in ``values``."""
+        return view_keys(self.markers, OBJECT in self.models, self.grasps)
 
     # static objects
     def load(self, vis: meshcat.Visualizer, lo: np.ndarray, hi: np.ndarray, floor_depth: float,
@@ -284,7 +350,7 @@ class _Scene:
         vis["/Grid"].set_property("visible", False)
         vis["/Axes"].set_property("visible", False)
         self._camera(vis, np.asarray(v_lo, dtype=float), np.asarray(v_hi, dtype=float))
-        for name in self.robots:
+        for name in self.models:
             geom = self.geom[name]
             for go in geom.geometryObjects:
                 shape, fix = meshcat_shape(go)
@@ -295,6 +361,7 @@ class _Scene:
                 node.set_transform(go.placement.homogeneous @ fix)
         self._floor(vis, lo, hi, floor_depth)
         vis[f"{ROOT}/ned_axes"].set_object(mg.triad(1.0))
+        self._load_arrows(vis)
         ref = {"opacity": 0.45, "transparent": True}
         for key, key_d in self.markers["points"]:
             vis[f"{ROOT}/{key}"].set_object(mg.Sphere(0.07), mg.MeshPhongMaterial(color=P_COLOR))
@@ -305,6 +372,15 @@ class _Scene:
                                                     mg.MeshPhongMaterial(color=P_COLOR))
             vis[f"{ROOT}/{line['key_d']}"].set_object(mg.Cylinder(1.0, 0.045), mg.MeshPhongMaterial(
                 color=REF_COLOR, opacity=0.35, transparent=True))
+
+    def _load_arrows(self, vis) -> None:
+        """The grasp-force arrows: a shaft of unit length along y, stretched by its node's scale,
+        and a cone head (meshcat has no arrow primitive)."""
+        for r in self.grasps:
+            material = mg.MeshPhongMaterial(color=FORCE_COLOR)
+            vis[f"{self.force_path(r)}/shaft"].set_object(mg.Cylinder(1.0, _ARROW_RADIUS), material)
+            vis[f"{self.force_path(r)}/head"].set_object(
+                mg.Cylinder(_HEAD_LENGTH, radiusTop=0.0, radiusBottom=_HEAD_RADIUS), material)
 
     def _camera(self, vis, lo: np.ndarray, hi: np.ndarray) -> None:
         """Orbit camera about the centre of what it frames (the origin), from the south-east,
@@ -338,7 +414,7 @@ class _Scene:
     def _placements(self, name: str, q: np.ndarray) -> list[pin.SE3]:
         """Every joint's placement in NED at q (joint 0, the universe, at the origin), from the
         robot's own kinematics (the loop's)."""
-        R, p = self.robots[name].body_placements(np.asarray(q, dtype=float))
+        R, p = self.models[name].body_placements(np.asarray(q, dtype=float))
         return [pin.SE3.Identity()] + [pin.SE3(R[i], p[i]) for i in range(len(p))]
 
     def extent_points(self, name: str, q: np.ndarray) -> np.ndarray:
@@ -356,8 +432,9 @@ class _Scene:
         return np.array(pts).reshape(-1, 3)
 
     def pose(self, target, qs: dict, values: dict | None = None) -> None:
-        """Place robots (configurations in Pinocchio layout) and the markers (``values``: log
-        key -> NED vector at this instant; a missing or non-finite one is not moved)."""
+        """Place robots and the object (``qs``: configurations in Pinocchio layout, the object's
+        under :data:`OBJECT`), the markers and the grasp forces (``values``: log key -> NED vector
+        at this instant; a missing or non-finite one is not moved)."""
         for name, q in qs.items():
             oMi = self._placements(name, q)
             for j in self.bodies[name]:
@@ -380,11 +457,24 @@ class _Scene:
                     ends = [line["at"] if which == "ee_pos" else line["at_d"]]
                 if ok(key, *ends):
                     centre = np.mean([values[e] for e in ends], axis=0)
-                    vec = np.asarray(values[key], dtype=float)
-                    length = float(np.linalg.norm(vec))
-                    R = (pin.Quaternion.FromTwoVectors(_E_Y, vec / length).toRotationMatrix()
-                         if length > 1e-9 else np.eye(3))
+                    R, length = _along_y(values[key])
                     target.put(f"{ROOT}/{key}", R, centre, scale=[1.0, max(length, 1e-6), 1.0])
+        for r in self.grasps:
+            if ok(f"{r}.ee_pos", f"{r}.grasp_wrench"):
+                self._pose_arrow(target, r, values[f"{r}.ee_pos"], values[f"{r}.grasp_wrench"][:3])
+
+    def _pose_arrow(self, target, robot: str, at: np.ndarray, force: np.ndarray) -> None:
+        """The grasp-force arrow from ``at`` along ``force``, FORCE_SCALE m per N tip included;
+        below one head's length the head shrinks with it (no force, no arrow)."""
+        R, length = _along_y(FORCE_SCALE * np.asarray(force, dtype=float))
+        direction = R[:, 1]
+        head = min(1.0, length / _HEAD_LENGTH)  # the head's scale
+        shaft = length - head * _HEAD_LENGTH
+        at = np.asarray(at, dtype=float)
+        target.put(f"{self.force_path(robot)}/shaft", R, at + 0.5 * shaft * direction,
+                   scale=[1.0, max(shaft, 1e-6), 1.0])
+        target.put(f"{self.force_path(robot)}/head", R, at + (length - 0.5 * head * _HEAD_LENGTH) * direction,
+                   scale=[max(head, 1e-6)] * 3)
 
 
 def _trace_object(points: np.ndarray, color: int) -> mg.Line:
@@ -510,7 +600,8 @@ var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
 """
 
 
-def _legend(names: list[str], floor_depth: float, floor_step: float, markers: dict | None = None) -> str:
+def _legend(names: list[str], floor_depth: float, floor_step: float, markers: dict | None = None,
+            grasps: Iterable[str] = ()) -> str:
     def swatch(c: int) -> str:
         return f'<span class="sw" style="background:#{c:06x}"></span>'
 
@@ -525,6 +616,10 @@ def _legend(names: list[str], floor_depth: float, floor_step: float, markers: di
                     f"{between}")
         refs = [p[1] for p in markers["points"]] + [ln["key_d"] for ln in markers["lines"]]
         rows.append(f"{swatch(REF_COLOR)}references {' and '.join(refs)}")
+    grasps = list(grasps)
+    if grasps:
+        rows.append(f"{swatch(FORCE_COLOR)}grasp forces on the object ({', '.join(grasps)}): arrows from "
+                    f"the end effectors, {FORCE_SCALE:g} m per N")
     rows.append(f"sea-floor grid: {floor_step:g} m squares at {floor_depth:g} m depth; "
                 "axes at the NED origin (red N, green E, blue down)")
     rows.append("play, pause and the time slider at the bottom; drag to orbit, scroll to zoom")
@@ -597,19 +692,23 @@ def _markers(results_dir: Path, keys) -> dict:
 
 def _read_results(results_dir: Path):
     """Robots, times, the markers and their log arrays (NaN rows filled from the nearest finite
-    one), configurations and end-effector positions."""
+    one; the grasp forces' too), configurations (the carried object's under :data:`OBJECT`),
+    end-effector positions and the carried object (``(payload, grasps)`` or None)."""
     log_path = results_dir / "log.npz"
     robots = mission_robots(results_dir)
+    carried = mission_object(results_dir)
     try:
-        return _read_log_file(results_dir, log_path, robots)
+        return *_read_log_file(results_dir, log_path, robots, carried), carried
     except CORRUPT as exc:
         raise ConfigError(log_path, "", f"unreadable log ({type(exc).__name__}: {exc}); run the mission "
                           "again") from None
 
 
-def _read_log_file(results_dir: Path, log_path: Path, robots: dict):
+def _read_log_file(results_dir: Path, log_path: Path, robots: dict,
+                   carried: tuple[Payload, dict[str, str]] | None = None):
     if not log_path.is_file():
         raise ConfigError(results_dir, "", "no log.npz in this folder (is it a uvms results folder?)")
+    grasps = list(carried[1]) if carried is not None else []
     with np.load(log_path) as log:
         t = _log_array(log, log_path, "t", (), None)
         n = len(t)
@@ -617,13 +716,19 @@ def _read_log_file(results_dir: Path, log_path: Path, robots: dict):
             raise ConfigError(log_path, "t", "expected at least one sample")
         markers = _markers(results_dir, set(log.files))
         values = {k: _log_array(log, log_path, k, (3,), n) for k in marker_keys(markers)}
+        wrenches = [f"{r}.grasp_wrench" for r in grasps]
+        values |= {k: _log_array(log, log_path, k, (6,), n) for k in wrenches}
         qs = {name: _log_array(log, log_path, f"{name}.q", (r.nq,), n) for name, r in robots.items()}
+        if carried is not None:  # one more body, posed like a robot
+            qs[OBJECT] = object_configuration(_log_array(log, log_path, "object.pos", (3,), n),
+                                              _log_array(log, log_path, "object.quat", (4,), n))
         ee = {name: (_log_array(log, log_path, f"{name}.ee_pos", (3,), n)
                      if f"{name}.ee_pos" in log.files else None) for name in robots}
     for name, r in robots.items():
         if ee[name] is None:
             ee[name] = np.array([r.end_effector_pose(q)[0] if np.all(np.isfinite(q)) else np.full(3, np.nan)
                                  for q in qs[name]])
+    values |= {f"{r}.ee_pos": ee[r] for r in grasps}  # the grasp point: where the arrow starts
     values = {k: a for k, a in ((k, _fill_nan(a)) for k, a in values.items()) if a is not None}
     return robots, t, markers, values, qs, ee
 
@@ -657,10 +762,11 @@ def write_html(results_dir: str | Path, out: str | Path | None = None, fps: floa
     out = Path(out) if out is not None else results_dir / "mission.html"
     if out.exists() and not force:
         raise OutputExistsError(f"{out} exists; use --force to replace it")
-    robots, t, markers, values, qs, ee = _read_results(results_dir)
+    robots, t, markers, values, qs, ee, carried = _read_results(results_dir)
+    payload, grasps = carried if carried is not None else (None, {})
 
-    # frames: the samples nearest to the frame grid, where every robot's state is finite (a run
-    # that diverged ends in NaN)
+    # frames: the samples nearest to the frame grid, where every robot's state (and the object's)
+    # is finite (a run that diverged ends in NaN)
     idx = frame_indices(t, fps)
     idx = idx[np.all([np.all(np.isfinite(q[idx]), axis=1) for q in qs.values()], axis=0)]
     if idx.size == 0:
@@ -670,11 +776,12 @@ def write_html(results_dir: str | Path, out: str | Path | None = None, fps: floa
     def state(i: int):
         return {name: q[i] for name, q in qs.items()}, {k: a[i] for k, a in values.items()}
 
-    # what must be in view: the robots' visuals over the mission, end effectors, the points
-    scene = _Scene(robots, markers)
+    # what must be in view: the robots' and the object's visuals over the mission, end effectors,
+    # the points
+    scene = _Scene(robots, markers, payload, grasps)
     pts = [ee[name][idx] for name in robots] + [values[k][idx] for p in markers["points"] for k in p
                                                 if k in values]
-    for name in robots:
+    for name in qs:
         pts += [scene.extent_points(name, qs[name][i]) for i in idx[:: max(1, len(idx) // 200)]]
     pts = np.vstack(pts)
     pts = pts[np.all(np.isfinite(pts), axis=1)]
@@ -682,7 +789,7 @@ def write_html(results_dir: str | Path, out: str | Path | None = None, fps: floa
     floor_depth = float(np.ceil(hi[2] + 1.0 + max(0.05 * float(np.max(hi - lo)), 1.0)))
 
     # the camera frames the robots as they start (a small robot moving far is not a speck)
-    start = np.vstack([scene.extent_points(name, qs[name][idx[0]]) for name in robots])
+    start = np.vstack([scene.extent_points(name, qs[name][idx[0]]) for name in qs])
     start = start[np.all(np.isfinite(start), axis=1)]
     view = (start.min(axis=0), start.max(axis=0)) if start.size else None
 
@@ -714,7 +821,7 @@ def write_html(results_dir: str | Path, out: str | Path | None = None, fps: floa
     vis.set_animation(anim, play=False, repetitions=1)
 
     page = _html_page(window, f"uvms mission: {results_dir.resolve().name}",
-                      _legend(list(robots), floor_depth, scene.floor_step, markers),
+                      _legend(list(robots), floor_depth, scene.floor_step, markers, list(grasps)),
                       t[0], t[idx[-1]], autoplay)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp")
@@ -767,14 +874,24 @@ class LiveView:
         robots: Name -> :class:`~uvms.model.robot.Robot`, in the mission's order.
         fps: Most frames drawn per wall-clock second.
         open_browser: Open the viewer's page in the default browser.
+        markers: The cooperation schemes' markers (see :class:`_Scene`).
+        payload: The carried object (:class:`~uvms.model.payload.Payload`), or None; posed from
+            the ``object.pos`` and ``object.quat`` values :meth:`update` gets.
+        grasps: Robots holding the object, whose grasp forces are drawn (``R.ee_pos`` and
+            ``R.grasp_wrench`` values).
+
+    Attributes:
+        keys: Every log key :meth:`update` draws from its ``values``.
     """
 
     def __init__(self, robots: dict, fps: float = DEFAULT_FPS, open_browser: bool = False,
-                 markers: dict | None = None) -> None:
+                 markers: dict | None = None, payload: Payload | None = None,
+                 grasps: Iterable[str] = ()) -> None:
         if not (fps > 0):
             raise ConfigError("--fps", "", f"expected a positive frame rate, found {fps}")
         self.fps = float(fps)
-        self.scene = _Scene(robots, markers)
+        self.scene = _Scene(robots, markers, payload, grasps)
+        self.keys = self.scene.keys()
         env = dict(os.environ)  # the child imports this very package, installed or not
         paths = [str(Path(__file__).resolve().parents[2]), env.get("PYTHONPATH", "")]
         env["PYTHONPATH"] = os.pathsep.join(p for p in paths if p)
@@ -809,7 +926,8 @@ class LiveView:
         Args:
             t: Simulated time [s].
             qs: Robot name -> configuration (Pinocchio layout).
-            values: the markers' log keys -> NED vectors at t (see :class:`_Scene`).
+            values: the log keys :attr:`keys` -> NED vectors at t (see :class:`_Scene`; the
+                object's attitude ``object.quat`` scalar first, as logged).
 
         Returns:
             Whether a frame was drawn.
@@ -819,9 +937,14 @@ class LiveView:
             return False  # closed, or too soon after the last frame
         self._last_draw = now
         qs = {name: np.asarray(q, dtype=float) for name, q in qs.items()}
+        values = values or {}
+        bodies = dict(qs)  # the robots, and the object when its pose is known
+        if OBJECT in self.scene.models and all(np.all(np.isfinite(values.get(k, np.nan)))
+                                               for k in ("object.pos", "object.quat")):
+            bodies[OBJECT] = object_configuration(values["object.pos"], values["object.quat"])
         if not self._loaded:
-            self._load(qs, values or {})
-        self.scene.pose(self._target, qs, values)
+            self._load(bodies, values)
+        self.scene.pose(self._target, bodies, values)
         self._update_traces(qs)
         if now - self._last_caption >= _LIVE_CAPTION_PERIOD:
             self._last_caption = now
