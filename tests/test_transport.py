@@ -233,6 +233,18 @@ def test_transport_mission_meets_its_figures(transport_run):
     assert (out / "fig11_transport.png").is_file()
 
 
+def test_without_the_internal_wrench_term_eelume_saturates(tmp_path):
+    """The behaviour docs/transport.md explains: with the internal-wrench term off, the robots'
+    integral actions build up an internal twist of the pipe that Eelume's joints cannot hold."""
+    out = tmp_path / "off"
+    off = ("--set", "cooperation.internal_force.gain=0", "--set", "cooperation.internal_force.moment_gain=0")
+    proc = run_cli("run", TRANSPORT, "--out", out, "--no-plots", "--duration", "20", *off)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["robots"]["eelume"]["saturated_fraction"] > 0.5
+    assert summary["robots"]["phoenix"]["saturated_fraction"] == 0.0
+
+
 def test_transport_log_keys(transport_run):
     _, _, log = transport_run
     n = log["t"].size

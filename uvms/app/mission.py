@@ -231,10 +231,9 @@ def _joints(s: Section, robot: Robot) -> np.ndarray:
     return q
 
 
-def _initial_state(sec: Section, robot: Robot, held: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
-    s = sec.section("initial", {})
-    if held is not None:
-        return _held_state(s, robot, held)
+def _attitude(s: Section) -> np.ndarray:
+    """The scalar-first attitude of an ``initial`` section: ``rpy`` / ``rpy_deg`` or
+    ``quaternion`` (normalised), level by default."""
     if "quaternion" in s and "rpy" in s:
         raise s.fail("quaternion", "give the attitude either as 'rpy' / 'rpy_deg' or as 'quaternion', "
                      "not both")
@@ -246,6 +245,14 @@ def _initial_state(sec: Section, robot: Robot, held: tuple | None = None) -> tup
             raise s.fail("quaternion", f"a zero quaternion is not an attitude ({q_raw.tolist()})") from None
     else:
         quat = rpy_to_quat(s.vector("rpy", 3, [0.0, 0.0, 0.0]))
+    return quat
+
+
+def _initial_state(sec: Section, robot: Robot, held: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
+    s = sec.section("initial", {})
+    if held is not None:
+        return _held_state(s, robot, held)
+    quat = _attitude(s)
     q = _joints(s, robot)
     q[3:7] = quat_to_pin(quat)
     if "end_effector_position" in s and "base_position" in s:
@@ -345,17 +352,7 @@ def _object(top: Section, mission_dir: Path, rho: float, dt: float) -> ObjectSet
             raise sec.fail("path", f"object directory '{path}' does not exist") from None
         raise exc
     s = sec.section("initial", {})
-    if "quaternion" in s and "rpy" in s:
-        raise s.fail("quaternion", "give the attitude either as 'rpy' / 'rpy_deg' or as 'quaternion', "
-                     "not both")
-    if "quaternion" in s:
-        q_raw = s.vector("quaternion", 4)
-        try:
-            quat = normalize_quat(q_raw)
-        except StateError:
-            raise s.fail("quaternion", f"a zero quaternion is not an attitude ({q_raw.tolist()})") from None
-    else:
-        quat = rpy_to_quat(s.vector("rpy", 3, [0.0, 0.0, 0.0]))
+    quat = _attitude(s)
     q0 = payload.configuration(s.vector("position", 3, [0.0, 0.0, 0.0]), quat)
     s.finish()
     gs = sec.section("grasps")
