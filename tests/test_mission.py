@@ -363,16 +363,18 @@ def test_run_with_figures_and_redraw(tmp_path, capsys):
     rc = main(["run", str(PAPER), "--out", str(out), "--duration", "1"])
     capsys.readouterr()
     assert rc == 0
-    for name in FIGURES:
+    assert not (out / "fig11_transport.png").exists()  # no carried object in the paper's mission
+    paper = [n for n in FIGURES if n != "fig11_transport.png"]
+    for name in paper:
         p = out / name
         assert p.is_file() and p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
         p.unlink()
     rc = main(["plot", str(out)])
     printed = capsys.readouterr().out.split()
     assert rc == 0
-    for name in FIGURES:
+    for name in paper:
         assert (out / name).is_file() and (out / name).stat().st_size > 1000
-    assert sorted(Path(p).name for p in printed) == sorted(FIGURES)
+    assert sorted(Path(p).name for p in printed) == sorted(paper)
 
 
 # -- divergence --------------------------------------------------------------------------------

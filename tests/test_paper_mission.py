@@ -33,6 +33,9 @@ def test_mission_completes_and_writes_everything(paper_run):
     assert summary["status"] == "completed"
     assert log["t"][-1] == pytest.approx(180.0)
     for name in FIGURES:
+        if name == "fig11_transport.png":  # a carried object's figure: the paper has none
+            assert not (out / name).exists()
+            continue
         assert (out / name).stat().st_size > 10_000
     assert json.loads((out / "summary.json").read_text())["robots"].keys() == {"phoenix", "eelume"}
 
