@@ -236,3 +236,139 @@ def test_sigterm_keeps_the_partial_results(tmp_path):
         t = log["t"]
     assert 0 < t[-1] < 150.0 and t[-1] == pytest.approx(summary["simulated_time"])
     assert not (out / ".uvms-run.lock").exists()
+
+
+PAPER = ROOT / "config/missions/paper.yaml"
+
+
+def _wait_for(path: Path, p: subprocess.Popen, timeout: float = 120.0) -> None:
+    import time
+
+    end = time.monotonic() + timeout
+    while not path.is_file():
+        assert p.poll() is None, p.communicate()[1]
+        assert time.monotonic() < end, f"{path} did not appear"
+        time.sleep(0.05)
+
+
+def test_sigkill_leaves_the_last_checkpoint_readable(tmp_path):
+    """A run killed outright (SIGKILL: no handler runs) leaves its last checkpoint: a log that
+    plot and view read, and a summary marked incomplete; the next run into the folder takes over
+    its stale lock and its half-written temporary files."""
+    import json
+    import signal
+
+    out = tmp_path / "r"
+    p = subprocess.Popen([*UVMS, "run", str(PAPER), "--out", str(out), "--no-plots",
+                          "--checkpoint-every", "0.3"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
+    _wait_for(out / "summary.json", p)
+    p.send_signal(signal.SIGKILL)
+    p.communicate(timeout=60)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "incomplete" and "checkpoint at t = " in summary["message"]
+    with np.load(out / "log.npz") as log:
+        t = log["t"]
+    assert 0 < t[-1] < 180.0 and t[-1] == pytest.approx(summary["simulated_time"])
+    assert run_cli("plot", out).returncode == 0
+    assert (out / "fig1_operation_point_virtual_line.png").is_file()
+    rc = run_cli("view", out)
+    assert rc.returncode == 0 and (out / "mission.html").is_file(), rc.stderr
+    (out / ".log.npz.abc123.npz").write_bytes(b"half")  # as a kill during a write leaves it
+    rc = run_cli("run", MISSION, "--out", out, "--no-plots", "--duration", "0.2", "--force")
+    assert rc.returncode == 0, rc.stderr
+    assert sorted(p.name for p in out.iterdir() if p.name.startswith(".")) == []
+
+
+def _file_size_limit(limit: int):
+    """A child process whose files cannot grow beyond ``limit`` bytes, as on a full disk (EFBIG
+    instead of ENOSPC: the same OSError on write)."""
+    import resource
+    import signal
+
+    def apply():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # the write fails instead of killing the process
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    return apply
+
+
+def test_a_full_disk_is_one_line_and_keeps_the_files_before(tmp_path):
+    """The log cannot be written: one line naming the file, the reason and what was written, exit
+    1, no temporary file left; with --force over an earlier run, its files stay as they were."""
+    out = tmp_path / "r"
+    args = [*UVMS, "run", str(PAPER), "--out", str(out), "--no-plots", "--duration", "5"]
+    limit = _file_size_limit(100_000)
+    p = subprocess.run(args, capture_output=True, text=True, timeout=300, preexec_fn=limit)
+    lines = p.stderr.strip().splitlines()
+    assert p.returncode == 1 and "Traceback" not in p.stderr, p.stderr
+    assert lines[-1].startswith("uvms: error: ")
+    assert "log.npz: could not be written (File too large)" in lines[-1]
+    assert "written before it: nothing" in lines[-1]
+    assert sorted(x.name for x in out.iterdir()) == []  # no temporary file, no lock
+    # an earlier run's results survive a failed --force over them
+    assert run_cli("run", PAPER, "--out", out, "--no-plots", "--duration", "1").returncode == 0
+    before = {x.name: x.read_bytes() for x in out.iterdir()}
+    p = subprocess.run([*args, "--force"], capture_output=True, text=True, timeout=300, preexec_fn=limit)
+    assert p.returncode == 1 and "the file there before is unchanged" in p.stderr, p.stderr
+    assert {x.name: x.read_bytes() for x in out.iterdir()} == before
+
+
+def test_a_log_that_may_not_fit_on_the_disk_is_refused(tmp_path, monkeypatch, capsys):
+    """Before anything is written: the estimate, the free space and the keys that fix it."""
+    import shutil
+
+    from uvms.app import cli, runner
+
+    free = 5 * 2**20
+    usage = shutil._ntuple_diskusage(10 * free, 9 * free, free)
+    monkeypatch.setattr(runner.shutil, "disk_usage", lambda p: usage)
+    rc = cli.main(["run", str(PAPER), "--out", str(tmp_path / "r"), "--no-plots"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1, err
+    assert "MB free under" in err[0] and "simulation.log_every" in err[0] and str(PAPER) in err[0]
+    assert not (tmp_path / "r").exists()
+
+
+def test_ctrl_c_again_while_the_results_are_written(tmp_path):
+    """Ctrl-C pressed over and over (a user who keeps pressing it): the first stops the loop, the
+    ones while the results are written wait for them; the log and summary are whole, exit 130."""
+    import json
+    import signal
+    import time
+
+    out = tmp_path / "r"
+    p = subprocess.Popen([*UVMS, "run", str(PAPER), "--out", str(out)], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    line = p.stderr.readline()
+    while line and "real-time factor" not in line:
+        line = p.stderr.readline()
+    while p.poll() is None:
+        p.send_signal(signal.SIGINT)
+        time.sleep(0.01)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130 and "Traceback" not in err, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted"
+    with np.load(out / "log.npz") as log:
+        assert log["t"][-1] == pytest.approx(summary["simulated_time"])
+    assert sorted(x.name for x in out.iterdir() if x.name.startswith(".")) == []
+
+
+@pytest.mark.parametrize("delay", [0.05, 0.4, 1.0])
+def test_ctrl_c_in_the_start_up_is_one_line(tmp_path, delay):
+    """Ctrl-C while the interpreter loads numba, Pinocchio and the models (or, on a fast machine,
+    already in the loop): never a traceback, never ignored; exit 130."""
+    import signal
+    import time
+
+    out = tmp_path / "r"
+    p = subprocess.Popen([*UVMS, "run", str(PAPER), "--out", str(out), "--no-plots"], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    time.sleep(delay)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 130 and "Traceback" not in err, err
+    last = err.strip().splitlines()[-1]
+    assert ("interrupted during the start-up; nothing written" in last
+            or "interrupted before the simulation started" in last or "interrupted by the user" in last), last

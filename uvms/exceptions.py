@@ -58,6 +58,11 @@ class OutputExistsError(UvmsError):
     """An output file or folder exists and ``--force`` was not given."""
 
 
+class ResultsWriteError(UvmsError):
+    """A results file could not be written (a full disk, a file-size limit, a removed folder):
+    which, why, and what was written before it."""
+
+
 class SimulationDiverged(UvmsError):
     """The simulation produced NaN, Inf or speeds far beyond physical bounds.
 

@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
+import threading
 
 from ..exceptions import UvmsError
 
@@ -55,14 +57,30 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _interrupted_at_start(signum, frame) -> None:
+    """Ctrl-C before a command has begun its work (numba, Pinocchio and the models loading):
+    nothing is written yet, so one line and exit, whatever library code is running."""
+    os.write(2, b"uvms: interrupted during the start-up; nothing written\n")
+    os._exit(130)
+
+
 def main(argv: list[str] | None = None) -> int:
+    """The ``uvms`` command (``argv`` None: the process's own arguments, and the process is the
+    command's: it takes charge of Ctrl-C from its first line)."""
+    if argv is None and threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, _interrupted_at_start)
     parser = build_parser()
     args = parser.parse_args(argv)
+    if argv is None and args.command != "run":  # `run` hands Ctrl-C to its own guard (runner.TermGuard)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         return int(args.func(args) or 0)
     except UvmsError as exc:
         print(f"uvms: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # Ctrl-C in a command that has nothing to keep (info, plot, ...)
+        print("uvms: interrupted", file=sys.stderr)
+        return 130
     except BrokenPipeError:
         # the reader went away (`uvms info ROBOT | head`): stop quietly, as `yes | head` does
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

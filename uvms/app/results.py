@@ -18,7 +18,7 @@ import numpy as np
 import yaml
 
 from ..config import load_yaml
-from ..exceptions import ConfigError, OutputExistsError
+from ..exceptions import ConfigError, OutputExistsError, ResultsWriteError
 from ..sim.simulation import Simulation, SimulationResult, ee_attitude_error_deg
 from .health import assess, robot_findings
 from .info import gain_check
@@ -45,8 +45,11 @@ def prepare_output(out: Path, force: bool) -> Path:
                                 "(or --out to write elsewhere)")
     try:
         out.mkdir(parents=True, exist_ok=True)
-        if lock.is_file():
-            lock.unlink(missing_ok=True)  # stale: its process is gone (checked above)
+        if lock.is_file():  # stale: its process is gone (checked above), killed or crashed
+            for tmp in out.glob(".*"):  # what its atomic writes left half-done
+                if tmp.is_file() and tmp.name != LOCK:
+                    tmp.unlink(missing_ok=True)
+            lock.unlink(missing_ok=True)
         # O_EXCL: of two runs started into the same folder at once, one gets it
         fd = os.open(lock, os.O_WRONLY | os.O_CREAT | os.O_EXCL)
         os.write(fd, str(os.getpid()).encode())
@@ -196,20 +199,49 @@ def summarize(result: SimulationResult, sim: Simulation) -> dict:
 
 
 def write_results(out: Path, result: SimulationResult, sim: Simulation) -> dict:
-    """Write log.npz, summary.json and mission.yaml into ``out``; returns the summary."""
+    """Write log.npz, summary.json and mission.yaml into ``out``; returns the summary.
+
+    Each file is written whole or not at all (:func:`atomic_write`), the log first: what a run
+    is for. A write that fails (a full disk) raises :class:`~uvms.exceptions.ResultsWriteError`
+    naming the file, the reason and the files already written; a file it would have replaced
+    (a checkpoint's, or an earlier run's with ``--force``) is left as it was.
+    """
     out = Path(out)
     log = dict(result.log)
     log["status"] = np.array(result.status)
+
     def write_log(p: Path) -> None:
         with open(p, "wb") as f:
             np.savez_compressed(f, **log)
 
-    atomic_write(out / "log.npz", write_log)
     summary = summarize(result, sim)
-    atomic_write(out / "summary.json", lambda p: p.write_text(json.dumps(summary, indent=2)))
-    atomic_write(out / "mission.yaml", lambda p: p.write_text(
-        yaml.safe_dump(sim.mission.data, sort_keys=False, default_flow_style=None)))
+    files = (("log.npz", write_log),
+             ("summary.json", lambda p: p.write_text(json.dumps(summary, indent=2))),
+             ("mission.yaml", lambda p: p.write_text(
+                 yaml.safe_dump(sim.mission.data, sort_keys=False, default_flow_style=None))))
+    written: list[str] = []
+    for name, write in files:
+        try:
+            atomic_write(out / name, write)
+        except OSError as exc:
+            kept = ", ".join(written) if written else "nothing"
+            old = " (the file there before is unchanged)" if (out / name).exists() else ""
+            raise ResultsWriteError(f"{out / name}: could not be written ({exc.strerror or exc}){old}; "
+                                    f"written before it: {kept}") from None
+        written.append(name)
     return summary
+
+
+CHECKPOINT = "incomplete"  # the status of a checkpoint's summary.json: the run had not finished
+
+
+def write_checkpoint(out: Path, sim: Simulation, t: float, wall: float) -> None:
+    """The log so far and its summary (status ``incomplete``), so that a process killed
+    outright (SIGKILL, a crash, a power cut) leaves a readable log up to this instant; the run's
+    own end replaces both."""
+    message = (f"checkpoint at t = {t:.3f} s (wall {wall:.0f} s): the run had not finished when these "
+               "files were written")
+    write_results(out, SimulationResult(sim.log.trimmed(), CHECKPOINT, message, wall, t), sim)
 
 
 # what numpy and zipfile raise on a log.npz cut short, overwritten or with a damaged entry

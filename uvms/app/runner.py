@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import shutil
 import signal
 import sys
 import threading
@@ -14,12 +15,21 @@ import yaml
 
 from ..compiled import kernels_cached
 from ..config import StrictLoader
-from ..exceptions import ConfigError, MissionError, OutputExistsError, Terminated, UvmsError
+from ..exceptions import (
+    ConfigError,
+    MissionError,
+    OutputExistsError,
+    ResultsWriteError,
+    Terminated,
+    UvmsError,
+)
 from ..sim.simulation import Simulation
 from .health import health_lines
 from .info import gain_warnings
 from .mission import load_mission
-from .results import prepare_output, release_output, write_results
+from .results import prepare_output, release_output, write_checkpoint, write_results
+
+CHECKPOINT_EVERY = 60.0  # [s] of wall time between checkpoints of a long run's log
 
 
 class Progress:
@@ -75,9 +85,11 @@ def parse_sets(items: list[str]) -> dict:
 def run_mission(mission_path: Path, out: Path | None = None, duration: float | None = None,
                 dt: float | None = None, plots: bool = True, force: bool = False,
                 html: bool = False, live: bool = False, quiet: bool = False,
-                sets: dict | None = None) -> tuple[Path, dict]:
+                sets: dict | None = None, checkpoint_every: float = CHECKPOINT_EVERY,
+                exiting: bool = False) -> tuple[Path, dict]:
     """Load, run and write a mission; returns (results folder, summary). ``sets``: dotted mission
-    keys to set first (``--set``)."""
+    keys to set first (``--set``); ``checkpoint_every``: wall seconds between checkpoints of the
+    log (0: none); ``exiting``: the process exits after this (:class:`TermGuard`)."""
     mission = load_mission(mission_path, sets)
     if duration is not None:
         if not math.isfinite(duration) or duration <= 0:
@@ -97,43 +109,75 @@ def run_mission(mission_path: Path, out: Path | None = None, duration: float | N
     if html and (out / "mission.html").exists() and not force:
         raise OutputExistsError(f"{out / 'mission.html'}: exists; use --force to replace it")
     sim = Simulation(mission)  # before the output folder: a mission refused leaves nothing behind
+    _check_disk(mission, sim, out)
     out = prepare_output(out, force)
     try:
-        with TermGuard() as guard:
-            return _run_into(out, mission, sim, plots, html, live, quiet, guard)
+        with TermGuard(exiting) as guard:
+            return _run_into(out, mission, sim, (plots, html, live, quiet), guard, checkpoint_every)
     finally:
         release_output(out)
 
 
-class TermGuard:
-    """SIGTERM during a run: while the loop runs (``armed``) it raises
-    :class:`~uvms.exceptions.Terminated`, so the loop stops and its partial results are written
-    (as on Ctrl-C); afterwards it is held until the results are written, so that they are never
-    cut short. The handler before is restored at the end."""
+def _check_disk(mission, sim: Simulation, out: Path) -> None:
+    """Refuse, before anything is written, a run whose log may not fit on the disk of ``out``:
+    the uncompressed size bounds log.npz (and a checkpoint replaces it, which needs the room
+    twice for a moment); figures and the HTML recording add a few MB."""
+    where = Path(out).absolute()
+    while not where.exists() and where != where.parent:
+        where = where.parent
+    try:
+        free = shutil.disk_usage(where).free
+    except OSError:
+        return  # no answer (a special file system): the writes will tell
+    need = 2 * sim.log_bytes + 20 * 2**20
+    if need > free:
+        mb = 2.0**20
+        raise MissionError(mission.file, "simulation", f"the log may take up to {sim.log_bytes / mb:.4g} MB "
+                           f"on disk (uncompressed; {need / mb:.4g} MB with a checkpoint and the figures), "
+                           f"more than the {free / mb:.4g} MB free under {where}: raise "
+                           f"simulation.log_every (now {mission.log_every}), shorten simulation.duration, or "
+                           "choose another --out")
 
-    def __init__(self) -> None:
-        self.armed, self.pending, self._previous = False, False, None
+
+class TermGuard:
+    """SIGTERM and Ctrl-C (SIGINT) during a run. While it is ``armed`` (the start-up and the
+    loop) the first one raises :class:`~uvms.exceptions.Terminated` or ``KeyboardInterrupt``, so
+    that the start-up ends with one line and the loop stops with its partial results kept; it
+    disarms itself as it raises, so every further one, and every one after the loop, is held in
+    ``pending`` until the results are written, which are never cut short.
+
+    At the end the handlers before are restored, or, with ``exiting`` (the command line, whose
+    process only reports and exits afterwards), both signals are ignored from then on: nothing
+    is left to stop, and a Ctrl-C in the interpreter's exit would print a traceback.
+    """
+
+    def __init__(self, exiting: bool = False) -> None:
+        self.armed, self.exiting, self._previous = False, exiting, {}
+        self.pending: list[str] = []  # the signals held while the results were written
 
     def _handler(self, signum, frame) -> None:
         if self.armed:
             self.armed = False
-            raise Terminated()
-        self.pending = True
+            raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+        self.pending.append(signal.Signals(signum).name)
 
     def __enter__(self) -> TermGuard:
         if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGTERM, self._handler)
+            self.armed = True
+            for sig in (signal.SIGTERM, signal.SIGINT):
+                self._previous[sig] = signal.signal(sig, self._handler)
         return self
 
     def __exit__(self, *exc) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGTERM, self._previous)
+        for sig, previous in self._previous.items():
+            signal.signal(sig, signal.SIG_IGN if self.exiting else previous)
 
 
-def _run_into(out: Path, mission, sim: Simulation, plots: bool, html: bool, live: bool,
-              quiet: bool, guard: TermGuard) -> tuple[Path, dict]:
-    """The run proper, into a prepared (and locked) results folder."""
-    guard.armed = True  # SIGTERM stops the start-up (nothing to keep yet) and the loop (partial results)
+def _run_into(out: Path, mission, sim: Simulation, outputs: tuple[bool, bool, bool, bool],
+              guard: TermGuard, checkpoint_every: float) -> tuple[Path, dict]:
+    """The run proper, into a prepared (and locked) results folder; ``outputs``: plots, html,
+    live, quiet."""
+    plots, html, live, quiet = outputs
     on_sample = None
     if live:
         from .viewer import LiveView, view_keys
@@ -168,27 +212,59 @@ def _run_into(out: Path, mission, sim: Simulation, plots: bool, html: bool, live
         print(f"compiled the simulation's step in {compile_time:.0f} s (the first run after installation, "
               "after a change to uvms, or of a new combination of robot, task and controller types; numba "
               "caches it for the next runs)", file=sys.stderr)
+    ticker = Ticker(None if quiet else Progress(mission.duration), out, sim, checkpoint_every)
     try:
-        result = sim.run(progress=None if quiet else Progress(mission.duration), on_sample=on_sample)
+        result = sim.run(progress=ticker, on_sample=on_sample)
     finally:
-        guard.armed = False  # from here SIGTERM waits until the results are written
+        guard.armed = False  # from here SIGTERM and Ctrl-C wait until the results are written
     summary = write_results(out, result, sim)
     if not quiet:
         for line in health_lines(summary["health"]):
             print(f"uvms: {line}", file=sys.stderr)
-    files = [out / "log.npz", out / "summary.json", out / "mission.yaml"]
-    if plots and result.log["t"].size > 1:
-        from .plots import make_figures
-        files += make_figures(out)
-    if html:
-        from .viewer import write_html
-        files.append(write_html(out, force=True))
-    summary["files"] = [p.name for p in files]
     if result.status != "completed":
         raise SimulationStopped(result.status, result.message, out)
-    if guard.pending:  # SIGTERM while the results were written: they are complete, now stop
-        raise SimulationStopped("terminated", "SIGTERM after the run, while its results were written", out)
+    for signame in guard.pending:  # after the run, while its results were written: they are whole
+        status = "terminated" if signame == "SIGTERM" else "interrupted"
+        raise SimulationStopped(status, f"{signame} after the run, while its results were written: the log "
+                                "and summary are complete; no figures drawn", out, complete=True)
+    files = [out / "log.npz", out / "summary.json", out / "mission.yaml"]
+    guard.armed = True  # the figures may be stopped: the results are whole
+    try:
+        if plots and result.log["t"].size > 1:
+            from .plots import make_figures
+            files += make_figures(out)
+        if html:
+            from .viewer import write_html
+            files.append(write_html(out, force=True))
+    except (KeyboardInterrupt, Terminated) as exc:
+        status = "interrupted" if isinstance(exc, KeyboardInterrupt) else "terminated"
+        raise SimulationStopped(status, f"{status} while drawing the figures: the log and summary are "
+                                "complete", out, complete=True) from None
+    finally:
+        guard.armed = False
+    summary["files"] = [p.name for p in files]
     return out, summary
+
+
+class Ticker:
+    """Called by the loop every simulated second: the progress line, and every
+    ``checkpoint_every`` seconds of wall time a checkpoint of the log
+    (:func:`~uvms.app.results.write_checkpoint`)."""
+
+    def __init__(self, progress: Progress | None, out: Path, sim: Simulation,
+                 checkpoint_every: float) -> None:
+        self.progress, self.out, self.sim, self.every = progress, out, sim, checkpoint_every
+        self._last = 0.0
+
+    def __call__(self, t: float, wall: float) -> None:
+        if self.progress is not None:
+            self.progress(t, wall)
+        if self.every > 0 and wall - self._last >= self.every and t < self.sim.mission.duration:
+            self._last = wall
+            try:
+                write_checkpoint(self.out, self.sim, t, wall)
+            except ResultsWriteError as exc:  # the run goes on; its end will try again
+                print(f"uvms: warning: checkpoint not written: {exc}", file=sys.stderr)
 
 
 def _markers(sim: Simulation) -> dict:
@@ -204,17 +280,20 @@ def _markers(sim: Simulation) -> dict:
 class SimulationStopped(UvmsError):
     """The run ended early (diverged or interrupted); partial results were written."""
 
-    def __init__(self, status: str, message: str, out: Path) -> None:
+    def __init__(self, status: str, message: str, out: Path, complete: bool = False) -> None:
         self.status = status
         self.out = out
-        super().__init__(f"{message}; partial log and summary (status '{status}') written to {out}")
+        where = f"results in {out}" if complete else \
+            f"partial log and summary (status '{status}') written to {out}"
+        super().__init__(f"{message}; {where}")
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
     try:
         out, summary = run_mission(Path(args.mission), args.out, args.duration, args.dt,
                                    plots=not args.no_plots, force=args.force, html=args.html,
-                                   live=args.live, sets=parse_sets(args.set))
+                                   live=args.live, sets=parse_sets(args.set),
+                                   checkpoint_every=args.checkpoint_every, exiting=True)
     except (KeyboardInterrupt, Terminated) as exc:  # during the start-up: no results yet
         what = "interrupted" if isinstance(exc, KeyboardInterrupt) else "terminated (SIGTERM)"
         print(f"uvms: {what} before the simulation started; no results written", file=sys.stderr)
@@ -222,6 +301,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     except SimulationStopped as exc:
         print(f"uvms: {exc}", file=sys.stderr)
         return {"interrupted": 130, "terminated": 143}.get(exc.status, 1)
+    except ResultsWriteError as exc:  # a fault (a full disk), not bad input
+        print(f"uvms: error: {exc}", file=sys.stderr)
+        return 1
     rtf = summary.get("real_time_factor")
     print(f"results written to {out.resolve()}  (simulated {summary['simulated_time']:.1f} s in "
           f"{summary['wall_time']:.1f} s, real-time factor {rtf:.2f}x): {', '.join(summary['files'])}")
@@ -255,6 +337,9 @@ def register_cli(sub) -> None:
     run.add_argument("--force", action="store_true", help="overwrite an existing results folder")
     run.add_argument("--html", action="store_true", help="also write a 3-D recording mission.html")
     run.add_argument("--live", action="store_true", help="stream the run to a local meshcat viewer")
+    run.add_argument("--checkpoint-every", type=float, default=CHECKPOINT_EVERY, metavar="SECONDS",
+                     help="write the log so far every this many seconds of wall time, so that a killed "
+                     f"run leaves a readable log (default {CHECKPOINT_EVERY:g}; 0: never)")
     run.set_defaults(func=_cmd_run)
     plot = sub.add_parser("plot", help="redraw the figures of a results folder")
     plot.add_argument("dir", help="results folder")

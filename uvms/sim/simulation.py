@@ -162,6 +162,7 @@ class Simulation:
     def _check_log_size(self, mission, sources: list[dict]) -> None:
         """Refuse, before allocating it, a log that would not fit in the memory available."""
         need = sum(self.log.size(s) for s in sources)
+        self.log_bytes = need  # the whole log, uncompressed (an upper bound of log.npz on disk)
         have = available_memory()
         if need > 0.8 * have:
             values = need // (8 * self.n_log)
