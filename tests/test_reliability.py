@@ -372,3 +372,37 @@ def test_ctrl_c_in_the_start_up_is_one_line(tmp_path, delay):
     last = err.strip().splitlines()[-1]
     assert ("interrupted during the start-up; nothing written" in last
             or "interrupted before the simulation started" in last or "interrupted by the user" in last), last
+
+
+def _list_summary(folder: Path) -> Path:
+    (folder / "summary.json").write_text("[1, 2]")
+    return folder
+
+
+@pytest.mark.parametrize("args, words", [
+    (("run", MISSION, "--checkpoint-every", "-1"), "--checkpoint-every: expected seconds"),
+    (("run", MISSION, "--checkpoint-every", "nan"), "--checkpoint-every: expected seconds"),
+    (("run", MISSION, "--checkpoint-every", "abc"), "invalid float value: 'abc'"),
+    (("run", MISSION, "--no-such-option"), "unrecognized arguments: --no-such-option"),
+    (("export", "RUN", "--format", "xls"), "invalid choice: 'xls'"),
+    (("export", "RUN"), "the following arguments are required: --format"),
+    (("export", "RUN", "--format", "csv", "--out", "AFILE"), "is not a folder"),
+    (("compare", "RUN", "RUN", "--out", "AFILE"), "is not a folder"),
+    (("view", "LISTSUMMARY"), "expected the summary uvms run writes"),
+])
+def test_bad_command_lines_are_one_line(short_run, tmp_path, args, words):
+    """Arguments argparse refuses, and outputs that are files, are one line with exit 2 too."""
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    listed = tmp_path / "listed"
+    listed.mkdir()
+    for f in short_run.iterdir():
+        (listed / f.name).write_bytes(f.read_bytes())
+    _list_summary(listed)
+    subst = {"RUN": short_run, "AFILE": afile, "LISTSUMMARY": listed}
+    extra = ("--out", tmp_path / "out") if args[0] == "run" else ()
+    rc = run_cli(*[subst.get(a, a) if isinstance(a, str) else a for a in args], *extra)
+    lines = rc.stderr.strip().splitlines()
+    assert rc.returncode == 2 and len(lines) == 1 and "Traceback" not in rc.stderr, rc.stderr
+    assert lines[0].startswith("uvms: error: ") and words in lines[0], lines[0]
+    assert afile.read_text() == "x" and not (tmp_path / "out").exists()

@@ -317,7 +317,7 @@ def _grasp_link(d):
 
 
 def _grasp_robot(d):
-    d["object"]["grasps"]["rov"] = "grasp_eelume"
+    d["object"]["grasps"]["rov"] = "pipe"
 
 
 def _no_ee_task(d):
@@ -330,6 +330,10 @@ def _rk4(d):
 
 def _held_pose(d):
     d["robots"]["phoenix"]["initial"]["rpy_deg"] = [0.0, 0.0, 90.0]
+
+
+def _same_point(d):
+    d["object"]["grasps"]["eelume"] = "grasp_phoenix"
 
 
 def _robot_named_object(d):
@@ -348,6 +352,7 @@ def _orientation(d):
     (_held_pose, "robots.phoenix.initial.rpy", "follows from its grasp"),
     (_orientation, "cooperation.robots", "attitude reference comes from the grasp"),
     (_robot_named_object, "robots.object", "names the carried object"),
+    (_same_point, "object.grasps.eelume", "same point of the object"),
 ])
 def test_bad_transport_mission_is_one_line(tmp_path, edit, key, words):
     path = write_mission(tmp_path, edit)
@@ -357,6 +362,19 @@ def test_bad_transport_mission_is_one_line(tmp_path, edit, key, words):
     assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
     assert str(path) in lines[0] and key in lines[0] and words in lines[0], lines[0]
     assert not (tmp_path / "out").exists()
+
+
+def test_a_step_too_long_for_the_stabilisation_is_one_line(tmp_path):
+    """--dt after the file was read: the default T_c follows the step (10 dt), a given one is
+    checked against it."""
+    path = write_mission(tmp_path, lambda d: d["object"].update(stabilisation_time=0.02))
+    proc = run_cli("run", path, "--out", tmp_path / "out", "--dt", "0.005", "--duration", "0.1")
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(lines) == 1 and "object.stabilisation_time" in lines[0], proc.stderr
+    assert not (tmp_path / "out").exists()
+    proc = run_cli("run", TRANSPORT, "--out", tmp_path / "ok", "--dt", "0.005", "--duration", "0.1",
+                   "--no-plots")
+    assert proc.returncode == 0, proc.stderr
 
 
 @pytest.mark.parametrize("mass", [0.0, -5.0])

@@ -5,10 +5,10 @@
 # Mass budget:
 #   displaced volume  V = pi 0.1^2 2.0 = 0.06283 m^3 (the URDF cylinder)
 #   buoyancy          rho V = 1025 * 0.06283 = 64.40 kg
-#   mass              70.0 kg (URDF): 5.6 kg (55 N) heavier than the water it displaces, so that
-#                     the robots carry a load as well as move it.
+#   mass              65.0 kg (URDF): 0.6 kg (5.9 N) heavier than the water it displaces, a
+#                     trimmed payload: Eelume's 17 N m joints limit the moment its head can hold.
 name: pipe
-description: sealed pipe, 2 m long, 0.2 m diameter, 70 kg, grasp frames for Phoenix and Eelume
+description: sealed pipe, 2 m long, 0.2 m diameter, 65 kg, grasp frames for Phoenix and Eelume
 urdf: pipe.urdf
 base_link: pipe
 environment:

@@ -31,10 +31,18 @@ def _info(args: argparse.Namespace) -> int:
     return 0
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse, with its errors (an unknown option, a missing argument, a value of the wrong
+    type) as one line like every other uvms error; exit status 2 as argparse's."""
+
+    def error(self, message: str):
+        self.exit(2, f"uvms: error: {self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from .. import __version__
 
-    p = argparse.ArgumentParser(prog="uvms", description=__doc__.splitlines()[0])
+    p = Parser(prog="uvms", description=__doc__.splitlines()[0])
     p.add_argument("--version", action="version", version=f"uvms {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     info = sub.add_parser("info", help="print a robot's summary, or a mission's gain check")

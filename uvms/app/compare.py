@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..exceptions import ConfigError
+from ..exceptions import ConfigError, OutputExistsError
 from ..model.actuators import joint_mask
 from .results import TRANSIENT, atomic_write, read_log, read_summary
 
@@ -135,7 +135,12 @@ def compare(folders: list[Path], out: Path) -> str:
     if len(set(labels)) != len(labels):  # two folders of the same name: their parents tell them apart
         runs = [(f"{Path(f).parent.name}/{r[0]}", r[1], r[2]) for f, r in zip(folders, runs, strict=True)]
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise OutputExistsError(f"{out}: exists and is not a folder (the comparison goes into a folder)")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputExistsError(f"{out}: cannot write the comparison folder ({exc.strerror})") from None
     text = table(runs)
     atomic_write(out / "comparison.md", lambda p: p.write_text(
         "# uvms compare " + " ".join(str(f) for f in folders) + "\n\n" + text))

@@ -366,14 +366,25 @@ def _object(top: Section, mission_dir: Path, rho: float, dt: float) -> ObjectSet
         except KeyError:
             raise gs.fail(str(robot), f"link '{link}' is not a link of the object's URDF"
                           f"{closest(link, payload.links())}; its links: {payload.links()}") from None
+        for other, (_, p_other) in list(frames.items())[:-1]:
+            if np.linalg.norm(frames[str(robot)][1] - p_other) < 1e-6:  # one point cannot be held twice
+                raise gs.fail(str(robot), f"link '{link}' is at the same point of the object as the grasp of "
+                              f"'{other}' ({grasps[other]}): each robot holds its own point")
         grasps[str(robot)] = link
     gs.finish(extra_valid=gs.keys())
-    T_c = sec.number("stabilisation_time", 10.0 * dt, min=0.0, strict_min=True)
-    if T_c <= 4.0 * dt:
-        raise sec.fail("stabilisation_time", f"expected more than 4 dt = {4 * dt:g} s (the explicit "
-                       f"Euler step of the stabilisation oscillates below), found {T_c:g}")
+    T_c = None
+    if "stabilisation_time" in sec:
+        T_c = sec.number("stabilisation_time", min=0.0, strict_min=True)
+        check_stabilisation(sec.file, T_c, dt)
     sec.finish()
     return ObjectSetup(payload, q0, grasps, frames, T_c)
+
+
+def check_stabilisation(file: Path, T_c: float, dt: float) -> None:
+    """T_c > 4 dt: below, the stabilisation's explicit Euler step oscillates (docs/transport.md)."""
+    if T_c <= 4.0 * dt:
+        raise MissionError(file, "object.stabilisation_time", f"expected more than 4 dt = {4 * dt:g} s (the "
+                           f"explicit Euler step of the stabilisation oscillates below), found {T_c:g}")
 
 
 def _robot_setup(sec: Section, name: str, mission_dir: Path, rho: float,

@@ -101,6 +101,9 @@ def run_mission(mission_path: Path, out: Path | None = None, duration: float | N
             raise MissionError(mission_path, "--dt", f"expected a step > 0 s, found {dt}")
         mission.dt = dt
         mission.data.setdefault("simulation", {})["dt"] = dt
+    if not (math.isfinite(checkpoint_every) and checkpoint_every >= 0):
+        raise UvmsError(f"--checkpoint-every: expected seconds of wall time >= 0 (0: never), found "
+                        f"{checkpoint_every}")
     if mission.dt > mission.duration:
         raise MissionError(mission_path, "--dt", f"dt = {mission.dt} s exceeds the duration "
                            f"{mission.duration} s")

@@ -680,7 +680,7 @@ def _markers(results_dir: Path, keys) -> dict:
         try:
             specs = [c["markers"] for c in json.loads(path.read_text()).get("cooperation", [])
                      if isinstance(c, dict) and c.get("markers")]
-        except (ValueError, KeyError, TypeError):
+        except (ValueError, KeyError, TypeError, AttributeError):  # not the mapping uvms run writes
             raise ConfigError(path, "cooperation", "expected the summary uvms run writes") from None
     m: dict = {"points": [], "lines": []}
     for spec in specs or [default_markers(keys)]:

@@ -310,5 +310,5 @@ def _internal_forces(g):  # pragma: no cover - compiled
             length = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
             fi, fj = g.internal_wrench[i], g.internal_wrench[j]
             s = (fi[0] - fj[0]) * d0 + (fi[1] - fj[1]) * d1 + (fi[2] - fj[2]) * d2
-            g.internal[n] = 0.5 * s / length
+            g.internal[n] = 0.5 * s / length if length > 0.0 else 0.0
             n += 1

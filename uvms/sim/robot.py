@@ -21,6 +21,7 @@ from ..control.references import Schedule
 from ..control.tasks.base import Task, advance, fill, task_error
 from ..control.weights import JointLimitWeight
 from ..model.actuators import Fault, fault_schedule
+from ..model.closed_chain import STABILISATION_STEPS
 from ..model.dynamics import Plant
 from ..model.kinematics import Kinematics, update
 from ..model.robot import Mismatch, Robot
@@ -130,14 +131,18 @@ class ObjectSetup:
             in the closed chain's order.
         frames: robot name -> that frame's placement (R, p) in the object's body frame.
         stabilisation_time: T_c of the constraint stabilisation [s]
-            (:mod:`uvms.model.closed_chain`).
+            (:mod:`uvms.model.closed_chain`); None: 10 steps of the run.
     """
 
     payload: object  # Payload
     q0: np.ndarray  # (7,) [p, quaternion (x, y, z, w)]
     grasps: dict[str, str]
     frames: dict[str, tuple[np.ndarray, np.ndarray]]
-    stabilisation_time: float
+    stabilisation_time: float | None
+
+    def time_constant(self, dt: float) -> float:
+        """T_c of a run with step dt [s]."""
+        return self.stabilisation_time if self.stabilisation_time is not None else STABILISATION_STEPS * dt
 
     @property
     def position(self) -> np.ndarray:
