@@ -8,6 +8,7 @@
     python tools/bench.py scaling    # step cost vs number of Eelume joints and of robots
     python tools/bench.py plugin     # the plugin examples (staged path) against built-in twins
     python tools/bench.py campaign   # campaign throughput, 1 vs 2 workers; per-run overhead
+    python tools/bench.py startup    # the whole `uvms run --no-plots` process against its loop
 
 Each prints a table and writes bench.json (merged with earlier subcommands' results).
 Timings are medians of repeated batches on one core; the machine's other load adds noise.
@@ -86,7 +87,8 @@ def bench_dynamics() -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("what", choices=["dynamics", "floor", "step", "mission", "scaling", "plugin", "campaign"])
+    p.add_argument("what", choices=["dynamics", "floor", "step", "mission", "scaling", "plugin", "campaign",
+                                       "startup"])
     p.add_argument("--out", type=Path, default=Path("bench.json"))
     args = p.parse_args(argv)
     if args.what == "dynamics":
@@ -95,6 +97,10 @@ def main(argv: list[str] | None = None) -> int:
         from bench_campaign import bench_campaign
 
         result = bench_campaign()
+    elif args.what == "startup":
+        from bench_startup import bench_startup
+
+        result = bench_startup()
     else:
         from bench_loop import BENCHES  # the closed-loop benchmarks (issue: performance)
 

@@ -59,7 +59,7 @@ robots:
     initial: {joints_deg: [30.0, -60.0, 30.0]}
     tasks:
       - - type: end_effector_configuration
-          gain: [0.5, 0.5, 0.5, 0.5, 0.5, 0.5]   # position gains unused (the scheme's gain_P)
+          gain: [0.5, 0.5, 0.5, 0.5, 0.5, 0.5]   # unused: the scheme gives the whole command (gain_P, gain_O)
       - - {type: base_attitude, axes: [roll, pitch], gain: 3.0}
     weight: {type: joint_limits, rule: sarkar}
     controller:

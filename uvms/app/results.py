@@ -211,8 +211,10 @@ def write_results(out: Path, result: SimulationResult, sim: Simulation) -> dict:
     log["status"] = np.array(result.status)
 
     def write_log(p: Path) -> None:
+        # stored, not deflated: simulated floats hardly compress, and deflating them costs a
+        # large part of a short run's wall time (tools/bench.py startup)
         with open(p, "wb") as f:
-            np.savez_compressed(f, **log)
+            np.savez(f, **log)
 
     summary = summarize(result, sim)
     files = (("log.npz", write_log),
