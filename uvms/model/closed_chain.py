@@ -87,6 +87,8 @@ class Grasps:
     GL: np.ndarray
     F: np.ndarray  # (6,) the grasps' resultant at the object origin
     y: np.ndarray
+    work: np.ndarray  # (4, 6) scratch: drifts, violation, a column, zero
+    E: np.ndarray  # (3, 3) scratch
     names: tuple = python_field()
 
     @classmethod
@@ -100,7 +102,8 @@ class Grasps:
                    np.zeros((k, 6, 6)), np.zeros((6 * k, 6 * k)), np.zeros((6 * k, 6 * k)),
                    np.zeros(6 * k), np.zeros(6 * k), np.zeros(6), np.zeros((k, 6)), np.zeros(k),
                    np.zeros(k), np.zeros(max(1, k * (k - 1) // 2)), np.zeros((k, 6)), np.zeros((k, 3)),
-                   np.zeros((6, 6)), np.zeros((6, 6)), np.zeros(6), np.zeros(6), tuple(names))
+                   np.zeros((6, 6)), np.zeros((6, 6)), np.zeros(6), np.zeros(6), np.zeros((4, 6)),
+                   np.zeros((3, 3)), tuple(names))
 
 
 @njit(cache=True, fastmath=False)
@@ -144,7 +147,7 @@ def _violation(g, i, kin, e):  # pragma: no cover - compiled
     for a in range(3):
         e[a] = kin.ee_pos[a] - (po[a] + Ro[a, 0] * pg[0] + Ro[a, 1] * pg[1] + Ro[a, 2] * pg[2])
     # E = R_e (Ro Rg)^T; its skew part is sin(angle) times the axis
-    E = np.empty((3, 3))
+    E = g.E
     for a in range(3):
         for c in range(3):
             s = 0.0
@@ -174,8 +177,7 @@ def _robot_block(g, i, plant, dt, Yt):  # pragma: no cover - compiled
             for m in range(nv):
                 s += J[a, m] * Yt[c, m]
             g.A[r0 + a, r0 + c] += s
-    d = np.empty(6)
-    e = np.empty(6)
+    d, e = g.work[0], g.work[1]
     b = kin.ee_body
     point_drift(kin.Rw[b], kin.Vb[b], kin.A0[b], kin.ee_p0, d)
     _violation(g, i, kin, e)
@@ -201,9 +203,7 @@ def constrain(g, dt):  # pragma: no cover - compiled
     okin = obj.kin
     Ro, Vo = okin.Rw[0], okin.Vb[0]
     k = g.p_g.shape[0]
-    zero = np.zeros(6)
-    dobj = np.empty(6)
-    col = np.empty(6)
+    dobj, col, zero = g.work[0], g.work[2], g.work[3]  # work[3] stays zero
     for x in range(6 * k):
         g.b[x] = 0.0
         for y in range(6 * k):
