@@ -336,6 +336,10 @@ def _same_point(d):
     d["object"]["grasps"]["eelume"] = "grasp_phoenix"
 
 
+def _short_stabilisation(d):
+    d["object"]["stabilisation_time"] = 0.004  # 4 dt
+
+
 def _robot_named_object(d):
     d["robots"]["object"] = d["robots"].pop("eelume")
 
@@ -353,6 +357,7 @@ def _orientation(d):
     (_orientation, "cooperation.robots", "attitude reference comes from the grasp"),
     (_robot_named_object, "robots.object", "names the carried object"),
     (_same_point, "object.grasps.eelume", "same point of the object"),
+    (_short_stabilisation, "object.stabilisation_time", "not more than 4 dt"),
 ])
 def test_bad_transport_mission_is_one_line(tmp_path, edit, key, words):
     path = write_mission(tmp_path, edit)

@@ -372,19 +372,11 @@ def _object(top: Section, mission_dir: Path, rho: float, dt: float) -> ObjectSet
                               f"'{other}' ({grasps[other]}): each robot holds its own point")
         grasps[str(robot)] = link
     gs.finish(extra_valid=gs.keys())
-    T_c = None
-    if "stabilisation_time" in sec:
-        T_c = sec.number("stabilisation_time", min=0.0, strict_min=True)
-        check_stabilisation(sec.file, T_c, dt)
+    T_c = sec.number("stabilisation_time", min=0.0, strict_min=True) if "stabilisation_time" in sec else None
     sec.finish()
-    return ObjectSetup(payload, q0, grasps, frames, T_c)
-
-
-def check_stabilisation(file: Path, T_c: float, dt: float) -> None:
-    """T_c > 4 dt: below, the stabilisation's explicit Euler step oscillates (docs/transport.md)."""
-    if T_c <= 4.0 * dt:
-        raise MissionError(file, "object.stabilisation_time", f"expected more than 4 dt = {4 * dt:g} s (the "
-                           f"explicit Euler step of the stabilisation oscillates below), found {T_c:g}")
+    carried = ObjectSetup(payload, q0, grasps, frames, T_c)
+    carried.time_constant(dt, sec.file)
+    return carried
 
 
 def _robot_setup(sec: Section, name: str, mission_dir: Path, rho: float,

@@ -9,6 +9,7 @@ the Python parts in between.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -20,6 +21,7 @@ from ..control.priority import TaskStack
 from ..control.references import Schedule
 from ..control.tasks.base import Task, advance, fill, task_error
 from ..control.weights import JointLimitWeight
+from ..exceptions import MissionError
 from ..model.actuators import Fault, fault_schedule
 from ..model.closed_chain import STABILISATION_STEPS
 from ..model.dynamics import Plant
@@ -140,9 +142,15 @@ class ObjectSetup:
     frames: dict[str, tuple[np.ndarray, np.ndarray]]
     stabilisation_time: float | None
 
-    def time_constant(self, dt: float) -> float:
-        """T_c of a run with step dt [s]."""
-        return self.stabilisation_time if self.stabilisation_time is not None else STABILISATION_STEPS * dt
+    def time_constant(self, dt: float, file: Path) -> float:
+        """T_c of a run with step dt [s], checked: above 4 dt the stabilisation's explicit Euler
+        step does not oscillate (docs/transport.md); ``file``: the mission, for the error."""
+        T_c = self.stabilisation_time if self.stabilisation_time is not None else STABILISATION_STEPS * dt
+        if T_c <= 4.0 * dt:
+            raise MissionError(file, "object.stabilisation_time", f"{T_c:g} s is not more than 4 dt = "
+                               f"{4 * dt:g} s (dt = {dt:g} s): the stabilisation's Euler step would "
+                               "oscillate; give a longer stabilisation_time")
+        return T_c
 
     @property
     def position(self) -> np.ndarray:

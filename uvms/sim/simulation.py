@@ -145,11 +145,7 @@ class Simulation:
         self.object_plant = obj.payload.new_plant(self.object_q, self.object_v, water=self.water)
         update(self.object_plant.kin.ref)
         names = list(obj.grasps)
-        T_c = obj.time_constant(mission.dt)
-        if T_c <= 4.0 * mission.dt:  # a step given after the file was read (--dt)
-            raise MissionError(mission.file, "object.stabilisation_time", f"{T_c:g} s is not more than "
-                               f"4 dt = {4 * mission.dt:g} s (dt = {mission.dt:g} s): the stabilisation's "
-                               "Euler step would oscillate; give a longer stabilisation_time")
+        T_c = obj.time_constant(mission.dt, mission.file)  # again: --dt may have changed the step
         return Grasps.build(self.object_plant, [self.robots[n].plant for n in names],
                             [obj.frames[n] for n in names], names, T_c)
 
