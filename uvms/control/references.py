@@ -362,6 +362,20 @@ def read_quaternion_reference(sec: Section, initial: np.ndarray, what: str) -> Q
     return QuaternionReference.build([0.0], [np.array(initial, dtype=float)], None)
 
 
+def read_pose_reference(sec: Section, position: np.ndarray, attitude: np.ndarray,
+                        what: str) -> tuple[VectorReference, QuaternionReference]:
+    """A pose reference from the ``position`` and ``orientation`` sections of ``sec`` (each
+    optional: hold ``position`` / ``attitude``, the values at t = 0), for ``what`` (a name for
+    the messages: "an end-effector", "the object")."""
+    ps = sec.section("position", {})
+    p = read_vector_reference(ps, 3, position, False, f"{what} position")
+    ps.finish()
+    os_ = sec.section("orientation", {})
+    q = read_quaternion_reference(os_, attitude, f"{what} attitude")
+    os_.finish()
+    return p, q
+
+
 __all__ = ["QuaternionReference", "ReferenceModelParams", "Schedule", "VectorReference",
-           "quaternion_reference_step", "read_quaternion", "read_quaternion_reference",
+           "quaternion_reference_step", "read_pose_reference", "read_quaternion", "read_quaternion_reference",
            "read_reference_model", "read_vector_reference", "schedule_entries", "vector_reference_step"]

@@ -50,8 +50,7 @@ from ..references import (
     VectorReference,
     attitude_reference_keys,
     quaternion_reference_step,
-    read_quaternion_reference,
-    read_vector_reference,
+    read_pose_reference,
     vector_reference_keys,
     vector_reference_step,
 )
@@ -268,16 +267,10 @@ class ObjectTransport(CooperationScheme):
         for r in robots:
             if tasks[r].orientation_given:
                 raise sec.fail("robots", f"robot '{r}': its end-effector task has an 'orientation' "
-                               "reference, "
-                               "but a grasping robot's attitude reference comes from the grasp")
+                               "reference, but a grasping robot's attitude reference comes from the grasp")
         gain_P = sec.vector("gain_P", 3, broadcast=True, min=0.0)
         gain_O = sec.vector("gain_O", 3, list(gain_P), broadcast=True, min=0.0)
-        ps = sec.section("position", {})
-        position = read_vector_reference(ps, 3, carried.position, False, "the object position")
-        ps.finish()
-        os_ = sec.section("orientation", {})
-        orientation = read_quaternion_reference(os_, carried.quaternion, "the object attitude")
-        os_.finish()
+        position, orientation = read_pose_reference(sec, carried.position, carried.quaternion, "the object")
         force = (0.0, 0.0, 0.0)
         if "internal_force" in sec:
             fs = sec.section("internal_force")

@@ -17,8 +17,7 @@ from ..references import (
     VectorReference,
     attitude_reference_keys,
     quaternion_reference_step,
-    read_quaternion_reference,
-    read_vector_reference,
+    read_pose_reference,
     vector_reference_keys,
     vector_reference_step,
 )
@@ -233,17 +232,12 @@ class EndEffectorConfiguration(CompiledTask):
     def from_yaml(cls, sec: Section, robot: Robot, kin: Kinematics) -> EndEffectorConfiguration:
         gain = read_gain(sec, 6)
         pos_given = "position" in sec
-        ps = sec.section("position", {})
-        position = read_vector_reference(ps, 3, kin.ee_pos, False, "an end-effector position")
-        ps.finish()
-        os_ = sec.section("orientation", {})
-        attitude = read_quaternion_reference(os_, kin.ee_quat, "an end-effector attitude")
+        position, attitude = read_pose_reference(sec, kin.ee_pos, kin.ee_quat, "an end-effector")
         for t, q in zip(attitude.schedule.times, attitude.schedule.values, strict=True):
             if abs(q[0]) < ETA_MIN:
                 angle = np.degrees(2 * np.arccos(min(1.0, abs(q[0]))))
                 raise sec.fail("orientation", f"the end-effector attitude at t = {t:g} s is {angle:.0f} deg "
                                "from the NED axes, near the half-turn where T_eps of eq. (18) is singular "
                                f"(|eta| = {abs(q[0]):.3f} < {ETA_MIN}): turn the robot's heading by 90 deg")
-        os_.finish()
         return cls(sec.string("name", "end_effector"), gain, position, attitude, pos_given,
                    "orientation" in sec)
