@@ -408,8 +408,13 @@ def test_ctrl_c_in_the_start_up_is_one_line(tmp_path, delay):
     import time
 
     out = tmp_path / "r"
-    p = subprocess.Popen([*UVMS, "run", str(PAPER), "--out", str(out), "--no-plots"], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
+    # the delay counts from the command's first line (the `uvms` executable's import of the cli
+    # module): before it, a Ctrl-C meets the interpreter's own start-up (site, the editable
+    # install's finder), which prints Python's traceback (or, seen once in a suite run, loses it)
+    ready = "import os; from uvms.app.cli import entry; os.write(1, b'ready\\n'); entry()"
+    p = subprocess.Popen([sys.executable, "-c", ready, "run", str(PAPER), "--out", str(out), "--no-plots"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert p.stdout.readline() == "ready\n"
     time.sleep(delay)
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=120)

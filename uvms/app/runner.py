@@ -214,7 +214,7 @@ def _run_into(out: Path, mission, sim: Simulation, outputs: tuple[bool, bool, bo
             print(f"uvms: warning: robot {line}", file=sys.stderr)
     if not quiet and not kernels_cached():
         print("uvms: compiling the simulation kernels (the first run after installing or changing uvms; "
-              "about a minute, then cached)", file=sys.stderr)
+              "about half a minute, then cached)", file=sys.stderr)
     compile_time = sim.prepare()
     if compile_time > 2.0 and not quiet:
         print(f"compiled the simulation's step in {compile_time:.0f} s (the first run after installation, "

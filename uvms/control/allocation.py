@@ -78,7 +78,7 @@ def allocate(B: np.ndarray, tau_c: np.ndarray, limits: np.ndarray, rule: Allocat
     return al.u_cmd.copy(), al.u.copy(), al.tau.copy()
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline="always")
 def allocate_step(al, B, tau_c, limits):  # pragma: no cover - compiled
     """u_cmd, u and tau = B u for the generalized forces tau_c, into ``al``."""
     if al.identity:

@@ -126,7 +126,7 @@ class TaskStack:
         return self.zeta_d
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline="always")
 def solve(st, q):  # pragma: no cover - compiled
     """The weights W(theta) and zeta_d of eq. (25) into ``st.zeta_d``."""
     joint_limit_weights(st.weight, q[7:], st.w)

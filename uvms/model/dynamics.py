@@ -125,7 +125,7 @@ def dynamics(plant):  # pragma: no cover - compiled
     hydro_terms(plant.kin, plant.hydro, plant.work, plant.vc, plant.ac, plant.parts[0], plant.M, plant.h)
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline="always")
 def acceleration(plant, tau):  # pragma: no cover - compiled
     """zeta_dot = M^-1 (tau - C zeta - D zeta - g) of eq. (2) into ``plant.acc``."""
     dynamics(plant)

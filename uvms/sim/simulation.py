@@ -182,7 +182,7 @@ class Simulation:
 
     def prepare(self) -> float:
         """Compile, or load from numba's cache, the loop's compiled step for this mission's
-        robots, without stepping anything; returns the seconds it took (a minute or two on the
+        robots, without stepping anything; returns the seconds it took (half a minute on the
         first run after installation, some seconds for a new combination of robot, task and
         controller types, a fraction of a second afterwards). :meth:`run` calls it before its
         clock starts, so wall time and real-time factor measure the simulation."""

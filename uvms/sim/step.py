@@ -109,6 +109,10 @@ class MissionLoop:
 
 
 # -- stages ------------------------------------------------------------------------------------
+# The stages that only compose others are inlined into their caller (numba IR, ``inline="always"``):
+# every separately compiled function re-optimizes and re-emits the machine code of all it calls,
+# so each such layer costs the first run's compile a pass over the whole step (docs/performance.md,
+# "The first run"). Stages with ``literal_unroll`` cannot be inlined by numba.
 @njit(cache=True, fastmath=False)
 def sense(r):  # pragma: no cover - compiled
     """The end-effector Jacobian from the Pinocchio pass, then every compiled task's rows, on
@@ -122,14 +126,14 @@ def sense(r):  # pragma: no cover - compiled
         k += 1
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline="always")
 def plan(stack, sig):  # pragma: no cover - compiled
     """zeta_d of eq. (25) and the tracking errors of eq. (30)."""
     solve(stack, sig.q)
     tracking_errors(sig)
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline="always")
 def actuate(plant, sensed, alloc, sig):  # pragma: no cover - compiled
     """B(theta) at the sensed placements (unless B = I), then u_cmd, u and tau = B u."""
     if not alloc.identity:
@@ -137,7 +141,7 @@ def actuate(plant, sensed, alloc, sig):  # pragma: no cover - compiled
     allocate_step(alloc, plant.act.B, sig.tau_c, plant.act.limits)
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline="always")
 def applied_forces(plant, alloc):  # pragma: no cover - compiled
     """tau = B(theta) u with the true B, after an allocation on a sensed B (noise only)."""
     thrust_matrix(plant.act, plant.kin)
@@ -149,7 +153,7 @@ def applied_forces(plant, alloc):  # pragma: no cover - compiled
         tau[i] = s
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline="always")
 def robot_control(r, dt):  # pragma: no cover - compiled
     """Every stage up to the applied generalized forces tau."""
     sense(r)
@@ -164,7 +168,7 @@ def control_stage(r, dt):  # pragma: no cover - compiled
     control(r.controller, r.signals, dt)
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline="always")
 def state_status(q, v, diag):  # pragma: no cover - compiled
     """0 if (q, v) is physical, else a status code with the offending value in diag[0]."""
     s = 0.0
@@ -203,7 +207,7 @@ def finish_step(r, dt):  # pragma: no cover - compiled
     return status
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline="always")
 def conclude(r, dt, row, mode):  # pragma: no cover - compiled
     """The log row, then (mode) zeta_dot and the Euler step; returns the status code.
 
@@ -223,7 +227,7 @@ def conclude(r, dt, row, mode):  # pragma: no cover - compiled
     return finish_step(r, dt)
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline="always")
 def robot_step(r, dt, row, mode):  # pragma: no cover - compiled
     """One closed-loop step of one robot after its Pinocchio pass at (q, v); see the module doc.
 
