@@ -25,6 +25,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import hashlib
+import itertools
 import os
 import sys
 import time
@@ -87,8 +88,66 @@ def _set_cache_dir() -> None:
 _set_cache_dir()
 
 from numba import njit, types  # noqa: E402  (after the cache folder is chosen)
+from numba.core import caching as _caching  # noqa: E402
+from numba.core import config as _numba_config  # noqa: E402
 from numba.experimental import structref  # noqa: E402
 from numba.extending import overload  # noqa: E402
+
+
+def _locked_save(self, key, data) -> None:
+    """numba's ``IndexDataCacheFile.save`` under an exclusive lock of the cache folder, the data
+    file written before the index names it (numba's own save where the lock cannot be had: a
+    folder outside numba's cache folder, a file system without ``flock``).
+
+    Why: numba reads a function's index, picks the first free data-file number and writes the
+    index, then the data, with no lock (numba issue 4807). Two processes compiling two overloads
+    of one function at once (the workers of a campaign on a cold cache, the first run's helper
+    of :mod:`uvms.app.first_compile`) can pick the same number, and the index then names a file
+    that holds the other overload's machine code.
+    """
+    import fcntl
+
+    root = _numba_config.CACHE_DIR
+    here = os.path.abspath(self._cache_path)
+    if not root or os.path.commonpath([here, os.path.abspath(root)]) != os.path.abspath(root):
+        return NUMBA_SAVE(self, key, data)
+    try:  # read-only suffices for flock: a folder shared by users whose umasks differ
+        fd = os.open(os.path.join(here, ".uvms-cache-lock"), os.O_RDONLY | os.O_CREAT, 0o666)
+    except OSError:
+        return NUMBA_SAVE(self, key, data)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+        except OSError:  # no locks on this file system (NFS without lockd, some FUSE mounts)
+            return NUMBA_SAVE(self, key, data)
+        overloads = self._load_index()
+        name = overloads.get(key)
+        if name is None:
+            taken = set(overloads.values())
+            name = next(n for n in map(self._data_name, itertools.count(1)) if n not in taken)
+        self._save_data(name, data)
+        if overloads.get(key) != name:
+            overloads[key] = name
+            self._save_index(overloads)
+    finally:
+        os.close(fd)  # releases the lock
+
+
+NUMBA_SAVE = _caching.IndexDataCacheFile.save  # numba's own, unlocked (tests show its race)
+
+
+def lock_cache_writes() -> bool:
+    """Make numba's on-disk cache writes safe between processes (:func:`_locked_save`), where
+    the OS has ``flock`` (POSIX); returns whether they are locked. Runs when this module loads."""
+    try:
+        import fcntl  # noqa: F401
+    except ImportError:  # Windows: numba's own writes
+        return False
+    _caching.IndexDataCacheFile.save = _locked_save
+    return True
+
+
+CACHE_WRITES_LOCKED = lock_cache_writes()  # the first run's helper needs them (uvms.app.first_compile)
 
 
 def _numba_value(value, owner: str, name: str):

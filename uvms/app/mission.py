@@ -423,6 +423,13 @@ def load_mission(path: str | Path, overrides: Mapping[str, Any] | None = None) -
                 set_dotted(data, key, value)
             except ValueError as exc:
                 raise MissionError(path, str(key), f"cannot set this key: {exc}") from None
+    return mission_from_data(data, path)
+
+
+def mission_from_data(data: dict, path: Path) -> Mission:
+    """A mission from its YAML data, validated as :func:`load_mission` does; ``path`` names it in
+    messages and anchors its relative paths (``Mission.data`` of an earlier load, whose paths are
+    absolute, gives the same mission: the first run's compile helper loads it so)."""
     top = Section(data, path, "", MissionError, MISSION)
     plugins = load_plugins(top)
     name = top.string("name", path.stem)

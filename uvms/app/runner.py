@@ -3,14 +3,18 @@
 from __future__ import annotations
 
 import argparse
+import atexit
 import contextlib
+import functools
 import math
+import os
 import shutil
 import signal
 import sys
 import threading
 import time
 from pathlib import Path
+from typing import NoReturn
 
 import yaml
 
@@ -25,6 +29,7 @@ from ..exceptions import (
     UvmsError,
 )
 from ..sim.simulation import Simulation
+from . import first_compile
 from .health import health_lines
 from .info import gain_warnings
 from .mission import load_mission
@@ -118,12 +123,35 @@ def run_mission(mission_path: Path, out: Path | None = None, duration: float | N
     out = prepare_output(out, force)
     try:
         with TermGuard(exiting) as guard:
+            if exiting:  # until the step is compiled (in _run_into): see _stopped_in_the_compile
+                guard.at_once = functools.partial(_stopped_in_the_compile, out, created)
             return _run_into(out, mission, sim, (plots, html, live, quiet), guard, checkpoint_every)
     finally:
         release_output(out)
         if created:  # a run stopped before its first write (the step's compile) leaves no folder
             with contextlib.suppress(OSError):
                 out.rmdir()  # only if empty
+
+
+def _stopped_in_the_compile(out: Path, created: bool, signum: int) -> NoReturn:
+    """Ctrl-C or SIGTERM before the loop (numba compiling the step, on the first run): one line,
+    the results folder released (removed if this run created it), and exit now. Why not an
+    exception: numba cannot be interrupted safely while it compiles, a KeyboardInterrupt raised
+    in one of llvmlite's callbacks is swallowed there and leaves the compile broken (its next
+    step fails with a traceback). A helper compiling beside this process
+    (:mod:`uvms.app.first_compile`) sees its parent gone and stops too."""
+    what = "interrupted" if signum == signal.SIGINT else "terminated (SIGTERM)"
+    try:  # nothing may escape into the compile this interrupted
+        with contextlib.suppress(Exception):
+            os.write(2, f"uvms: {what} before the simulation started; no results written\n".encode())
+        with contextlib.suppress(Exception):
+            release_output(out)
+            if created:
+                out.rmdir()  # only if empty
+        with contextlib.suppress(Exception):
+            atexit._run_exitfuncs()  # what an ordinary exit runs (a live view's server, for one)
+    finally:
+        os._exit(130 if signum == signal.SIGINT else 143)
 
 
 def _check_disk(mission, sim: Simulation, out: Path) -> None:
@@ -162,8 +190,12 @@ class TermGuard:
     def __init__(self, exiting: bool = False) -> None:
         self.armed, self.exiting, self._previous = False, exiting, {}
         self.pending: list[str] = []  # the signals held while the results were written
+        self.at_once = None  # while set (and armed): called with the signal, instead of raising
 
     def _handler(self, signum, frame) -> None:
+        if self.armed and self.at_once is not None:
+            at_once, self.at_once, self.armed = self.at_once, None, False  # once: a second signal waits
+            at_once(signum)
         if self.armed:
             self.armed = False
             raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
@@ -212,10 +244,12 @@ def _run_into(out: Path, mission, sim: Simulation, outputs: tuple[bool, bool, bo
             print(f"uvms: {line}", file=sys.stderr)
         for line in gain_warnings(mission):
             print(f"uvms: warning: robot {line}", file=sys.stderr)
+    parallel = first_compile.wanted(sim)
     if not quiet and not kernels_cached():
         print("uvms: compiling the simulation kernels (the first run after installing or changing uvms; "
-              "about half a minute, then cached)", file=sys.stderr)
-    compile_time = sim.prepare()
+              f"about half a minute{', on two processes' if parallel else ''}, then cached)", file=sys.stderr)
+    compile_time = first_compile.prepare(sim)
+    guard.at_once = None  # from here a Ctrl-C stops the loop and keeps its results
     if compile_time > 2.0 and not quiet:
         print(f"compiled the simulation's step in {compile_time:.0f} s (the first run after installation, "
               "after a change to uvms, or of a new combination of robot, task and controller types; numba "
