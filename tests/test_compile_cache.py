@@ -249,10 +249,8 @@ def _cmdline(pid: int) -> str:
 def _interrupt_while_compiling(p: subprocess.Popen, wait: float, out: Path) -> None:
     import signal
 
-    line = p.stderr.readline()
-    while line and "compiling the simulation kernels" not in line:
-        line = p.stderr.readline()
-    assert "on two processes" in line, line
+    line = p.stderr.readline()  # the first line says what the silence that follows is
+    assert line.startswith("uvms: compiling the simulation kernels"), line
     deadline = time.monotonic() + 30
     helpers = []
     while not helpers and time.monotonic() < deadline:

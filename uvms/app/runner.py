@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import NoReturn
 
 import yaml
+from numba.core import event
 
 from ..compiled import kernels_cached
 from ..config import StrictLoader
@@ -96,6 +97,56 @@ def run_mission(mission_path: Path, out: Path | None = None, duration: float | N
     """Load, run and write a mission; returns (results folder, summary). ``sets``: dotted mission
     keys to set first (``--set``); ``checkpoint_every``: wall seconds between checkpoints of the
     log (0: none); ``exiting``: the process exits after this (:class:`TermGuard`)."""
+    notice = _CompileNotice(not quiet and not kernels_cached())
+    try:
+        mission, sim, out = _load(mission_path, out, duration, dt, html, force, sets, checkpoint_every)
+        created = not Path(out).exists()
+        out = prepare_output(out, force)
+        try:
+            with TermGuard(exiting) as guard:
+                if exiting:  # until the step is compiled (in _run_into): see _stopped_in_the_compile
+                    guard.at_once = functools.partial(_stopped_in_the_compile, out, created)
+                outputs = (plots, html, live, quiet)
+                return _run_into(out, mission, sim, outputs, guard, checkpoint_every, notice)
+        finally:
+            release_output(out)
+            if created:  # a run stopped before its first write (the step's compile) leaves no folder
+                with contextlib.suppress(OSError):
+                    out.rmdir()  # only if empty
+    finally:
+        notice.close()
+
+
+class _CompileNotice(event.Listener):
+    """The first run's line, printed as numba starts this run's first compile (loading the
+    mission compiles the models' kernels, before the step's compile in
+    :meth:`Simulation.prepare`), and never after :meth:`close` (called once the step is
+    compiled)."""
+
+    def __init__(self, active: bool) -> None:
+        self.active, self.said = active, False
+        if active:
+            event.register("numba:compile", self)
+
+    def on_start(self, e) -> None:
+        if not self.said:
+            self.said = True
+            print("uvms: compiling the simulation kernels (the first run after installing or changing uvms; "
+                  "about half a minute, then cached)", file=sys.stderr, flush=True)
+
+    def on_end(self, e) -> None:
+        pass
+
+    def close(self) -> None:
+        if self.active:
+            self.active = False
+            event.unregister("numba:compile", self)
+
+
+def _load(mission_path: Path, out: Path | None, duration: float | None, dt: float | None, html: bool,
+          force: bool, sets: dict | None, checkpoint_every: float) -> tuple:
+    """The mission with the command's overrides, its Simulation and the results folder's path,
+    every check made before anything is written."""
     mission = load_mission(mission_path, sets)
     if duration is not None:
         if not math.isfinite(duration) or duration <= 0:
@@ -119,18 +170,7 @@ def run_mission(mission_path: Path, out: Path | None = None, duration: float | N
         raise OutputExistsError(f"{out / 'mission.html'}: exists; use --force to replace it")
     sim = Simulation(mission)  # before the output folder: a mission refused leaves nothing behind
     _check_disk(mission, sim, out)
-    created = not Path(out).exists()
-    out = prepare_output(out, force)
-    try:
-        with TermGuard(exiting) as guard:
-            if exiting:  # until the step is compiled (in _run_into): see _stopped_in_the_compile
-                guard.at_once = functools.partial(_stopped_in_the_compile, out, created)
-            return _run_into(out, mission, sim, (plots, html, live, quiet), guard, checkpoint_every)
-    finally:
-        release_output(out)
-        if created:  # a run stopped before its first write (the step's compile) leaves no folder
-            with contextlib.suppress(OSError):
-                out.rmdir()  # only if empty
+    return mission, sim, out
 
 
 def _stopped_in_the_compile(out: Path, created: bool, signum: int) -> NoReturn:
@@ -214,7 +254,7 @@ class TermGuard:
 
 
 def _run_into(out: Path, mission, sim: Simulation, outputs: tuple[bool, bool, bool, bool],
-              guard: TermGuard, checkpoint_every: float) -> tuple[Path, dict]:
+              guard: TermGuard, checkpoint_every: float, notice: _CompileNotice) -> tuple[Path, dict]:
     """The run proper, into a prepared (and locked) results folder; ``outputs``: plots, html,
     live, quiet."""
     plots, html, live, quiet = outputs
@@ -244,11 +284,8 @@ def _run_into(out: Path, mission, sim: Simulation, outputs: tuple[bool, bool, bo
             print(f"uvms: {line}", file=sys.stderr)
         for line in gain_warnings(mission):
             print(f"uvms: warning: robot {line}", file=sys.stderr)
-    parallel = first_compile.wanted(sim)
-    if not quiet and not kernels_cached():
-        print("uvms: compiling the simulation kernels (the first run after installing or changing uvms; "
-              f"about half a minute{', on two processes' if parallel else ''}, then cached)", file=sys.stderr)
     compile_time = first_compile.prepare(sim)
+    notice.close()
     guard.at_once = None  # from here a Ctrl-C stops the loop and keeps its results
     if compile_time > 2.0 and not quiet:
         print(f"compiled the simulation's step in {compile_time:.0f} s (the first run after installation, "
