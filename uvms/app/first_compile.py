@@ -147,8 +147,7 @@ def _stop_with(parent: int) -> None:
 
 def _helper(argv: list[str]) -> int:
     """``python -m uvms.app.first_compile MISSION PARENT_PID``: the mission's data on standard
-    input. The process is tuned as the command's own (plain reference counts: numba writes them
-    into the machine code it caches, which the command's later runs load)."""
+    input. The process is tuned as the command's own (:func:`uvms.app.cli._tune_the_process`)."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_DFL)  # the terminal's Ctrl-C: stop, without a word
