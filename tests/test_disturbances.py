@@ -80,8 +80,8 @@ def disturbed_data() -> dict:
     d["simulation"]["seed"] = 11
     ee = d["robots"]["eelume"]
     ee["plant"] = {"added_mass": 1.15, "damping": 0.8, "mass": 1.05, "buoyancy": 0.98}
-    ee["faults"] = [{"actuator": "surge_port", "time": 0.4, "fraction": 0.3},
-                    {"actuator": "heave_2", "time": 0.7, "fraction": 0.0}]
+    ee["faults"] = [{"actuator": "stern", "time": 0.4, "fraction": 0.3},
+                    {"actuator": "heave_1", "time": 0.7, "fraction": 0.0}]
     return d
 
 
@@ -99,8 +99,8 @@ def test_loop_with_disturbances_agrees_with_the_oracle(tmp_path):
     t, u = res.log["t"], res.log["eelume.u"]
     names = sim.robots["eelume"].robot.actuator_names
     lim = sim.robots["eelume"].robot.actuator_limits
-    port, heave = names.index("surge_port"), names.index("heave_2")
-    assert np.all(np.abs(u[t >= 0.4, port]) <= 0.3 * lim[port] + 1e-9)
+    stern, heave = names.index("stern"), names.index("heave_1")
+    assert np.all(np.abs(u[t >= 0.4, stern]) <= 0.3 * lim[stern] + 1e-9)
     assert np.all(u[t >= 0.7, heave] == 0.0)
     assert np.abs(u[t < 0.7, heave]).max() > 0.0
     # the current varies and is logged
@@ -121,7 +121,7 @@ def test_loop_with_disturbances_agrees_with_the_oracle(tmp_path):
     ({"plant": {"mass": 0.0}}, "robots.eelume.plant.mass"),
     ({"plant": {"stiffness": 1.0}}, "robots.eelume.plant.stiffness"),
     ({"faults": [{"actuator": "surge", "time": 1.0, "fraction": 0.5}]}, "robots.eelume.faults[0].actuator"),
-    ({"faults": [{"actuator": "surge_port", "time": 1.0, "fraction": 1.5}]},
+    ({"faults": [{"actuator": "stern", "time": 1.0, "fraction": 1.5}]},
      "robots.eelume.faults[0].fraction"),
 ])
 def test_bad_disturbance_keys_name_the_key(tmp_path, change, key):

@@ -45,8 +45,8 @@ def test_dead_thrusters_are_flagged():
     directions (a singular B diag(limits)), the end effector drifts, AGSTA's gains run away; each
     is a warning naming the robot."""
     s = summary_of({"simulation.duration": 15.0, "robots.eelume.faults": [
-        {"actuator": "surge_port", "time": 0.0, "fraction": 0.0},
-        {"actuator": "heave_2", "time": 0.0, "fraction": 0.0}]})
+        {"actuator": "stern", "time": 0.0, "fraction": 0.0},
+        {"actuator": "heave_1", "time": 0.0, "fraction": 0.0}]})
     c = checks(s)
     assert s["health"]["verdict"] == "warnings"
     assert not c["allocation_condition"]["ok"] and "singular" in c["allocation_condition"]["message"]
@@ -55,9 +55,11 @@ def test_dead_thrusters_are_flagged():
 
 
 def test_saturation_is_flagged():
-    """Eelume in a 0.4-m/s current from the side, beyond what its 60-N thrusters hold:
-    commands beyond the limits after the transient."""
-    c = checks(summary_of({"simulation.duration": 15.0, "environment.current": [0.0, 0.4, 0.0]}))
+    """Eelume in a 0.6-m/s current from the side, beyond what its 60-N thrusters hold: commands
+    beyond the limits after the transient. (At 0.4 m/s its sway tunnels hold it with 29 + 21 N;
+    the cross-flow drag grows with the square of the speed, so at 0.6 m/s link2's tunnel would
+    need about 65 N.)"""
+    c = checks(summary_of({"simulation.duration": 15.0, "environment.current": [0.0, 0.6, 0.0]}))
     assert not c["saturated_fraction"]["ok"] and c["saturated_fraction"]["value"] > 0.05
 
 
@@ -95,8 +97,8 @@ def test_strict_exits_1_on_warnings_and_the_terminal_shows_them(tmp_path):
     ok = run_cli("run", MISSION, "--out", tmp_path / "a", "--no-plots", "--strict", "--duration", "12")
     assert ok.returncode == 0 and "health: healthy" in ok.stderr, ok.stderr
     bad = run_cli("run", MISSION, "--out", tmp_path / "b", "--no-plots", "--strict", "--duration", "12",
-                  "--set", "robots.eelume.faults=[{actuator: surge_port, time: 0, fraction: 0}, "
-                  "{actuator: heave_2, time: 0, fraction: 0}]")
+                  "--set", "robots.eelume.faults=[{actuator: stern, time: 0, fraction: 0}, "
+                  "{actuator: heave_1, time: 0, fraction: 0}]")
     assert bad.returncode == 1, bad.stderr
     assert "warning(s)" in bad.stderr and "robot 'eelume'" in bad.stderr
     summary = json.loads((tmp_path / "b" / "summary.json").read_text())

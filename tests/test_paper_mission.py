@@ -114,7 +114,7 @@ def test_the_references_settle_before_the_next_event(paper_run):
 def test_eelumes_thrust_matrix_stays_well_conditioned_and_the_summary_says_its_worst(paper_run):
     """B_E(theta) full rank along the mission: the condition number of its base rows (thrusters
     -> base wrench) at most 50; summary.json's worst equals the oracle's B_E there (measured:
-    35.2 at t = 16.3 s)."""
+    17.9 at t = 163.2 s)."""
     import oracles
 
     from uvms import load_robot
@@ -135,9 +135,11 @@ def test_every_sliding_surface_inside_alpha_99_percent_of_the_time_after_the_tra
         assert min(summary["robots"][name]["sigma_inside_alpha_fraction"]["per_dof"]) >= 0.99, name
 
 
-@pytest.mark.xfail(strict=True, reason="issue 11, open: Eelume saturates (60 N, 17 Nm) in the initial "
-                   "transient, until 2.04 s (docs/paper-reproduction.md)")
 def test_eelume_within_a_quarter_of_thrust_and_half_of_torque_from_1_s_on(paper_run):
+    """Section 6.4's "at most 1/4 of its thrust and half its joint torque", from 1 s on (measured:
+    12.3 N, 2.33 Nm). Before 1 s the paper's 0.3-m initial offset makes Table 1's integral channel
+    drive the joints to 17 Nm within 8 ms (docs/paper-reproduction.md gives the closed form); the
+    thrusters peak at 27.4 N and never saturate."""
     _, summary, log = paper_run
     names = summary["robots"]["eelume"]["actuator_names"]
     u = np.abs(log["eelume.u"][log["t"] >= 1.0])
@@ -155,6 +157,19 @@ def test_sliding_surfaces_inside_alpha_most_of_the_time_and_no_chattering(paper_
         assert r["input_total_variation_per_s"]["max_relative_to_limit"] < 1.0
         # and k1 adapted (eq. 34a) without reaching the sampled-stability limit (docs/control.md)
         assert r["gain_warnings"] == []
+
+
+def test_the_inputs_chatter_no_more_than_with_the_earlier_eelume_layout(paper_run):
+    """The chattering figure (total variation per second of the logged inputs, relative to their
+    limits) no worse than the layout before December 2026 gave: 0.096 (Eelume) and 0.0020
+    (Phoenix), to the two digits docs/paper-reproduction.md states; Phoenix's joint figures depend
+    on which phases of its 4-step steady cycle the 100-Hz log samples (measured now: 0.085 and
+    0.00202)."""
+    _, summary, _ = paper_run
+    tv = {name: summary["robots"][name]["input_total_variation_per_s"]["max_relative_to_limit"]
+          for name in ("phoenix", "eelume")}
+    assert tv["eelume"] <= 0.096
+    assert round(tv["phoenix"], 4) <= 0.0020
 
 
 @pytest.fixture(scope="module")

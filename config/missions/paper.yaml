@@ -38,10 +38,12 @@ cooperation:
     - {t: 120.0, L_length: 1.0}
 
 # The same AGSTA structure and Table 1 gains for both robots; K_p, K_o, K_theta (eq. 31) are not
-# given in the paper: K_o = 1 is the paper's (33b). K_p = K_theta = 3 for Phoenix (1 for Eelume):
-# the base-position error decays at K_p (33a), and with K_p = 1 Phoenix's initial transient still
-# leaves 6.7 mm at t = 10 s (3.8 mm with 3); 3 to 8 change the error during the transfers by less
-# than 0.1 mm (docs/paper-reproduction.md).
+# given in the paper: K_o = 1 is the paper's (33b). K_p = K_theta = 3 for both robots: the
+# base-position error decays at K_p (33a). With K_p = 1 Phoenix's initial transient still leaves
+# 6.7 mm at t = 10 s (3.8 mm with 3); 3 to 8 change its error during the transfers by less than
+# 0.1 mm. Eelume's Table-1 integral is weak on its linear DOF (lambda 0.01), so during the
+# transfers the position weight carries its head's error: 0.96 mm with K_p = 1, 0.31 mm with 3
+# at the braking of the 5-m transfer (docs/paper-reproduction.md).
 x-agsta-phoenix: &agsta_phoenix   # keys starting with "x-" are YAML anchors, ignored by uvms
   type: agsta
   beta: 80.0
@@ -114,6 +116,6 @@ robots:
       omega2: 2.0
       alpha_m: [5.0e-3, 5.0e-3, 5.0e-3, 5.0e-3, 5.0e-3, 5.0e-3, 5.0e-6, 5.0e-6, 5.0e-6, 5.0e-6]
       k1_initial: 1.0
-      K_p: 1.0
+      K_p: 3.0
       K_o: 1.0
-      K_theta: 1.0
+      K_theta: 3.0

@@ -32,18 +32,19 @@ joints:
   joint3: {armature: 1.0}
   joint4: {armature: 1.0}
 
-# Thrusters (60 N). The base link (the tail) carries a surge pair in pods 0.1 m either side of
-# the centre line (surge, yaw) and a pair of sway thrusters in pods, 0.12 m below the centre line
-# forward and 0.12 m above it aft (sway, yaw, and roll from the 0.24 m depth difference); heave
-# tunnels on the mid modules link2 and link4 give heave and pitch, so B_E depends on the joints.
-# Roll authority on the base link itself keeps B_E full rank over the whole joint range
-# (condition number 43 at neutral, at most 200 on a grid over +-65 deg; `uvms info robots/eelume`).
-# With the sway tunnels on link2 and link4 instead, roll came from their depth difference, which
-# vanishes for some joint angles inside the range (B_E singular there; docs/physics.md).
+# Thrusters (60 N), distributed along the links as in NTNU's AIAUV model (shared/reference/eelume.md:
+# sway tunnels on the mid modules, heave on module 4), read with the paper's six: one surge
+# thruster at the stern; sway tunnels on link2 and link4, 1.3 m apart (yaw); a heave tunnel on the
+# base link and a pair of heave pods side by side on link4, 0.12 m either side of the centre line
+# (pitch from the 1.9-m spacing, roll from the pods). Each of yaw, pitch and roll thus has a pair
+# of its own with a long lever: a pure moment with |u| <= 60 N reaches 52 Nm in yaw, 92 Nm in
+# pitch and 14 Nm in roll, where the surge and sway pairs on the base link of the earlier layout
+# gave 12, 61 and 7 Nm (docs/physics.md). B_E depends on the joints; the condition number of its
+# base rows is 17.8 at neutral and at most 26.6 on an 11^4 grid over +-65 deg.
 thrusters:
-  - {name: surge_port, link: link1, position: [-0.20, -0.10, 0.0], axis: [1, 0, 0], max_force: 60}
-  - {name: surge_stbd, link: link1, position: [-0.20, 0.10, 0.0], axis: [1, 0, 0], max_force: 60}
-  - {name: sway_fwd, link: link1, position: [0.20, 0.0, 0.12], axis: [0, 1, 0], max_force: 60}
-  - {name: sway_aft, link: link1, position: [-0.20, 0.0, -0.12], axis: [0, 1, 0], max_force: 60}
-  - {name: heave_2, link: link2, position: [0.292, 0.0, 0.0], axis: [0, 0, 1], max_force: 60}
-  - {name: heave_4, link: link4, position: [0.292, 0.0, 0.0], axis: [0, 0, 1], max_force: 60}
+  - {name: stern, link: link1, position: [-0.25, 0.0, 0.0], axis: [1, 0, 0], max_force: 60}
+  - {name: sway_2, link: link2, position: [0.24, 0.0, 0.0], axis: [0, 1, 0], max_force: 60}
+  - {name: sway_4, link: link4, position: [0.35, 0.0, 0.0], axis: [0, 1, 0], max_force: 60}
+  - {name: heave_1, link: link1, position: [0.0, 0.0, 0.0], axis: [0, 0, 1], max_force: 60}
+  - {name: heave_4_port, link: link4, position: [0.24, -0.12, 0.0], axis: [0, 0, 1], max_force: 60}
+  - {name: heave_4_stbd, link: link4, position: [0.24, 0.12, 0.0], axis: [0, 0, 1], max_force: 60}
