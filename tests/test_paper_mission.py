@@ -183,7 +183,7 @@ def test_the_pid_baseline_completes_and_tracks(pid_run):
     """config/missions/paper_pid.yaml: the paper mission with PID on both robots (gains from
     tools/tune_pid.py, omega = 3 / 6 rad/s for Phoenix, 2 / 4 for Eelume). Measured: end-effector
     errors after the transient 3.40 mm (Phoenix) and 3.79 mm (Eelume), against AGSTA's 5.41 and
-    2.71 mm."""
+    2.00 mm."""
     _, summary = pid_run
     assert summary["status"] == "completed"
     for name in ("phoenix", "eelume"):
