@@ -207,3 +207,57 @@ def test_compare_tabulates_agsta_against_pid(paper_run, pid_run, tmp_path):
     diff = float(row.split("|")[4].split("(")[0])  # the PID run against the first, AGSTA
     assert diff == pytest.approx(want[1] - want[0], rel=1e-2, abs=1e-3)
     assert "(agsta)" in text and "(pid)" in text
+
+
+def _e(value: float, n: int) -> list[float]:
+    return [value] * n
+
+
+# Table 1 and section 6.3 as printed, transcribed here from the paper independently of the mission
+# file; Eelume's lambda prints [0.01 e_3, 5 e_3, 10 e_(3+n)], three entries too many for 6 + n: we
+# read 10 e_n (docs/paper-reproduction.md).
+TABLE_1 = {
+    "phoenix": {"beta": _e(80.0, 9), "lam": _e(0.1, 6) + _e(10.0, 3), "gamma1": _e(1.0, 9),
+                "omega1": _e(2.0, 9), "gamma2": _e(4e-7, 3) + _e(8e-9, 3) + _e(4e-10, 3),
+                "omega2": _e(2.0, 9), "alpha_m": _e(5e-3, 6) + _e(5e-6, 3),
+                "k1_initial": _e(500.0, 6) + _e(10.0, 3)},
+    "eelume": {"beta": _e(80.0, 10), "lam": _e(0.01, 3) + _e(5.0, 3) + _e(10.0, 4), "gamma1": _e(1.0, 10),
+               "omega1": _e(2.0, 10), "gamma2": _e(4e-10, 3) + _e(8e-9, 3) + _e(4e-10, 4),
+               "omega2": _e(2.0, 10), "alpha_m": _e(5e-3, 6) + _e(5e-6, 4), "k1_initial": _e(1.0, 10)},
+}
+
+
+@pytest.mark.parametrize("robot", ["phoenix", "eelume"])
+def test_every_table_1_gain_as_printed(robot):
+    from uvms.app.mission import load_mission
+
+    gains = load_mission(PAPER).robots[robot].controller.gains
+    for name, want in TABLE_1[robot].items():
+        assert np.array_equal(getattr(gains, name), want), name
+    assert np.array_equal(gains.K_o, [1.0, 1.0, 1.0])  # eq. (33b): K_o = I
+
+
+def test_eelumes_thrusters_are_distributed_and_give_each_moment_a_lever(paper_run):
+    """Section 6.1: Eelume's thrusters are "distributed along its links", so B_E depends on the
+    joints. Along the mission, a pure yaw or pitch moment with every thruster within 60 N reaches
+    more than one joint's 17 Nm (a joint at its limit reacts on the base, and the thrusters must
+    balance it), and a pure roll moment more than the 2-cm metacentric restoring moment at 90 deg
+    of roll, m g z_g (the thrusters can hold any roll). Measured: yaw 52 Nm, pitch 92 Nm, roll
+    14 Nm; the layout before December 2026 gave 12 Nm of yaw and 7 Nm of roll."""
+    import oracles
+
+    from uvms import load_robot
+
+    _, _, log = paper_run
+    robot = load_robot(ROOT / "robots/eelume")
+    links = {t.link for t in robot.description.thrusters}
+    assert len(links) >= 3 and robot.description.base_link in links
+    n = robot.n_thrusters
+    least = np.full(6, np.inf)
+    for q in log["eelume.q"][::50]:
+        B = oracles.thrust_matrix(robot, q)[:6, :n] * robot.actuator_limits[:n]
+        least = np.minimum(least, 1.0 / np.abs(np.linalg.inv(B)).max(axis=0))
+    mass = sum(robot.model.inertias[i].mass for i in range(1, robot.model.njoints))
+    restoring_90deg = mass * 9.81 * 0.02  # each link's CG 2 cm below its CB (docs/physics.md)
+    assert least[5] > 17.0 and least[4] > 17.0, least
+    assert least[3] > restoring_90deg, (least, restoring_90deg)
