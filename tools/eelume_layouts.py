@@ -67,6 +67,11 @@ LAYOUTS: dict[str, tuple[str, list[dict] | None]] = {
         _t("surge_up", "link2", (0.35, 0, -0.2), X), _t("surge_down", "link2", (0.35, 0, 0.2), X),
         _t("sway_1", "link1", (-0.2, 0, 0), Y), _t("sway_4", "link4", (0.35, 0, 0), Y),
         _t("heave_port", "link2", (0.29, -0.12, 0), Z), _t("heave_stbd", "link2", (0.29, 0.12, 0), Z)]),
+    "tail_sway": ("the paper layout with its link2 sway tunnel at the tail (link1, x -0.2): 2.2 m to link4's", [
+        _t("stern", "link1", (-0.25, 0, 0), X),
+        _t("sway_1", "link1", (-0.2, 0, 0), Y), _t("sway_4", "link4", (0.35, 0, 0), Y),
+        _t("heave_1", "link1", (0.0, 0, 0), Z),
+        _t("heave_4_port", "link4", (0.24, -0.12, 0), Z), _t("heave_4_stbd", "link4", (0.24, 0.12, 0), Z)]),
     "heave_on_link2": ("the paper layout with its base-link heave tunnel on link2 (x 0.35)", [
         _t("stern", "link1", (-0.25, 0, 0), X),
         _t("sway_2", "link2", (0.24, 0, 0), Y), _t("sway_4", "link4", (0.35, 0, 0), Y),
