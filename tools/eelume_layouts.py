@@ -96,8 +96,8 @@ def write_layout(folder: Path, thrusters: list[dict] | None) -> Path:
 
 def authority(robot, q: np.ndarray) -> np.ndarray:
     """Per base axis, the largest pure generalized force [N, Nm] with every thruster in limits."""
-    n = robot.n_thrusters  # the thrusters' columns come first
-    B = robot.thrust_matrix(q)[:6, :n] * robot.actuator_limits[:n]
+    cols = slice(robot.actuators.col0, robot.actuators.col0 + robot.n_thrusters)
+    B = robot.thrust_matrix(q)[:6, cols] * robot.actuator_limits[cols]
     return 1.0 / np.abs(np.linalg.inv(B)).max(axis=0)
 
 
@@ -128,18 +128,17 @@ def mission_figures(folder: Path, out: Path, overrides: list[str]) -> dict:
     summary = json.loads((out / "summary.json").read_text())
     with np.load(out / "log.npz") as f:
         t, u, q = f["t"], np.abs(f["eelume.u"]), f["eelume.q"]
-        err_L = np.linalg.norm(f["L"] - f["L_d"], axis=1)[t > 10.0].max()
     robot = load_robot(folder)
-    n = robot.n_thrusters
     e = summary["robots"]["eelume"]
+    thr = np.array([not name.startswith("joint ") for name in e["actuator_names"]])
     return {
-        "thrust_max": u[:, :n].max(), "thrust_from_1s": u[t >= 1.0, :n].max(),
-        "thrust_after_10s": u[t > 10.0, :n].max(), "torque_from_1s": u[t >= 1.0, n:].max(),
-        "saturated_until": float(t[(u[:, :n] >= 60.0 - 1e-9).any(axis=1)].max(initial=0.0)),
-        "cond_mission_max": max(np.linalg.cond(robot.thrust_matrix(x)[:6]) for x in q[::45]),
+        "thrust_max": u[:, thr].max(), "thrust_from_1s": u[t >= 1.0][:, thr].max(),
+        "thrust_after_10s": u[t > 10.0][:, thr].max(), "torque_from_1s": u[t >= 1.0][:, ~thr].max(),
+        "saturated_until": float(t[(u[:, thr] >= 60.0 - 1e-9).any(axis=1)].max(initial=0.0)),
+        "cond_mission_max": e["thrust_condition"]["max"],  # the summary's, uvms.app.results
         "authority_mission_min": np.min([authority(robot, x) for x in q[::45]], axis=0),
         "tv_relative": e["input_total_variation_per_s"]["max_relative_to_limit"],
-        "ee_error_mm": e["ee_position_error"]["max"] * 1e3, "L_error_mm": err_L * 1e3,
+        "ee_error_mm": e["ee_position_error"]["max"] * 1e3, "L_error_mm": summary["L_error"]["max"] * 1e3,
         "sigma_inside_worst": min(e["sigma_inside_alpha_fraction"]["per_dof"]),
     }
 
