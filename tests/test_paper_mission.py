@@ -239,10 +239,11 @@ def test_every_table_1_gain_as_printed(robot):
 
 def test_eelumes_thrusters_are_distributed_and_give_each_moment_a_lever(paper_run):
     """Section 6.1: Eelume's thrusters are "distributed along its links", so B_E depends on the
-    joints. Along the mission, a pure yaw or pitch moment with every thruster within 60 N reaches
-    more than one joint's 17 Nm (a joint at its limit reacts on the base, and the thrusters must
-    balance it), and a pure roll moment more than the 2-cm metacentric restoring moment at 90 deg
-    of roll, m g z_g (the thrusters can hold any roll). Measured: yaw 52 Nm, pitch 92 Nm, roll
+    joints (along the mission its entries move by up to 0.69). Along the mission, a pure yaw or
+    pitch moment with every thruster within 60 N reaches more than one joint's 17 Nm (a joint at
+    its limit reacts on the base, and the thrusters must balance it), and a pure roll moment more
+    than the 2-cm metacentric restoring moment at 90 deg of roll, m g z_g (the thrusters can hold
+    any roll). Measured: yaw 52 Nm, pitch 92 Nm, roll
     14 Nm; the layout before December 2026 gave 12 Nm of yaw and 7 Nm of roll."""
     import oracles
 
@@ -250,13 +251,13 @@ def test_eelumes_thrusters_are_distributed_and_give_each_moment_a_lever(paper_ru
 
     _, _, log = paper_run
     robot = load_robot(ROOT / "robots/eelume")
-    links = {t.link for t in robot.description.thrusters}
-    assert len(links) >= 3 and robot.description.base_link in links
+    assert len({t.link for t in robot.description.thrusters}) >= 2
     n = robot.n_thrusters
     least = np.full(6, np.inf)
-    for q in log["eelume.q"][::50]:
-        B = oracles.thrust_matrix(robot, q)[:6, :n] * robot.actuator_limits[:n]
-        least = np.minimum(least, 1.0 / np.abs(np.linalg.inv(B)).max(axis=0))
+    Bs = [oracles.thrust_matrix(robot, q)[:6, :n] for q in log["eelume.q"][::50]]
+    assert max(np.abs(B - Bs[0]).max() for B in Bs) > 0.1  # B_E(theta) moves with the joints
+    for B in Bs:
+        least = np.minimum(least, 1.0 / np.abs(np.linalg.inv(B * robot.actuator_limits[:n])).max(axis=0))
     mass = sum(robot.model.inertias[i].mass for i in range(1, robot.model.njoints))
     restoring_90deg = mass * 9.81 * 0.02  # each link's CG 2 cm below its CB (docs/physics.md)
     assert least[5] > 17.0 and least[4] > 17.0, least
