@@ -128,6 +128,8 @@ def mission_figures(folder: Path, out: Path, overrides: list[str]) -> dict:
     summary = json.loads((out / "summary.json").read_text())
     with np.load(out / "log.npz") as f:
         t, u, q = f["t"], np.abs(f["eelume.u"]), f["eelume.q"]
+        transfer = (t > 15.0) & (t <= 60.0)  # the 5-m transfer of P and L (15-59.5 s)
+        err = np.linalg.norm(f["eelume.ee_pos"] - f["eelume.ee_pos_d"], axis=1)[transfer]
     robot = load_robot(folder)
     e = summary["robots"]["eelume"]
     thr = np.array([not name.startswith("joint ") for name in e["actuator_names"]])
@@ -138,7 +140,8 @@ def mission_figures(folder: Path, out: Path, overrides: list[str]) -> dict:
         "cond_mission_max": e["thrust_condition"]["max"],  # the summary's, uvms.app.results
         "authority_mission_min": np.min([authority(robot, x) for x in q[::45]], axis=0),
         "tv_relative": e["input_total_variation_per_s"]["max_relative_to_limit"],
-        "ee_error_mm": e["ee_position_error"]["max"] * 1e3, "L_error_mm": summary["L_error"]["max"] * 1e3,
+        "ee_error_mm": e["ee_position_error"]["max"] * 1e3,
+        "ee_error_transfer_rms_mm": float(np.sqrt(np.mean(err**2))) * 1e3, "L_error_mm": summary["L_error"]["max"] * 1e3,
         "sigma_inside_worst": min(e["sigma_inside_alpha_fraction"]["per_dof"]),
     }
 

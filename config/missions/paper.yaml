@@ -42,8 +42,8 @@ cooperation:
 # base-position error decays at K_p (33a). With K_p = 1 Phoenix's initial transient still leaves
 # 6.7 mm at t = 10 s (3.8 mm with 3); 3 to 8 change its error during the transfers by less than
 # 0.1 mm. Eelume's Table-1 integral is weak on its linear DOF (lambda 0.01), so during the
-# transfers the position weight carries its head's error: 0.96 mm with K_p = 1, 0.31 mm with 3
-# at the braking of the 5-m transfer (docs/paper-reproduction.md).
+# transfers the position weight carries its head's error: over the 5-m transfer 0.47 mm RMS with
+# K_p = 1 (L then peaks at 6.01 mm), 0.20 mm with 3 (docs/paper-reproduction.md).
 x-agsta-phoenix: &agsta_phoenix   # keys starting with "x-" are YAML anchors, ignored by uvms
   type: agsta
   beta: 80.0
