@@ -1,7 +1,7 @@
 """The breakdowns of docs/robustness.md, from a campaign's table.
 
     uvms campaign config/campaigns/paper_robustness.yaml
-    python tools/robustness_breakdown.py [results/campaigns/paper_robustness/runs.parquet]
+    python tools/robustness_breakdown.py [results/campaigns/paper_robustness]
 
 A run counts as noisy for a robot when any of its ``robots.<robot>.measurement_noise.*`` columns
 is non-zero. Per robot: the 6-mm claim and the saturated fraction in its noisy and quiet runs,
@@ -15,18 +15,23 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pyarrow.parquet as pq
 
 ROOT = Path(__file__).resolve().parents[1]
-TABLE = ROOT / "results/campaigns/paper_robustness/runs.parquet"
+sys.path.insert(0, str(ROOT))
+
+from uvms.app.campaign.table import read_table  # noqa: E402
+
+FOLDER = ROOT / "results/campaigns/paper_robustness"
 CLAIM = 6e-3  # [m] section 6.4
 SPEED_BINS = ((0.0, 0.1), (0.1, 0.15), (0.15, 0.3), (0.3, 0.5))
 
 
-def columns(path: Path) -> dict[str, np.ndarray]:
-    """The table's columns: numbers as float arrays (missing as NaN), the rest as objects."""
+def columns(folder: Path) -> dict[str, np.ndarray]:
+    """The campaign table's columns: numbers as float arrays (missing as NaN), the rest as objects."""
+    rows = read_table(folder)
     out = {}
-    for key, values in pq.read_table(path).to_pydict().items():
+    for key in rows[0] if rows else ():
+        values = [r.get(key) for r in rows]
         try:
             out[key] = np.array([np.nan if v is None else v for v in values], dtype=float)
         except (TypeError, ValueError):
@@ -70,12 +75,12 @@ def robot_report(c: dict[str, np.ndarray], robot: str) -> list[str]:
 
 
 def main(argv: list[str]) -> int:
-    path = Path(argv[0]) if argv else TABLE
-    if not path.exists():
-        print(f"{path}: no campaign table (run: uvms campaign config/campaigns/paper_robustness.yaml)",
+    folder = Path(argv[0]) if argv else FOLDER
+    if not (folder / "runs.parquet").exists():
+        print(f"{folder}: no runs.parquet (run: uvms campaign config/campaigns/paper_robustness.yaml)",
               file=sys.stderr)
         return 2
-    c = columns(path)
+    c = columns(folder)
     robots = sorted({k.split(".")[1] for k in c if k.startswith("robots.") and ".measurement_noise." in k})
     for robot in robots:
         print("\n".join(robot_report(c, robot)))
