@@ -37,10 +37,11 @@ joints:
 # thruster at the stern; sway tunnels on link2 and link4, 1.3 m apart (yaw); a heave tunnel on the
 # base link and a pair of heave pods side by side on link4, 0.12 m either side of the centre line
 # (pitch from the 1.9-m spacing, roll from the pods). Each of yaw, pitch and roll thus has a pair
-# of its own with a long lever: a pure moment with |u| <= 60 N reaches 52 Nm in yaw, 92 Nm in
-# pitch and 14 Nm in roll, where the surge and sway pairs on the base link of the earlier layout
-# gave 12, 61 and 7 Nm (docs/physics.md). B_E depends on the joints; the condition number of its
-# base rows is 17.8 at neutral and at most 26.6 on an 11^4 grid over +-65 deg.
+# of its own with a long lever: along the paper mission a pure moment with |u| <= 60 N reaches
+# 52 Nm in yaw, 92 Nm in pitch and 14 Nm in roll, where the surge and sway pairs on the base link
+# of the earlier layout gave 12, 61 and 7 Nm (docs/physics.md). B_E depends on the joints; the
+# condition number of its base rows is 17.8 at neutral and at most 26.5 on a 5^4 grid over
+# +-65 deg (`python tools/eelume_layouts.py --run paper` prints these figures).
 thrusters:
   - {name: stern, link: link1, position: [-0.25, 0.0, 0.0], axis: [1, 0, 0], max_force: 60}
   - {name: sway_2, link: link2, position: [0.24, 0.0, 0.0], axis: [0, 1, 0], max_force: 60}
