@@ -243,8 +243,8 @@ def test_eelumes_thrusters_are_distributed_and_give_each_moment_a_lever(paper_ru
     pitch moment with every thruster within 60 N reaches more than one joint's 17 Nm (a joint at
     its limit reacts on the base, and the thrusters must balance it), and a pure roll moment more
     than the 2-cm metacentric restoring moment at 90 deg of roll, m g z_g (the thrusters can hold
-    any roll). Measured: yaw 52 Nm, pitch 92 Nm, roll
-    14 Nm; the layout before December 2026 gave 12 Nm of yaw and 7 Nm of roll."""
+    any roll). Measured: yaw 52 Nm, pitch 92 Nm, roll 14 Nm; the layout before December 2026
+    gave 12 Nm of yaw and 7 Nm of roll."""
     import oracles
 
     from uvms import load_robot

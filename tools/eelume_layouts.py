@@ -96,24 +96,28 @@ def write_layout(folder: Path, thrusters: list[dict] | None) -> Path:
 
 def authority(robot, q: np.ndarray) -> np.ndarray:
     """Per base axis, the largest pure generalized force [N, Nm] with every thruster in limits."""
+    return authorities(robot, q[None])[0]
+
+
+def authorities(robot, qs: np.ndarray) -> np.ndarray:
+    """:func:`authority` at each configuration of ``qs`` (one stacked B(theta) evaluation)."""
     cols = slice(robot.actuators.col0, robot.actuators.col0 + robot.n_thrusters)
-    B = robot.thrust_matrix(q)[:6, cols] * robot.actuator_limits[cols]
-    return 1.0 / np.abs(np.linalg.inv(B)).max(axis=0)
+    B = robot.thrust_matrices(qs)[:, :6, cols] * robot.actuator_limits[cols]
+    return 1.0 / np.abs(np.linalg.inv(B)).max(axis=1)
 
 
 def static_figures(robot) -> dict:
+    """At neutral, at the mission's initial joint angles and on a 5^4 grid over the joint limits."""
     q = robot.neutral()
     cond0 = np.linalg.cond(robot.thrust_matrix(q)[:6])
     q[7:] = np.deg2rad(INITIAL_JOINTS_DEG)
     initial = authority(robot, q)
-    grid = np.deg2rad(np.linspace(-65.0, 65.0, 5))
-    conds, worst = [], np.full(6, np.inf)
-    for theta in itertools.product(grid, repeat=robot.nv - 6):
-        q[7:] = theta
-        conds.append(np.linalg.cond(robot.thrust_matrix(q)[:6]))
-        worst = np.minimum(worst, authority(robot, q))
-    return {"cond_neutral": cond0, "cond_grid_max": max(conds), "authority_initial": initial,
-            "authority_grid_min": worst}
+    axes = [np.linspace(lo, hi, 5) for lo, hi in zip(robot.joint_lower, robot.joint_upper, strict=True)]
+    qs = np.tile(robot.neutral(), (5 ** len(axes), 1))
+    qs[:, 7:] = list(itertools.product(*axes))
+    conds = np.linalg.cond(robot.thrust_matrices(qs)[:, :6])
+    return {"cond_neutral": cond0, "cond_grid_max": float(conds.max()), "authority_initial": initial,
+            "authority_grid_min": authorities(robot, qs).min(axis=0)}
 
 
 def mission_figures(folder: Path, out: Path, overrides: list[str]) -> dict:
@@ -133,15 +137,17 @@ def mission_figures(folder: Path, out: Path, overrides: list[str]) -> dict:
     robot = load_robot(folder)
     e = summary["robots"]["eelume"]
     thr = np.array([not name.startswith("joint ") for name in e["actuator_names"]])
+    limits = np.array([e["actuator_limits"][name] for name in e["actuator_names"]])
     return {
         "thrust_max": u[:, thr].max(), "thrust_from_1s": u[t >= 1.0][:, thr].max(),
         "thrust_after_10s": u[t > 10.0][:, thr].max(), "torque_from_1s": u[t >= 1.0][:, ~thr].max(),
-        "saturated_until": float(t[(u[:, thr] >= 60.0 - 1e-9).any(axis=1)].max(initial=0.0)),
+        "saturated_until": float(t[(u[:, thr] >= limits[thr] - 1e-9).any(axis=1)].max(initial=0.0)),
         "cond_mission_max": e["thrust_condition"]["max"],  # the summary's, uvms.app.results
-        "authority_mission_min": np.min([authority(robot, x) for x in q[::45]], axis=0),
+        "authority_mission_min": authorities(robot, q[::45]).min(axis=0),
         "tv_relative": e["input_total_variation_per_s"]["max_relative_to_limit"],
         "ee_error_mm": e["ee_position_error"]["max"] * 1e3,
-        "ee_error_transfer_rms_mm": float(np.sqrt(np.mean(err**2))) * 1e3, "L_error_mm": summary["L_error"]["max"] * 1e3,
+        "ee_error_transfer_rms_mm": float(np.sqrt(np.mean(err**2))) * 1e3,
+        "L_error_mm": summary["L_error"]["max"] * 1e3,
         "sigma_inside_worst": min(e["sigma_inside_alpha_fraction"]["per_dof"]),
     }
 
