@@ -243,10 +243,33 @@ def plain_reference_counts() -> bool:
         return False
     from numba.core.runtime import nrt, nrtdynmod
 
-    if getattr(nrt.rtsys, "_init", True) or not hasattr(nrtdynmod, "_disable_atomicity"):
+    if getattr(nrt.rtsys, "_init", True) or not hasattr(nrtdynmod, "_define_atomic_inc_dec"):
         return bool(getattr(nrtdynmod, "_disable_atomicity", 0))
-    nrtdynmod._disable_atomicity = 1
+    nrtdynmod._disable_atomicity = 1  # what this function's early return reads
+    nrtdynmod._define_atomic_inc_dec = _plain_inc_dec
     return True
+
+
+def _plain_inc_dec(module, op: str, ordering: str):
+    """numba's ``nrt_atomic_add`` / ``nrt_atomic_sub`` as plain arithmetic (the counter update of
+    every reference count, :func:`plain_reference_counts`): load, add or subtract one, store, and
+    return the new count, as the atomic form does. numba's own plain form
+    (``_disable_atomicity``) returns the old count, so ``NRT_decref`` never sees zero and never
+    frees what compiled code allocated (tests/test_compile_cache.py measures it). Inlined into
+    ``NRT_incref`` and ``NRT_decref``, which stay calls: numba's reference-count pruning looks for
+    them by name."""
+    from llvmlite import ir
+    from numba.core.runtime import nrtdynmod
+
+    word = nrtdynmod._word_type
+    fn = ir.Function(module, ir.FunctionType(word, [word.as_pointer()]), name=f"nrt_atomic_{op}")
+    fn.attributes.add("alwaysinline")
+    [ptr] = fn.args
+    builder = ir.IRBuilder(fn.append_basic_block())
+    new = getattr(builder, op)(builder.load(ptr), ir.Constant(word, 1))
+    builder.store(new, ptr)
+    builder.ret(new)
+    return fn
 
 
 def _as_ref(a):
