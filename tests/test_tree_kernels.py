@@ -7,8 +7,10 @@ their definitions.
   and :func:`uvms.model.actuators.thrust_matrix` walk the body tree instead of forming body
   Jacobians; they must equal sum_i J_i^T I_i J_i, sum_i J_i^T f_i and J_b^T w with Pinocchio's
   LOCAL joint Jacobians, on the shipped robots and on a branched tree with unaligned revolute and
-  prismatic joints (the shipped robots are chains). (The whole dynamics against the oracle:
-  tests/test_kernels_and_validation.py.)
+  prismatic joints (the shipped robots are chains).
+* :func:`uvms.model.dynamics.rigid_body_wrenches` through that backward pass must be Pinocchio's
+  ``nonLinearEffects`` (C_RB zeta + g), on the same trees, for any gravity vector. (The whole
+  dynamics against the oracle: tests/test_stages_against_oracles.py.)
 * :func:`~uvms.model.linalg.smin_sq_lower_bound` must never claim more than the SVD shows, and
   must spare the exact bound when the matrix has barely moved.
 * The allocation's special paths, Eelume's square B = [[B_1, 0], [B_2, I]] and Phoenix's B = I,
@@ -26,6 +28,7 @@ from conftest import random_configuration
 
 from uvms.control.allocation import Allocation, AllocationRule, allocate_step
 from uvms.model.actuators import Actuators, thrust_matrix
+from uvms.model.dynamics import rigid_body_wrenches
 from uvms.model.kinematics import Kinematics, body_kinematics
 from uvms.model.linalg import gram_cholesky, smin_sq_lower_bound
 from uvms.model.tree import composite_inertia_matrix, generalized_forces, kinematic_tree
@@ -152,6 +155,29 @@ def test_generalized_forces_and_thrust_columns_are_jacobian_transposes(robot, rn
         np.testing.assert_array_equal(B[:, col0 + nt:], B_in[:, col0 + nt:])
         for k, (b, w) in enumerate(zip(bodies, wrench, strict=True)):
             np.testing.assert_allclose(B[:, col0 + k], Js[b].T @ w, rtol=0, atol=1e-12, err_msg=label)
+
+
+def test_rigid_body_bias_is_pinocchios_nonlinear_effects(robot, rng):
+    """sum_i J_i^T [I_i (Jdot_i zeta - [R_i^T g; 0]) + nu_i x* I_i nu_i], by the backward pass, is
+    Pinocchio's nonLinearEffects: at rest it is the gravity alone, in motion C_RB zeta + g; a
+    random gravity vector (not only NED's +z) checks that it is rotated into every body frame."""
+    for label, model in _models(robot, rng):
+        model = pin.Model(model)
+        nb = model.njoints - 1
+        inertia = np.array([model.inertias[j].matrix() for j in range(1, model.njoints)])
+        for k in range(4):
+            model.gravity = pin.Motion(rng.normal(scale=5.0, size=3) if k else np.array([0, 0, 9.81]),
+                                       np.zeros(3))
+            q, v = _state(model, rng)
+            if k == 1:
+                v[:] = 0.0
+            kin, _ = _tree_pass(model, q, v)
+            F = np.zeros((nb, 6))
+            rigid_body_wrenches(kin.ref, inertia, model.gravity.linear.copy(), F)
+            h = np.zeros(model.nv)
+            generalized_forces(kin.tree.ref, kin.ref, F, h)
+            want = pin.nonLinearEffects(model, model.createData(), q, v)
+            np.testing.assert_allclose(h, want, rtol=0, atol=1e-12 * np.abs(want).max(), err_msg=label)
 
 
 def test_weyl_tracked_bound_is_proven_and_spares_the_exact_one(rng):

@@ -41,7 +41,9 @@ def bench_floor() -> dict:
     """Pinocchio calls a step cannot avoid, per robot.
 
     floor: crba in the WORLD convention (M_RB, with the joint Jacobians data.J on the way) and
-    nonLinearEffects (C_RB zeta + g): the step's own Pinocchio pass, everything else being ours.
+    nonLinearEffects (C_RB zeta + g), as issue "Speed II" defines it: the Pinocchio work of the
+    step's terms. The step's own pass is the crba alone; it sums C_RB zeta + g with the
+    hydrodynamic wrenches (uvms.model.dynamics.rigid_body_wrenches).
     For comparison: computeAllTerms alone, and the floor as first defined (computeAllTerms plus
     the end-effector frame Jacobian and pin.integrate).
     """

@@ -6,11 +6,11 @@ logging) cost at most 1.2 times MuJoCo's ``mj_step`` of an equivalent chain with
 
 uvms: the step as the closed loop makes it (uvms.sim.step.conclude with the controller's
 stages left out), from Python once per step: the Pinocchio pass (``plant.pinocchio_pass``:
-``crba`` in the WORLD convention and ``nonLinearEffects``), then one compiled call of
-:func:`_plant_step`, which composes the loop's own compiled functions and nothing else:
-``acceleration`` (``dynamics``: M_RB and nle copied, ``hydro_terms``: added mass, its Coriolis
-terms, linear, quadratic and cross-flow strip damping, buoyancy; then the Cholesky solve of
-zeta_dot), ``euler_step`` (the manifold exponential) and ``body_kinematics`` (the placements,
+``crba`` in the WORLD convention), then one compiled call of :func:`_plant_step`, which composes
+the loop's own compiled functions and nothing else: ``acceleration`` (``dynamics``: M_RB
+copied, ``hydro_terms``: added mass, its Coriolis terms, linear, quadratic and cross-flow strip
+damping, buoyancy; ``rigid_body_wrenches``: C_RB zeta + g; one backward pass; then the
+Cholesky solve of zeta_dot), ``euler_step`` (the manifold exponential) and ``body_kinematics`` (the placements,
 velocities and Jdot zeta of every body at the new state, which the next step's hydrodynamics
 read). The compiled stages are also timed one by one inside compiled loops.
 
@@ -70,7 +70,7 @@ def _repeat(plant, tau, dt, n, which):  # pragma: no cover - a plant stage n tim
     kin = plant.kin
     for _ in range(n):
         if which == 0:
-            _plant_step(plant, tau, dt)  # without the Pinocchio pass: M_RB and nle stay those of q0
+            _plant_step(plant, tau, dt)  # without the Pinocchio pass: M_RB stays that of q0
         elif which == 1:
             dynamics(plant)
         elif which == 2:
@@ -292,7 +292,7 @@ def bench_plant() -> dict:
     print(f"Eelume plant, one 1 kHz Euler step, best of {REPEAT} batches of {STEPS} steps [us]")
     print(f"{'uvms':<64}{'[us]':>8}")
     rows = [("plant step, from Python: Pinocchio pass + one compiled call", uv["plant_step_us"]),
-            ("  Pinocchio pass (crba WORLD + nonLinearEffects), from Python", uv["pinocchio_pass_us"]),
+            ("  Pinocchio pass (crba WORLD), from Python", uv["pinocchio_pass_us"]),
             ("  compiled part, in a compiled loop (no call overhead)", uv["compiled_part_us"])]
     rows += [(f"    {s}", uv[s]) for s in STAGES]
     rows += [("  sum of the stages (Pinocchio pass + the four above)", uv["stages_sum_us"]),

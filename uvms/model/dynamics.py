@@ -10,21 +10,27 @@ with xi = [p, quaternion, theta] stored in Pinocchio's layout and zeta = [v, ome
 
 * M = M_RB (Pinocchio's CRBA) + sum_i J_i^T M_A,i J_i, J_i the body Jacobian of body i in its
   own frame;
-* C zeta = C_RB zeta (Pinocchio's RNEA bias) + sum_i J_i^T [M_A,i (Jdot_i zeta - a_c,i)
-  + C_A,i(nu_r,i) nu_r,i], C_A in Kirchhoff form, nu_r,i = nu_i - [R_i^T v_c; 0] the velocity
-  relative to the water;
+* C zeta = C_RB zeta + sum_i J_i^T [M_A,i (Jdot_i zeta - a_c,i) + C_A,i(nu_r,i) nu_r,i], with
+  C_RB zeta = sum_i J_i^T [I_i Jdot_i zeta + nu_i x* I_i nu_i] (Newton-Euler: the bias of
+  Pinocchio's RNEA) and C_A in the same (Kirchhoff) form, nu_r,i = nu_i - [R_i^T v_c; 0] the
+  velocity relative to the water;
 * D zeta = sum_i J_i^T Ad_i^T (D_L,i nu_h + d_q,i nu_h|nu_h| + cross-flow strips), evaluated in
   each link's hydrodynamic frame on the relative velocity nu_h = Ad_i nu_r,i;
-* g = gravity at every centre of gravity (Pinocchio, gravity +z in NED) minus buoyancy
-  rho g V_i acting upward at every centre of buoyancy.
+* g = gravity at every centre of gravity (sum_i J_i^T I_i [-R_i^T g_n; 0], g_n = +z in NED)
+  minus buoyancy rho g V_i acting upward at every centre of buoyancy.
 
 Ocean current: irrotational, v_c(t) in NED. Added-mass forces act on the relative acceleration
 nu_r_dot = nu_dot - a_c with a_c = [R^T vdot_c - omega x R^T v_c; 0] (Fossen 2011, sec. 10.3); the
 rigid body itself does not feel the current.
 
-Pinocchio computes the rigid-body terms (one pass per step: :func:`pinocchio_pass`); the
-hydrodynamic terms are ours (:func:`uvms.model.hydrodynamics.hydro_terms`), summed over the same
-tree in compiled code.
+Pinocchio computes M_RB and the joint Jacobians (one ``crba`` per step: :func:`pinocchio_pass`).
+Every body's bias wrench, rigid (:func:`rigid_body_wrenches`) and hydrodynamic
+(:func:`uvms.model.hydrodynamics.hydro_terms`), is summed into h by one backward pass of
+Newton-Euler in compiled code (:func:`uvms.model.tree.generalized_forces`). The body velocities
+and Jdot zeta that the added mass needs are the ones the rigid bodies need, so C_RB zeta + g costs
+a few multiplications per body in that pass, where Pinocchio's ``nonLinearEffects`` would redo
+the forward recursion in a second call from Python per robot and step (docs/performance.md, "The
+bias forces"). ``tests/oracles.py`` takes C_RB zeta + g from Pinocchio.
 """
 
 from __future__ import annotations
@@ -36,9 +42,10 @@ import pinocchio as pin
 
 from ..compiled import njit, python_field, struct
 from .actuators import Actuators
-from .hydrodynamics import ALL_PARTS, Hydro, HydroWork, hydro_terms
+from .hydrodynamics import ALL_PARTS, RIGID_BODY, Hydro, HydroWork, hydro_terms
 from .kinematics import Kinematics, body_kinematics
-from .linalg import solve_spd_into
+from .linalg import bias_wrench, solve_spd_into
+from .tree import generalized_forces
 
 
 @struct
@@ -49,10 +56,13 @@ class Plant:
     Attributes:
         kin: the kinematics (its q, v are the plant's state).
         hydro, act: the hydrodynamic data and the actuators (with the buffer of B(theta)).
-        M_rb, nle: views of Pinocchio's data.M and data.nle (= C_RB zeta + g_RB), refreshed by
-            ``pinocchio_pass()`` (:func:`pinocchio_pass` at the state ``kin.q``, ``kin.v``).
+        M_rb: a view of Pinocchio's data.M, refreshed by ``pinocchio_pass()``
+            (:func:`pinocchio_pass` at the state ``kin.q``).
+        inertia: every body's rigid-body spatial inertia (nb x 6 x 6) in its frame at its origin,
+            Pinocchio's ``model.inertias[i + 1].matrix()`` [kg, kg m, kg m^2].
+        gravity: the gravity vector in NED, Pinocchio's ``model.gravity.linear`` [m/s^2].
         vc, ac: the current's velocity and acceleration in NED [m/s, m/s^2].
-        parts: which hydrodynamic terms are included (all of them but in
+        parts: which terms beyond M_RB are included (all of them but in
             :meth:`uvms.model.robot.Robot.terms`).
         M, h, acc: M, h = C zeta + D zeta + g and zeta_dot of eq. (2).
     """
@@ -62,7 +72,8 @@ class Plant:
     act: Actuators
     work: HydroWork
     M_rb: np.ndarray
-    nle: np.ndarray
+    inertia: np.ndarray
+    gravity: np.ndarray
     vc: np.ndarray
     ac: np.ndarray
     parts: np.ndarray  # (1,) int64
@@ -83,32 +94,31 @@ class Plant:
         nv = model.nv
         vc = np.zeros(3) if vc is None else vc
         ac = np.zeros(3) if ac is None else ac
-        return cls(kin, hydro, act, HydroWork.build(hydro), data.M, data.nle, vc, ac,
-                   np.array([ALL_PARTS], dtype=np.int64), np.zeros((nv, nv)), np.zeros(nv), np.zeros(nv),
-                   np.zeros(nv), np.zeros((nv, nv)), model, data, _state_pass(model, data, kin.q, kin.v))
+        inertia = np.array([model.inertias[j].matrix() for j in range(1, model.njoints)])
+        return cls(kin, hydro, act, HydroWork.build(hydro), data.M, inertia, model.gravity.linear.copy(),
+                   vc, ac, np.array([ALL_PARTS], dtype=np.int64), np.zeros((nv, nv)), np.zeros(nv),
+                   np.zeros(nv), np.zeros(nv), np.zeros((nv, nv)), model, data,
+                   _state_pass(model, data, kin.q))
 
-    def pinocchio_pass_at(self, q: np.ndarray, v: np.ndarray) -> None:
-        """:func:`pinocchio_pass` at another state (q, v) (the rk4 stages)."""
-        pinocchio_pass(self.model, self.data, q, v)
+    def pinocchio_pass_at(self, q: np.ndarray) -> None:
+        """:func:`pinocchio_pass` at another configuration q (the rk4 stages)."""
+        pinocchio_pass(self.model, self.data, q)
 
 
-def pinocchio_pass(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray) -> None:
-    """Pinocchio's rigid-body work at (q, v): M_RB by ``crba`` in the WORLD convention, which
-    fills the joint Jacobians data.J on the way, and nle = C_RB zeta + g by ``nonLinearEffects``.
-    One pass serves a whole step."""
+def pinocchio_pass(model: pin.Model, data: pin.Data, q: np.ndarray) -> None:
+    """Pinocchio's rigid-body work at q: M_RB by ``crba`` in the WORLD convention, which fills
+    the joint Jacobians data.J on the way. One pass serves a whole step."""
     pin.crba(model, data, q, pin.Convention.WORLD)
-    pin.nonLinearEffects(model, data, q, v)
 
 
-def _state_pass(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray):
-    """:func:`pinocchio_pass` at the state arrays (q, v), with every name bound in advance: the
-    loop calls it once per robot and step, where an attribute lookup costs as much as Pinocchio's
+def _state_pass(model: pin.Model, data: pin.Data, q: np.ndarray):
+    """:func:`pinocchio_pass` at the state array q, with every name bound in advance: the loop
+    calls it once per robot and step, where an attribute lookup costs as much as Pinocchio's
     work on a small robot."""
-    crba, nle, world = pin.crba, pin.nonLinearEffects, pin.Convention.WORLD
+    crba, world = pin.crba, pin.Convention.WORLD
 
     def run() -> None:
         crba(model, data, q, world)
-        nle(model, data, q, v)
 
     run.__doc__ = pinocchio_pass.__doc__
     return run
@@ -116,13 +126,44 @@ def _state_pass(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray):
 
 @njit(cache=True, fastmath=False)
 def dynamics(plant):  # pragma: no cover - compiled
-    """M and h of eq. (2) at the placements of ``plant.kin`` after the Pinocchio pass."""
+    """M and h of eq. (2) at the placements and velocities of ``plant.kin``, after the Pinocchio
+    pass: M_RB plus the added mass; every body's hydrodynamic and rigid-body bias wrench, summed
+    into h by one backward pass."""
     nv = plant.M.shape[0]
+    h, M, M_rb = plant.h, plant.M, plant.M_rb
     for i in range(nv):
-        plant.h[i] = plant.nle[i]
+        h[i] = 0.0
         for k in range(nv):
-            plant.M[i, k] = plant.M_rb[i, k]
-    hydro_terms(plant.kin, plant.hydro, plant.work, plant.vc, plant.ac, plant.parts[0], plant.M, plant.h)
+            M[i, k] = M_rb[i, k]
+    kin, F, parts = plant.kin, plant.work.F, plant.parts[0]
+    hydro_terms(kin, plant.hydro, plant.work, plant.vc, plant.ac, parts, M)
+    if parts & RIGID_BODY:
+        rigid_body_wrenches(kin, plant.inertia, plant.gravity, F)
+    generalized_forces(kin.tree, kin, F, h)
+
+
+@njit(cache=True, fastmath=False)
+def rigid_body_wrenches(kin, inertia, gravity, F):  # pragma: no cover - compiled
+    """F[i] += I_i (a_i - [R_i^T g_n; 0]) + nu_i x* I_i nu_i for every body i: the rigid bodies'
+    Newton-Euler wrenches at zero joint accelerations (Featherstone's RNEA; per body what
+    Pinocchio's ``nonLinearEffects`` sums), with a_i = Jdot_i zeta and nu_i = J_i zeta from
+    ``kin`` (body frames). Gravity enters as an upward acceleration of the world, as in Pinocchio,
+    so its generalized force is g(xi) of eq. (2) on the left-hand side."""
+    Rw, A0, V = kin.Rw, kin.A0, kin.Vb
+    gx, gy, gz = gravity[0], gravity[1], gravity[2]
+    for i in range(Rw.shape[0]):
+        R = Rw[i]
+        f0, f1, f2, f3, f4, f5 = bias_wrench(
+            inertia[i], A0[i, 0] - (R[0, 0] * gx + R[1, 0] * gy + R[2, 0] * gz),
+            A0[i, 1] - (R[0, 1] * gx + R[1, 1] * gy + R[2, 1] * gz),
+            A0[i, 2] - (R[0, 2] * gx + R[1, 2] * gy + R[2, 2] * gz), A0[i, 3], A0[i, 4], A0[i, 5],
+            V[i, 0], V[i, 1], V[i, 2], V[i, 3], V[i, 4], V[i, 5])
+        F[i, 0] += f0
+        F[i, 1] += f1
+        F[i, 2] += f2
+        F[i, 3] += f3
+        F[i, 4] += f4
+        F[i, 5] += f5
 
 
 @njit(cache=True, fastmath=False, inline="always")

@@ -27,8 +27,8 @@ import pinocchio as pin
 
 from ..compiled import njit, struct
 from .conventions import skew
-from .linalg import cross3, matvec6
-from .tree import composite_inertia_matrix, generalized_forces
+from .linalg import bias_wrench, cross3, matvec6
+from .tree import composite_inertia_matrix
 
 FORCES = "XYZKMN"
 VELOCITIES = "uvwpqr"
@@ -148,8 +148,10 @@ def make_strips(x0: float, x1: float, n: int, rho: float, cd_y: float, cd_z: flo
 
 
 # -- the hydrodynamic terms of every link, summed over the body tree -----------------------------
-ADDED_MASS, DAMPING, BUOYANCY = 1, 2, 4  # parts of :func:`hydro_terms`
-ALL_PARTS = ADDED_MASS | DAMPING | BUOYANCY
+# the terms of eq. (2) beyond M_RB, which a plant's ``parts`` selects (:func:`hydro_terms` sums
+# the first three; RIGID_BODY, C_RB zeta + g, is :func:`uvms.model.dynamics.rigid_body_wrenches`)
+ADDED_MASS, DAMPING, BUOYANCY, RIGID_BODY = 1, 2, 4, 8
+ALL_PARTS = ADDED_MASS | DAMPING | BUOYANCY | RIGID_BODY
 
 
 @struct
@@ -238,14 +240,14 @@ class HydroWork:
 
 
 @njit(cache=True, fastmath=False)
-def hydro_terms(kin, hy, w, vc, ac, parts, M, h):  # pragma: no cover - compiled
-    """Add the added-mass matrix sum_i J_i^T M_A,i J_i to ``M`` and the generalized hydrodynamic
-    forces sum_i J_i^T (f_cor,i + f_dmp,i - f_buo,i) to ``h`` (see :mod:`uvms.model.dynamics`).
+def hydro_terms(kin, hy, w, vc, ac, parts, M):  # pragma: no cover - compiled
+    """Add the added-mass matrix sum_i J_i^T M_A,i J_i to ``M`` and write every body's
+    hydrodynamic wrench f_cor,i + f_dmp,i - f_buo,i into ``w.F`` (see :mod:`uvms.model.dynamics`,
+    whose backward pass makes them generalized forces).
 
     ``parts`` selects the terms (:data:`ADDED_MASS`, :data:`DAMPING`, :data:`BUOYANCY`; the
-    loop takes them all). Both sums run over the body tree by the recursions Pinocchio uses for
-    the rigid bodies (:func:`~uvms.model.tree.composite_inertia_matrix`,
-    :func:`~uvms.model.tree.generalized_forces`), on the placements of ``kin``; ``w`` is a
+    loop takes them all). M_A is summed over the body tree by the composite-rigid-body recursion
+    (:func:`~uvms.model.tree.composite_inertia_matrix`), on the placements of ``kin``; ``w`` is a
     :class:`HydroWork`; (vc, ac) the current's velocity and acceleration in NED.
     """
     tree = kin.tree
@@ -272,19 +274,9 @@ def hydro_terms(kin, hy, w, vc, ac, parts, M, h):  # pragma: no cover - compiled
         g0 = A0[i, 0] - (R[0, 0] * ac[0] + R[1, 0] * ac[1] + R[2, 0] * ac[2] - ox)
         g1 = A0[i, 1] - (R[0, 1] * ac[0] + R[1, 1] * ac[1] + R[2, 1] * ac[2] - oy)
         g2 = A0[i, 2] - (R[0, 2] * ac[0] + R[1, 2] * ac[1] + R[2, 2] * ac[2] - oz)
-        Mi = MA[i]
         # added mass: M_A (Jdot zeta - current acceleration) + the Kirchhoff bias of M_A nu_r
-        t0, t1, t2, t3, t4, t5 = matvec6(Mi, g0, g1, g2, A0[i, 3], A0[i, 4], A0[i, 5])
-        h0, h1, h2, h3, h4, h5 = matvec6(Mi, vx, vy, vz, rx, ry, rz)
-        a0, a1, a2 = cross3(rx, ry, rz, h0, h1, h2)
-        b0, b1, b2 = cross3(vx, vy, vz, h0, h1, h2)
-        c0, c1, c2 = cross3(rx, ry, rz, h3, h4, h5)
-        F[i, 0] = t0 + a0
-        F[i, 1] = t1 + a1
-        F[i, 2] = t2 + a2
-        F[i, 3] = t3 + (b0 + c0)
-        F[i, 4] = t4 + (b1 + c1)
-        F[i, 5] = t5 + (b2 + c2)
+        F[i, 0], F[i, 1], F[i, 2], F[i, 3], F[i, 4], F[i, 5] = bias_wrench(
+            MA[i], g0, g1, g2, A0[i, 3], A0[i, 4], A0[i, 5], vx, vy, vz, rx, ry, rz)
     if added:
         composite_inertia_matrix(tree, kin, MA, has_MA, M, w.Ic, w.v12)
     if damped:
@@ -308,7 +300,6 @@ def hydro_terms(kin, hy, w, vc, ac, parts, M, h):  # pragma: no cover - compiled
             F[j, 3] -= mx
             F[j, 4] -= my
             F[j, 5] -= mz
-    generalized_forces(tree, kin, F, h)
 
 
 @njit(cache=True, fastmath=False)

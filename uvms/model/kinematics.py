@@ -3,9 +3,9 @@
 base attitude, and the configuration manifold's exponential map.
 
 Per step the loop makes one Pinocchio pass (``crba`` in the WORLD convention, which fills the
-joint Jacobians ``data.J`` on the way, and ``nonLinearEffects``; see
-:func:`uvms.model.dynamics.pinocchio_pass`); :func:`update` computes the body placements
-(Pinocchio's recursion, in compiled code) and :func:`ee_jacobian` reads ``data.J``. The public
+joint Jacobians ``data.J`` on the way; see :func:`uvms.model.dynamics.pinocchio_pass`);
+:func:`update` computes the body placements, velocities and Jdot zeta (Pinocchio's recursion, in
+compiled code) and :func:`ee_jacobian` reads ``data.J``. The public
 functions of :class:`~uvms.model.robot.Robot` go through the same functions.
 """
 

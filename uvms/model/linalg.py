@@ -33,6 +33,20 @@ def matvec6(A, x0, x1, x2, x3, x4, x5):  # pragma: no cover - compiled
             A[5, 0] * x0 + A[5, 1] * x1 + A[5, 2] * x2 + A[5, 3] * x3 + A[5, 4] * x4 + A[5, 5] * x5)
 
 
+@njit(cache=True, fastmath=False, inline="always")
+def bias_wrench(I, a0, a1, a2, a3, a4, a5, v0, v1, v2, v3, v4, v5):  # pragma: no cover - compiled
+    """I a + v x* (I v): a body's Newton-Euler wrench [force; moment] for a symmetric 6 x 6
+    inertia I (rigid or added) at the spatial acceleration a and velocity v = [lin; ang], all
+    in one frame (Featherstone eq. 2.36-2.37; for added mass, Kirchhoff's equations with the
+    velocity relative to the water). v x* f = [omega x f_lin; v_lin x f_lin + omega x f_ang]."""
+    t0, t1, t2, t3, t4, t5 = matvec6(I, a0, a1, a2, a3, a4, a5)
+    h0, h1, h2, h3, h4, h5 = matvec6(I, v0, v1, v2, v3, v4, v5)
+    c0, c1, c2 = cross3(v3, v4, v5, h0, h1, h2)
+    d0, d1, d2 = cross3(v0, v1, v2, h0, h1, h2)
+    e0, e1, e2 = cross3(v3, v4, v5, h3, h4, h5)
+    return t0 + c0, t1 + c1, t2 + c2, t3 + (d0 + e0), t4 + (d1 + e1), t5 + (d2 + e2)
+
+
 @njit(cache=True, fastmath=False)
 def mat3_mul(R, b00, b01, b02, b10, b11, b12, b20, b21, b22):  # pragma: no cover - compiled
     """R B for a 3 x 3 array R and B given as 9 scalars (row-major), returned as 9 scalars."""

@@ -26,7 +26,7 @@ from .actuators import Actuators, thrust_matrix
 from .conventions import matrix_to_rpy, normalize_quat, quat_from_pin, quat_to_matrix, quat_to_pin
 from .description import RobotDescription, read_description
 from .dynamics import Plant, acceleration_at, dynamics
-from .hydrodynamics import ADDED_MASS, ALL_PARTS, BUOYANCY, DAMPING, Hydro
+from .hydrodynamics import ADDED_MASS, ALL_PARTS, BUOYANCY, DAMPING, RIGID_BODY, Hydro
 from .kinematics import Kinematics, body_kinematics, ee_jacobian, update
 from .tree import kinematic_tree
 
@@ -327,23 +327,24 @@ class Robot:
               t: float = 0.0) -> Terms:
         """The separate terms of eq. (2) at (q, v), for inspection and tests.
 
-        The loop's own functions, each hydrodynamic part taken alone
-        (:data:`~uvms.model.hydrodynamics.ADDED_MASS`, ``DAMPING``, ``BUOYANCY``); the rigid
-        gravity from Pinocchio's ``computeGeneralizedGravity``.
+        The loop's own functions, each part taken alone
+        (:data:`~uvms.model.hydrodynamics.ADDED_MASS`, ``DAMPING``, ``BUOYANCY``, ``RIGID_BODY``);
+        the rigid gravity, which the loop sums with C_RB zeta, from Pinocchio's
+        ``computeGeneralizedGravity``.
         """
         p = self._at(q, v, current, t)
         ref = p.ref
         parts = {}
         try:
-            for part in (ADDED_MASS, DAMPING, BUOYANCY):
+            for part in (ADDED_MASS, DAMPING, BUOYANCY, RIGID_BODY):
                 p.parts[0] = part
                 dynamics(ref)
-                parts[part] = (p.M.copy(), p.h - p.nle)
+                parts[part] = (p.M.copy(), p.h.copy())
         finally:
             p.parts[0] = ALL_PARTS
         grav = pin.computeGeneralizedGravity(self.model, p.data, p.kin.q)
         return Terms(M=parts[ADDED_MASS][0], M_RB=np.array(p.M_rb),
-                     coriolis=p.nle - grav + parts[ADDED_MASS][1], damping=parts[DAMPING][1],
+                     coriolis=parts[RIGID_BODY][1] - grav + parts[ADDED_MASS][1], damping=parts[DAMPING][1],
                      restoring=grav + parts[BUOYANCY][1])
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:

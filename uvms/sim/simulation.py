@@ -215,7 +215,7 @@ class Simulation:
         pref = plant.ref
 
         def accel(q, v):
-            plant.pinocchio_pass_at(q, v)
+            plant.pinocchio_pass_at(q)
             acceleration_at(pref, q, v, tau)
             return plant.acc.copy()
 
