@@ -2,7 +2,7 @@
 """uvms benchmarks: speed goals live here, never in unit tests.
 
     python tools/bench.py dynamics   # us per forward_dynamics call vs Pinocchio's own calls
-    python tools/bench.py floor      # per robot: the Pinocchio work one closed-loop step needs
+    python tools/bench.py floor      # per robot: Pinocchio's crba + nonLinearEffects (the floor)
     python tools/bench.py step       # per robot: one closed-loop step, with its breakdown
     python tools/bench.py mission    # the paper mission's wall time and real-time factor
     python tools/bench.py scaling    # step cost vs number of Eelume joints and of robots

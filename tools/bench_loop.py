@@ -38,7 +38,7 @@ def _warm_simulation(mission_path: Path = PAPER, seconds: float = 2.0) -> Simula
 
 
 def bench_floor() -> dict:
-    """Pinocchio calls a step cannot avoid, per robot.
+    """The Pinocchio floor of a step, per robot.
 
     floor: crba in the WORLD convention (M_RB, with the joint Jacobians data.J on the way) and
     nonLinearEffects (C_RB zeta + g), as issue "Speed II" defines it: the Pinocchio work of the

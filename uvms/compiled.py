@@ -237,7 +237,9 @@ def plain_reference_counts() -> bool:
     (docs/performance.md, "Reference counts", has the measurements). The Python API leaves
     numba as it is: a program that imports uvms may run its own numba code in threads. numba
     keeps the choice in a module-level switch of its runtime (``nrtdynmod._disable_atomicity``,
-    which its comment offers for measuring this overhead); without it, the counts stay atomic.
+    which its comment offers for measuring this overhead), but that switch's counter update
+    frees nothing; so uvms also replaces the definition of the update (:func:`_plain_inc_dec`).
+    Without the two, the counts stay atomic.
     """
     if os.environ.get(ATOMIC_ENV) == "1":
         return False
@@ -255,7 +257,7 @@ def _plain_inc_dec(module, op: str, ordering: str):
     every reference count, :func:`plain_reference_counts`): load, add or subtract one, store, and
     return the new count, as the atomic form does. numba's own plain form
     (``_disable_atomicity``) returns the old count, so ``NRT_decref`` never sees zero and never
-    frees what compiled code allocated (tests/test_compile_cache.py measures it). Inlined into
+    frees what compiled code allocated (tests/test_cli.py measures it). Inlined into
     ``NRT_incref`` and ``NRT_decref``, which stay calls: numba's reference-count pruning looks for
     them by name."""
     from llvmlite import ir

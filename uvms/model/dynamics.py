@@ -61,6 +61,9 @@ class Plant:
         inertia: every body's rigid-body spatial inertia (nb x 6 x 6) in its frame at its origin,
             Pinocchio's ``model.inertias[i + 1].matrix()`` [kg, kg m, kg m^2].
         gravity: the gravity vector in NED, Pinocchio's ``model.gravity.linear`` [m/s^2].
+            ``inertia`` and ``gravity`` are copies taken when the plant is built: a later edit
+            of the Pinocchio model reaches M_RB (crba reads the model) but not the bias; build
+            a new plant (:meth:`uvms.model.robot.Robot.new_plant`) instead.
         vc, ac: the current's velocity and acceleration in NED [m/s, m/s^2].
         parts: which terms beyond M_RB are included (all of them but in
             :meth:`uvms.model.robot.Robot.terms`).

@@ -1,11 +1,11 @@
 """The kinematic tree of a free-flyer UVMS and the recursions over it (Featherstone, ch. 5-6).
 
-Pinocchio does the rigid-body work; the sums that are ours (sum_i J_i^T M_A,i J_i of the added
-mass, sum_i J_i^T f_i of the hydrodynamic and thruster wrenches) run over the same tree by the
-composite-rigid-body and Newton-Euler recursions, O(bodies x depth) instead of O(bodies x
-dofs^2), and no body Jacobian is formed. Frames: ``Rl[i]``, ``pl[i]`` place body i in its parent
-(:mod:`uvms.model.kinematics` computes them); body quantities (velocities, wrenches, inertias)
-are in the body's frame at its origin.
+Pinocchio computes M_RB and the joint Jacobians; the sums that are ours (sum_i J_i^T M_A,i J_i of
+the added mass, sum_i J_i^T f_i of the rigid-body bias, hydrodynamic and thruster wrenches) run
+over the same tree by the composite-rigid-body and Newton-Euler recursions, O(bodies x depth)
+instead of O(bodies x dofs^2), and no body Jacobian is formed. Frames: ``Rl[i]``, ``pl[i]``
+place body i in its parent (:mod:`uvms.model.kinematics` computes them); body quantities
+(velocities, wrenches, inertias) are in the body's frame at its origin.
 """
 
 from __future__ import annotations
