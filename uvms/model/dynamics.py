@@ -35,6 +35,7 @@ bias forces"). ``tests/oracles.py`` takes C_RB zeta + g from Pinocchio.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -115,16 +116,11 @@ def pinocchio_pass(model: pin.Model, data: pin.Data, q: np.ndarray) -> None:
 
 
 def _state_pass(model: pin.Model, data: pin.Data, q: np.ndarray):
-    """:func:`pinocchio_pass` at the state array q, with every name bound in advance: the loop
+    """:func:`pinocchio_pass` at the state array q, every argument bound in advance: the loop
     calls it once per robot and step, where an attribute lookup costs as much as Pinocchio's
-    work on a small robot."""
-    crba, world = pin.crba, pin.Convention.WORLD
-
-    def run() -> None:
-        crba(model, data, q, world)
-
-    run.__doc__ = pinocchio_pass.__doc__
-    return run
+    work on a small robot. A ``functools.partial`` of ``pin.crba``, which Python calls without
+    a frame of its own, as it would a closure's."""
+    return functools.partial(pin.crba, model, data, q, pin.Convention.WORLD)
 
 
 @njit(cache=True, fastmath=False)

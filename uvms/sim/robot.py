@@ -8,6 +8,7 @@ the Python parts in between.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -237,13 +238,8 @@ class SimRobot:
         """The Pinocchio pass of the sensed state (its joint Jacobians), or None without noise."""
         if not self.sensor.active:
             return None
-        model, data, q = self.robot.model, self.sensed_data, self.q_m
-        jacobians = pin.computeJointJacobians
-
-        def run() -> None:
-            jacobians(model, data, q)
-
-        return run
+        # a partial, called without a Python frame of its own (see uvms.model.dynamics._state_pass)
+        return functools.partial(pin.computeJointJacobians, self.robot.model, self.sensed_data, self.q_m)
 
     def measure(self) -> None:
         """Draw the sensed state from the true one now (the loop does it after every step)."""
