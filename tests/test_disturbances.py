@@ -59,7 +59,6 @@ def test_a_mismatched_plant_scales_each_term_as_the_oracle(path):
     vc = np.array([0.2, -0.1, 0.05])
     plant = rb.new_plant(q.copy(), v.copy(), mismatch=scale)
     plant.vc[:] = vc
-    plant.pinocchio_pass()
     update(plant.kin.ref)
     dynamics(plant.ref)
     ref = dynamics_terms(rb, q, v, vc, scale=scale)

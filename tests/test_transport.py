@@ -54,7 +54,6 @@ def set_consistent_velocity(sim: Simulation, nu_o: np.ndarray) -> None:
     constraint's velocity manifold."""
     sim.object_v[:] = nu_o
     for p in plants(sim):
-        p.pinocchio_pass()
         update(p.kin.ref)
     okin = sim.object_plant.kin
     for i, name in enumerate(sim.grasps.names):
@@ -64,15 +63,12 @@ def set_consistent_velocity(sim: Simulation, nu_o: np.ndarray) -> None:
         J = r.robot.kinematics(r.q).ee_J.copy()
         r.v[:] = np.linalg.lstsq(J, X @ nu_o, rcond=None)[0]
     for p in plants(sim):
-        p.pinocchio_pass()
         update(p.kin.ref)
 
 
 def passive_step(sim: Simulation, dt: float) -> None:
     """One step with every actuator off: the plants' unconstrained accelerations, the
     closed-chain solve, the Euler step of every body."""
-    for p in plants(sim):
-        p.pinocchio_pass()
     for r in sim.robots.values():
         acceleration(r.plant.ref, np.zeros(r.robot.nv))
     constrain(sim.grasps.ref, dt)
@@ -133,8 +129,6 @@ def test_constrained_accelerations_balance_every_body(rng):
     sim = closed_chain({"environment.current": [0.2, -0.1, 0.05]})
     set_consistent_velocity(sim, rng.normal(0.0, 0.2, 6))
     g = sim.grasps
-    for p in plants(sim):
-        p.pinocchio_pass()
     taus = {n: rng.normal(0.0, 20.0, r.robot.nv) for n, r in sim.robots.items()}
     for n, r in sim.robots.items():
         acceleration(r.plant.ref, taus[n])

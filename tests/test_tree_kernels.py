@@ -9,7 +9,9 @@ their definitions.
   LOCAL joint Jacobians, on the shipped robots and on a branched tree with unaligned revolute and
   prismatic joints (the shipped robots are chains).
 * :func:`uvms.model.dynamics.rigid_body_wrenches` through that backward pass must be Pinocchio's
-  ``nonLinearEffects`` (C_RB zeta + g), on the same trees, for any gravity vector. (The whole
+  ``nonLinearEffects`` (C_RB zeta + g), on the same trees, for any gravity vector; the composite
+  recursion on the rigid inertias plus the armature must be its ``crba``, and
+  :func:`uvms.model.kinematics.ee_jacobian` its frame Jacobian. (The whole
   dynamics against the oracle: tests/test_stages_against_oracles.py.)
 * :func:`~uvms.model.linalg.smin_sq_lower_bound` must never claim more than the SVD shows, and
   must spare the exact bound when the matrix has barely moved.
@@ -29,13 +31,15 @@ from conftest import random_configuration
 from uvms.control.allocation import Allocation, AllocationRule, allocate_step
 from uvms.model.actuators import Actuators, thrust_matrix
 from uvms.model.dynamics import rigid_body_wrenches
-from uvms.model.kinematics import Kinematics, body_kinematics
+from uvms.model.kinematics import Kinematics, body_kinematics, ee_jacobian, update
 from uvms.model.linalg import gram_cholesky, smin_sq_lower_bound
 from uvms.model.tree import composite_inertia_matrix, generalized_forces, kinematic_tree
 
 
 def _branched_model(rng) -> pin.Model:
-    """Free-flyer base with two branches and a side branch; joint axes not along frame axes."""
+    """Free-flyer base with two branches and a side branch; joint axes not along frame axes.
+    Depth-first order, as Pinocchio's URDF parser makes it: its ``crba`` needs every subtree's
+    dofs contiguous."""
     model = pin.Model()
 
     def add(parent, joint, name):
@@ -52,10 +56,10 @@ def _branched_model(rng) -> pin.Model:
     model.appendBodyToJoint(base, pin.Inertia.Random(), pin.SE3.Identity())
     a1 = add(base, pin.JointModelRevoluteUnaligned(axis()), "a1")
     add(a1, pin.JointModelRY(), "a2")
+    add(a1, pin.JointModelRevoluteUnaligned(axis()), "a_side")
     b1 = add(base, pin.JointModelPrismaticUnaligned(axis()), "b1")
     b2 = add(b1, pin.JointModelRevoluteUnaligned(axis()), "b2")
     add(b2, pin.JointModelPX(), "b3")
-    add(a1, pin.JointModelRevoluteUnaligned(axis()), "a_side")
     return model
 
 
@@ -70,7 +74,7 @@ def _tree_pass(model, q, v):
     tree = kinematic_tree(model)
     d = model.createData()
     pin.computeJointJacobians(model, d, q)
-    kin = Kinematics.build(tree, d.J, tree.n_bodies - 1, np.eye(3), np.zeros(3), q, v)
+    kin = Kinematics.build(tree, tree.n_bodies - 1, np.eye(3), np.zeros(3), q, v)
     body_kinematics(kin.ref, q, v)
     return kin, d
 
@@ -112,10 +116,11 @@ def test_composite_inertia_recursion_is_the_sum_of_congruences(robot, rng):
             inertia = G @ G.transpose(0, 2, 1) + rng.normal(size=(nb, 1, 1)) * np.eye(6)
             has = rng.random(nb) < 0.7
             has[-1] = True
+            inertia[~has] = 0.0
             M0 = rng.normal(size=(nv, nv))
             M0 = M0 + M0.T
             M = M0.copy()
-            composite_inertia_matrix(t.ref, kin.ref, inertia, has, M, np.zeros((nb, 6, 6)), np.zeros(6))
+            composite_inertia_matrix(t.ref, kin.ref, inertia, M, np.zeros((nb, 6, 6)), np.zeros(6))
             want = M0.copy()
             for i in range(nb):
                 if has[i]:
@@ -178,6 +183,51 @@ def test_rigid_body_bias_is_pinocchios_nonlinear_effects(robot, rng):
             generalized_forces(kin.tree.ref, kin.ref, F, h)
             want = pin.nonLinearEffects(model, model.createData(), q, v)
             np.testing.assert_allclose(h, want, rtol=0, atol=1e-12 * np.abs(want).max(), err_msg=label)
+
+
+def test_rigid_body_inertia_recursion_is_pinocchios_crba(robot, rng):
+    """The composite-rigid-body recursion on every body's rigid inertia, plus the armature on the
+    diagonal, is Pinocchio's ``crba`` (M_RB of eq. 2, which the plant forms this way)."""
+    for label, model in _models(robot, rng):
+        model = pin.Model(model)
+        model.armature = rng.uniform(0.0, 2.0, model.nv)
+        nb = model.njoints - 1
+        inertia = np.array([model.inertias[j].matrix() for j in range(1, model.njoints)])
+        for _ in range(3):
+            q, v = _state(model, rng)
+            kin, _ = _tree_pass(model, q, v)
+            M = np.diag(model.armature)
+            composite_inertia_matrix(kin.tree.ref, kin.ref, inertia, M, np.zeros((nb, 6, 6)), np.zeros(6))
+            want = pin.crba(model, model.createData(), q)
+            want = np.triu(want) + np.triu(want, 1).T  # Pinocchio fills the upper triangle
+            np.testing.assert_allclose(M, want, rtol=0, atol=1e-12 * np.abs(want).max(), err_msg=label)
+
+
+def test_end_effector_jacobian_is_pinocchios_frame_jacobian(robot, rng):
+    """``ee_jacobian`` from the compiled placements is Pinocchio's LOCAL_WORLD_ALIGNED frame
+    Jacobian, for a frame at a random placement on every body of the branched tree (unaligned
+    revolute and prismatic joints on the way) and on the robot's last body: the dofs that do
+    not carry the frame give zero columns."""
+    cases = [("robot", robot.model, robot.model.njoints - 1)]
+    branched = _branched_model(rng)
+    cases += [("branched", branched, j) for j in range(1, branched.njoints)]
+    for label, model, joint in cases:
+        model = pin.Model(model)
+        placement = pin.SE3(pin.exp3(rng.normal(size=3)), rng.normal(size=3))
+        frame = model.addFrame(pin.Frame("ee_test", joint, placement, pin.FrameType.OP_FRAME))
+        tree = kinematic_tree(model)
+        for _ in range(2):
+            q, v = _state(model, rng)
+            kin = Kinematics.build(tree, joint - 1, placement.rotation, placement.translation, q, v)
+            update(kin.ref)
+            ee_jacobian(kin.ref)
+            d = model.createData()
+            pin.computeJointJacobians(model, d, q)
+            pin.updateFramePlacements(model, d)
+            want = pin.getFrameJacobian(model, d, frame, pin.LOCAL_WORLD_ALIGNED)
+            np.testing.assert_allclose(kin.ee_pos, d.oMf[frame].translation, atol=1e-12, err_msg=label)
+            np.testing.assert_allclose(kin.ee_J, want, rtol=0, atol=1e-12 * np.abs(want).max(),
+                                       err_msg=f"{label}, joint {joint}")
 
 
 def test_weyl_tracked_bound_is_proven_and_spares_the_exact_one(rng):

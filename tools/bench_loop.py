@@ -42,8 +42,8 @@ def bench_floor() -> dict:
 
     floor: crba in the WORLD convention (M_RB, with the joint Jacobians data.J on the way) and
     nonLinearEffects (C_RB zeta + g), as issue "Speed II" defines it: the Pinocchio work of the
-    step's terms. The step's own pass is the crba alone; it sums C_RB zeta + g with the
-    hydrodynamic wrenches (uvms.model.dynamics.rigid_body_wrenches).
+    step's terms. The step itself calls no Pinocchio function: its compiled recursions form M_RB
+    with the added mass and C_RB zeta + g with the hydrodynamic wrenches (uvms.model.dynamics).
     For comparison: computeAllTerms alone, and the floor as first defined (computeAllTerms plus
     the end-effector frame Jacobian and pin.integrate).
     """
@@ -105,11 +105,11 @@ STAGES = ("sense: Jacobian and tasks", "plan: task priority, errors", "control (
 def bench_step() -> dict:
     """One closed-loop step per robot, stage by stage.
 
-    The Pinocchio pass and the call overhead (of a compiled entry point, as the loop calls it) are
-    timed from Python; every compiled stage of uvms.sim.step.robot_step is timed inside a compiled
-    loop (no call overhead) on a warm state, with dt = 0 so that repeating a stage changes nothing.
-    ``measured_us`` times the real thing from Python: resetting q and v, the Pinocchio pass and
-    one robot_step call. All figures are the best of 25 batches, the floor's too.
+    The call overhead (of a compiled entry point, as the loop calls it) is timed from Python;
+    every compiled stage of uvms.sim.step.robot_step is timed inside a compiled loop (no call
+    overhead) on a warm state, with dt = 0 so that repeating a stage changes nothing.
+    ``measured_us`` times the real thing from Python: resetting q and v and one robot_step call.
+    All figures are the best of 25 batches, the floor's too.
     """
     sim = _warm_simulation()
     sim.prepare()
@@ -124,9 +124,7 @@ def bench_step() -> dict:
     rows = {}
     for name, r in sim.robots.items():
         ref = r.loop.ref
-        p = r.plant
-        out = {"pinocchio_pass": timeit_us(p.pinocchio_pass, **BEST), "cooperation scheme": t_team,
-               "call_overhead": t_call}
+        out = {"cooperation scheme": t_team, "call_overhead": t_call}
         for i, stage in enumerate(STAGES):
             _repeat(ref, 10, i)
             batches = []
@@ -142,7 +140,6 @@ def bench_step() -> dict:
 
         def real(r=r, ref=ref, robot_step=robot_step):
             r.q[:], r.v[:] = q0, v0
-            r.plant.pinocchio_pass()
             robot_step(ref, 1e-3, -1, step.EULER_STEP)
 
         out["measured_us"] = timeit_us(real, **BEST)
@@ -155,8 +152,8 @@ def bench_step() -> dict:
     print(f"{'stage [us]':<30}" + "".join(f"{n:>12}" for n in rows))
     for k in keys:
         print(f"{k:<30}" + "".join(f"{rows[n][k]:>12.2f}" for n in rows))
-    print("(logging: every 10th step, so its cost is divided by 10; measured_us: Pinocchio pass plus one "
-          "robot_step call, timed from Python)")
+    print("(logging: every 10th step, so its cost is divided by 10; measured_us: one robot_step call, "
+          "timed from Python)")
     return rows
 
 

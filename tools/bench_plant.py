@@ -1,18 +1,18 @@
 """``tools/bench.py plant``: Eelume's plant alone, uvms against MuJoCo's ``mj_step``.
 
-Issue "Speed II" asks that the plant of one 1 kHz Euler step of Eelume (Pinocchio pass,
+Issue "Speed II" asks that the plant of one 1 kHz Euler step of Eelume (the rigid-body pass,
 hydrodynamics, dynamics, integration; no controller, no task priority, no allocation, no
 logging) cost at most 1.2 times MuJoCo's ``mj_step`` of an equivalent chain with its fluid model.
 
 uvms: the step as the closed loop makes it (uvms.sim.step.conclude with the controller's
-stages left out), from Python once per step: the Pinocchio pass (``plant.pinocchio_pass``:
-``crba`` in the WORLD convention), then one compiled call of :func:`_plant_step`, which composes
-the loop's own compiled functions and nothing else: ``acceleration`` (``dynamics``: M_RB
-copied, ``hydro_terms``: added mass, its Coriolis terms, linear, quadratic and cross-flow strip
-damping, buoyancy; ``rigid_body_wrenches``: C_RB zeta + g; one backward pass; then the
-Cholesky solve of zeta_dot), ``euler_step`` (the manifold exponential) and ``body_kinematics`` (the placements,
-velocities and Jdot zeta of every body at the new state, which the next step's hydrodynamics
-read). The compiled stages are also timed one by one inside compiled loops.
+stages left out), from Python once per step: one compiled call of :func:`_plant_step`, which
+composes the loop's own compiled functions and nothing else: ``acceleration`` (``dynamics``: M
+by the composite-rigid-body recursion over rigid and added inertias; ``hydro_terms``: added
+mass, its Coriolis terms, linear, quadratic and cross-flow strip damping, buoyancy;
+``rigid_body_wrenches``: C_RB zeta + g; one backward pass; then the Cholesky solve of
+zeta_dot), ``euler_step`` (the manifold exponential) and ``body_kinematics`` (the placements,
+velocities and Jdot zeta of every body at the new state, which the next step's dynamics read).
+The compiled stages are also timed one by one inside compiled loops.
 
 MuJoCo: the same chain (Pinocchio's bodies, joint placements and axes, masses, centres of mass,
 inertias, armatures; the URDF's collision cylinders as geoms) written as MJCF with a free joint,
@@ -51,8 +51,8 @@ INSTALL = "pip install -e '.[bench]'"
 # -- uvms ----------------------------------------------------------------------------------------
 @njit
 def _plant_step(plant, tau, dt):
-    """The plant's compiled part of one Euler step, after the Pinocchio pass at (q, v): what
-    uvms.sim.step.conclude does without the controllers' parts (log, references, sensing)."""
+    """The plant's part of one Euler step at (q, v): what uvms.sim.step.conclude does without the
+    controllers' parts (log, references, sensing)."""
     acceleration(plant, tau)
     kin = plant.kin
     euler_step(kin.q, kin.v, plant.acc, dt)
@@ -70,7 +70,7 @@ def _repeat(plant, tau, dt, n, which):  # pragma: no cover - a plant stage n tim
     kin = plant.kin
     for _ in range(n):
         if which == 0:
-            _plant_step(plant, tau, dt)  # without the Pinocchio pass: M_RB stays that of q0
+            _plant_step(plant, tau, dt)
         elif which == 1:
             dynamics(plant)
         elif which == 2:
@@ -118,27 +118,21 @@ def _uvms(robot, q0: np.ndarray, v0: np.ndarray) -> dict:
     step_c = _plant_step.compile(sig)  # an entry point, called as the loop calls its step
     place = _placements.compile(sig[:1])
     repeat = _repeat.compile(sig + (i64, i64))
-    pp = plant.pinocchio_pass
 
     def reset() -> None:
         kin.q[:], kin.v[:] = q0, v0
         place(ref)
 
     def step() -> None:
-        pp()
         step_c(ref, tau, DT)
 
     out = {"plant_step_us": _best_batch_us(_per_call(step), STEPS, reset)}
-    reset()
-    pp()
-    out["pinocchio_pass_us"] = _best_batch_us(_per_call(pp), STEPS, reset)
     out["compiled_part_us"] = _best_batch_us(lambda: repeat(ref, tau, DT, STEPS, 0), STEPS, reset)
     for i, stage in enumerate(STAGES):
         reset()
-        pp()
         step_c(ref, tau, 0.0)  # M, h, zeta_dot at q0 for the stages that read them
         out[stage] = _best_batch_us(lambda: repeat(ref, tau, DT, STEPS, i + 1), STEPS, lambda: None)
-    out["stages_sum_us"] = out["pinocchio_pass_us"] + sum(out[s] for s in STAGES)
+    out["stages_sum_us"] = sum(out[s] for s in STAGES)
     reset()
     m, d = robot.model, robot.model.createData()
     q = kin.q
@@ -291,11 +285,10 @@ def bench_plant() -> dict:
     uv = _uvms(robot, q0, v0)
     print(f"Eelume plant, one 1 kHz Euler step, best of {REPEAT} batches of {STEPS} steps [us]")
     print(f"{'uvms':<64}{'[us]':>8}")
-    rows = [("plant step, from Python: Pinocchio pass + one compiled call", uv["plant_step_us"]),
-            ("  Pinocchio pass (crba WORLD), from Python", uv["pinocchio_pass_us"]),
-            ("  compiled part, in a compiled loop (no call overhead)", uv["compiled_part_us"])]
+    rows = [("plant step, from Python: one compiled call", uv["plant_step_us"]),
+            ("  the same step in a compiled loop (no call overhead)", uv["compiled_part_us"])]
     rows += [(f"    {s}", uv[s]) for s in STAGES]
-    rows += [("  sum of the stages (Pinocchio pass + the four above)", uv["stages_sum_us"]),
+    rows += [("  sum of the four stages", uv["stages_sum_us"]),
              ("for scale: Pinocchio floor crba + nonLinearEffects", uv["pinocchio_floor_us"]),
              ("for scale: pin.aba (rigid-body forward dynamics, no water)", uv["pin_aba_us"])]
     for name, t in rows:

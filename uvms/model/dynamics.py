@@ -8,8 +8,8 @@ Equations of motion in the body-fixed quaternion form of the paper (eq. 1-2),
 with xi = [p, quaternion, theta] stored in Pinocchio's layout and zeta = [v, omega, theta_dot]
 (v, omega in the base frame; Pinocchio's free-flyer velocity). The terms:
 
-* M = M_RB (Pinocchio's CRBA) + sum_i J_i^T M_A,i J_i, J_i the body Jacobian of body i in its
-  own frame;
+* M = sum_i J_i^T (I_i + M_A,i) J_i + the joints' armature, J_i the body Jacobian of body i in
+  its own frame and I_i its rigid-body inertia (M_RB is the part of I_i);
 * C zeta = C_RB zeta + sum_i J_i^T [M_A,i (Jdot_i zeta - a_c,i) + C_A,i(nu_r,i) nu_r,i], with
   C_RB zeta = sum_i J_i^T [I_i Jdot_i zeta + nu_i x* I_i nu_i] (Newton-Euler: the bias of
   Pinocchio's RNEA) and C_A in the same (Kirchhoff) form, nu_r,i = nu_i - [R_i^T v_c; 0] the
@@ -23,19 +23,20 @@ Ocean current: irrotational, v_c(t) in NED. Added-mass forces act on the relativ
 nu_r_dot = nu_dot - a_c with a_c = [R^T vdot_c - omega x R^T v_c; 0] (Fossen 2011, sec. 10.3); the
 rigid body itself does not feel the current.
 
-Pinocchio computes M_RB and the joint Jacobians (one ``crba`` per step: :func:`pinocchio_pass`).
-Every body's bias wrench, rigid (:func:`rigid_body_wrenches`) and hydrodynamic
-(:func:`uvms.model.hydrodynamics.hydro_terms`), is summed into h by one backward pass of
-Newton-Euler in compiled code (:func:`uvms.model.tree.generalized_forces`). The body velocities
-and Jdot zeta that the added mass needs are the ones the rigid bodies need, so C_RB zeta + g costs
-a few multiplications per body in that pass, where Pinocchio's ``nonLinearEffects`` would redo
-the forward recursion in a second call from Python per robot and step (docs/performance.md, "The
-bias forces"). ``tests/oracles.py`` takes C_RB zeta + g from Pinocchio.
+Every sum over the bodies runs in compiled code on the placements of
+:mod:`uvms.model.kinematics`: M by one composite-rigid-body recursion over I_i + M_A,i
+(:func:`uvms.model.tree.composite_inertia_matrix`), and every body's bias wrench, rigid
+(:func:`rigid_body_wrenches`) and hydrodynamic (:func:`uvms.model.hydrodynamics.hydro_terms`),
+summed into h by one backward pass of Newton-Euler (:func:`uvms.model.tree.generalized_forces`).
+These are the recursions of Pinocchio's ``crba`` and ``rnea``, run on the body inertias that
+Pinocchio's model holds; a step makes no call from compiled code back to Python, where one call
+of Pinocchio per robot cost as much as the whole added-mass and damping work (docs/performance.md,
+"The rigid-body terms"). ``tests/`` checks M_RB against ``pin.crba`` and C_RB zeta + g against
+``pin.nonLinearEffects``.
 """
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,10 +44,10 @@ import pinocchio as pin
 
 from ..compiled import njit, python_field, struct
 from .actuators import Actuators
-from .hydrodynamics import ALL_PARTS, RIGID_BODY, Hydro, HydroWork, hydro_terms
+from .hydrodynamics import ADDED_MASS, ALL_PARTS, RIGID_BODY, Hydro, HydroWork, hydro_terms
 from .kinematics import Kinematics, body_kinematics
 from .linalg import bias_wrench, solve_spd_into
-from .tree import generalized_forces
+from .tree import composite_inertia_matrix, generalized_forces
 
 
 @struct
@@ -57,16 +58,16 @@ class Plant:
     Attributes:
         kin: the kinematics (its q, v are the plant's state).
         hydro, act: the hydrodynamic data and the actuators (with the buffer of B(theta)).
-        M_rb: a view of Pinocchio's data.M, refreshed by ``pinocchio_pass()``
-            (:func:`pinocchio_pass` at the state ``kin.q``).
         inertia: every body's rigid-body spatial inertia (nb x 6 x 6) in its frame at its origin,
             Pinocchio's ``model.inertias[i + 1].matrix()`` [kg, kg m, kg m^2].
+        armature: the reflected rotor inertia on the diagonal of M, Pinocchio's
+            ``model.armature`` (nv) [kg m^2 or kg].
         gravity: the gravity vector in NED, Pinocchio's ``model.gravity.linear`` [m/s^2].
-            ``inertia`` and ``gravity`` are copies taken when the plant is built: a later edit
-            of the Pinocchio model reaches M_RB (crba reads the model) but not the bias; build
-            a new plant (:meth:`uvms.model.robot.Robot.new_plant`) instead.
+            ``inertia``, ``armature`` and ``gravity`` are copies taken when the plant is built: a
+            later edit of the Pinocchio model does not reach the plant; build a new one
+            (:meth:`uvms.model.robot.Robot.new_plant`) instead.
         vc, ac: the current's velocity and acceleration in NED [m/s, m/s^2].
-        parts: which terms beyond M_RB are included (all of them but in
+        parts: which terms beyond M_RB and the armature are included (all of them but in
             :meth:`uvms.model.robot.Robot.terms`).
         M, h, acc: M, h = C zeta + D zeta + g and zeta_dot of eq. (2).
     """
@@ -75,9 +76,10 @@ class Plant:
     hydro: Hydro
     act: Actuators
     work: HydroWork
-    M_rb: np.ndarray
     inertia: np.ndarray
+    armature: np.ndarray
     gravity: np.ndarray
+    I_body: np.ndarray  # (nb, 6, 6) scratch: I_i + M_A,i
     vc: np.ndarray
     ac: np.ndarray
     parts: np.ndarray  # (1,) int64
@@ -87,11 +89,9 @@ class Plant:
     rhs: np.ndarray
     M_L: np.ndarray
     model: pin.Model = python_field()
-    data: pin.Data = python_field()
-    pinocchio_pass: object = python_field()  # () -> None, at the state: see pinocchio_pass_at
 
     @classmethod
-    def build(cls, model: pin.Model, kin: Kinematics, data: pin.Data, hydro: Hydro,
+    def build(cls, model: pin.Model, kin: Kinematics, hydro: Hydro,
               act: Actuators, vc: np.ndarray | None = None, ac: np.ndarray | None = None) -> Plant:
         """``vc``, ``ac``: the current's arrays to read (kept, not copied: a simulation's plants
         share those of its :class:`~uvms.model.water.Water`); default: still water of its own."""
@@ -99,43 +99,39 @@ class Plant:
         vc = np.zeros(3) if vc is None else vc
         ac = np.zeros(3) if ac is None else ac
         inertia = np.array([model.inertias[j].matrix() for j in range(1, model.njoints)])
-        return cls(kin, hydro, act, HydroWork.build(hydro), data.M, inertia, model.gravity.linear.copy(),
-                   vc, ac, np.array([ALL_PARTS], dtype=np.int64), np.zeros((nv, nv)), np.zeros(nv),
-                   np.zeros(nv), np.zeros(nv), np.zeros((nv, nv)), model, data,
-                   _state_pass(model, data, kin.q))
-
-    def pinocchio_pass_at(self, q: np.ndarray) -> None:
-        """:func:`pinocchio_pass` at another configuration q (the rk4 stages)."""
-        pinocchio_pass(self.model, self.data, q)
-
-
-def pinocchio_pass(model: pin.Model, data: pin.Data, q: np.ndarray) -> None:
-    """Pinocchio's rigid-body work at q: M_RB by ``crba`` in the WORLD convention, which fills
-    the joint Jacobians data.J on the way. One pass serves a whole step."""
-    pin.crba(model, data, q, pin.Convention.WORLD)
-
-
-def _state_pass(model: pin.Model, data: pin.Data, q: np.ndarray):
-    """:func:`pinocchio_pass` at the state array q, every argument bound in advance: the loop
-    calls it once per robot and step, where an attribute lookup costs as much as Pinocchio's
-    work on a small robot. A ``functools.partial`` of ``pin.crba``, which Python calls without
-    a frame of its own, as it would a closure's."""
-    return functools.partial(pin.crba, model, data, q, pin.Convention.WORLD)
+        return cls(kin, hydro, act, HydroWork.build(hydro), inertia, np.array(model.armature, dtype=float),
+                   model.gravity.linear.copy(), np.zeros_like(inertia), vc, ac,
+                   np.array([ALL_PARTS], dtype=np.int64), np.zeros((nv, nv)), np.zeros(nv), np.zeros(nv),
+                   np.zeros(nv), np.zeros((nv, nv)), model)
 
 
 @njit(cache=True, fastmath=False)
 def dynamics(plant):  # pragma: no cover - compiled
-    """M and h of eq. (2) at the placements and velocities of ``plant.kin``, after the Pinocchio
-    pass: M_RB plus the added mass; every body's hydrodynamic and rigid-body bias wrench, summed
-    into h by one backward pass."""
+    """M and h of eq. (2) at the placements and velocities of ``plant.kin``: M by one
+    composite-rigid-body recursion over every body's I_i + M_A,i, plus the armature; every body's
+    hydrodynamic and rigid-body bias wrench, summed into h by one backward pass."""
     nv = plant.M.shape[0]
-    h, M, M_rb = plant.h, plant.M, plant.M_rb
+    h, M, I_body, arm = plant.h, plant.M, plant.I_body, plant.armature
     for i in range(nv):
         h[i] = 0.0
         for k in range(nv):
-            M[i, k] = M_rb[i, k]
-    kin, F, parts = plant.kin, plant.work.F, plant.parts[0]
-    hydro_terms(kin, plant.hydro, plant.work, plant.vc, plant.ac, parts, M)
+            M[i, k] = 0.0
+        M[i, i] = arm[i]
+    kin, F, parts, hy = plant.kin, plant.work.F, plant.parts[0], plant.hydro
+    added = parts & ADDED_MASS
+    MA, has_MA, inertia = hy.MA, hy.has_MA, plant.inertia
+    for i in range(I_body.shape[0]):
+        Ii, Mi = I_body[i], MA[i]
+        if added and has_MA[i]:
+            for a in range(6):
+                for b in range(6):
+                    Ii[a, b] = inertia[i, a, b] + Mi[a, b]
+        else:
+            for a in range(6):
+                for b in range(6):
+                    Ii[a, b] = inertia[i, a, b]
+    composite_inertia_matrix(kin.tree, kin, I_body, M, plant.work.Ic, plant.work.v12)
+    hydro_terms(kin, hy, plant.work, plant.vc, plant.ac, parts)
     if parts & RIGID_BODY:
         rigid_body_wrenches(kin, plant.inertia, plant.gravity, F)
     generalized_forces(kin.tree, kin, F, h)
@@ -176,7 +172,7 @@ def acceleration(plant, tau):  # pragma: no cover - compiled
 
 @njit(cache=True, fastmath=False)
 def acceleration_at(plant, q, v, tau):  # pragma: no cover - compiled
-    """:func:`acceleration` at another state (q, v), after the Pinocchio pass there: the body
-    placements of ``plant.kin`` are overwritten, its other fields are not."""
+    """:func:`acceleration` at another state (q, v) (the rk4 stages): the body placements of
+    ``plant.kin`` are overwritten, its other fields are not."""
     body_kinematics(plant.kin, q, v)
     acceleration(plant, tau)

@@ -28,7 +28,6 @@ import pinocchio as pin
 from ..compiled import njit, struct
 from .conventions import skew
 from .linalg import bias_wrench, cross3, matvec6
-from .tree import composite_inertia_matrix
 
 FORCES = "XYZKMN"
 VELOCITIES = "uvwpqr"
@@ -148,8 +147,9 @@ def make_strips(x0: float, x1: float, n: int, rho: float, cd_y: float, cd_z: flo
 
 
 # -- the hydrodynamic terms of every link, summed over the body tree -----------------------------
-# the terms of eq. (2) beyond M_RB, which a plant's ``parts`` selects (:func:`hydro_terms` sums
-# the first three; RIGID_BODY, C_RB zeta + g, is :func:`uvms.model.dynamics.rigid_body_wrenches`)
+# the terms of eq. (2) beyond M_RB and the armature, which a plant's ``parts`` selects
+# (:func:`hydro_terms` sums the first three; RIGID_BODY, C_RB zeta + g, is
+# :func:`uvms.model.dynamics.rigid_body_wrenches`)
 ADDED_MASS, DAMPING, BUOYANCY, RIGID_BODY = 1, 2, 4, 8
 ALL_PARTS = ADDED_MASS | DAMPING | BUOYANCY | RIGID_BODY
 
@@ -227,7 +227,7 @@ class HydroWork:
 
     Vr: np.ndarray  # (nb, 6) body velocities relative to the water
     F: np.ndarray  # (nb, 6) body wrenches
-    Ic: np.ndarray  # (nb, 6, 6) composite added inertias
+    Ic: np.ndarray  # (nb, 6, 6) composite inertias (of uvms.model.dynamics.dynamics)
     Vh: np.ndarray  # (nl, 6) link velocities in the hydrodynamic frames
     fh: np.ndarray  # (nl, 6) link wrenches there
     v12: np.ndarray  # (12,)
@@ -240,15 +240,14 @@ class HydroWork:
 
 
 @njit(cache=True, fastmath=False)
-def hydro_terms(kin, hy, w, vc, ac, parts, M):  # pragma: no cover - compiled
-    """Add the added-mass matrix sum_i J_i^T M_A,i J_i to ``M`` and write every body's
-    hydrodynamic wrench f_cor,i + f_dmp,i - f_buo,i into ``w.F`` (see :mod:`uvms.model.dynamics`,
-    whose backward pass makes them generalized forces).
+def hydro_terms(kin, hy, w, vc, ac, parts):  # pragma: no cover - compiled
+    """Write every body's hydrodynamic wrench f_cor,i + f_dmp,i - f_buo,i into ``w.F`` (see
+    :mod:`uvms.model.dynamics`, whose backward pass makes them generalized forces, and whose
+    composite-rigid-body recursion adds M_A to M).
 
     ``parts`` selects the terms (:data:`ADDED_MASS`, :data:`DAMPING`, :data:`BUOYANCY`; the
-    loop takes them all). M_A is summed over the body tree by the composite-rigid-body recursion
-    (:func:`~uvms.model.tree.composite_inertia_matrix`), on the placements of ``kin``; ``w`` is a
-    :class:`HydroWork`; (vc, ac) the current's velocity and acceleration in NED.
+    loop takes them all), on the placements of ``kin``; ``w`` is a :class:`HydroWork`; (vc, ac)
+    the current's velocity and acceleration in NED.
     """
     tree = kin.tree
     parent, Rw, A0, V = tree.parent, kin.Rw, kin.A0, kin.Vb
@@ -277,8 +276,6 @@ def hydro_terms(kin, hy, w, vc, ac, parts, M):  # pragma: no cover - compiled
         # added mass: M_A (Jdot zeta - current acceleration) + the Kirchhoff bias of M_A nu_r
         F[i, 0], F[i, 1], F[i, 2], F[i, 3], F[i, 4], F[i, 5] = bias_wrench(
             MA[i], g0, g1, g2, A0[i, 3], A0[i, 4], A0[i, 5], vx, vy, vz, rx, ry, rz)
-    if added:
-        composite_inertia_matrix(tree, kin, MA, has_MA, M, w.Ic, w.v12)
     if damped:
         _damping_wrenches(hy, Vr, Vh, fh)
     for l in range(nl):

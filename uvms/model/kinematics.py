@@ -2,11 +2,11 @@
 (pink's Configuration): body placements and velocities, the end-effector pose and Jacobian, the
 base attitude, and the configuration manifold's exponential map.
 
-Per step the loop makes one Pinocchio pass (``crba`` in the WORLD convention, which fills the
-joint Jacobians ``data.J`` on the way; see :func:`uvms.model.dynamics.pinocchio_pass`);
-:func:`update` computes the body placements, velocities and Jdot zeta (Pinocchio's recursion, in
-compiled code) and :func:`ee_jacobian` reads ``data.J``. The public
-functions of :class:`~uvms.model.robot.Robot` go through the same functions.
+:func:`update` computes the body placements, velocities and Jdot zeta (Pinocchio's forward
+recursion, in compiled code) and :func:`ee_jacobian` forms the end-effector Jacobian from those
+placements; no call leaves compiled code. The public functions of :class:`~uvms.model.robot.Robot`
+go through the same functions; ``tests/`` checks them against Pinocchio's ``forwardKinematics``
+and ``getFrameJacobian``.
 """
 
 from __future__ import annotations
@@ -29,8 +29,6 @@ class Kinematics:
     Attributes:
         q, v: configuration (Pinocchio layout) and zeta = [v, omega, theta_dot] (the robot's
             state in a simulation: these arrays are its state).
-        Jw: Pinocchio's WORLD joint Jacobians ``data.J`` (6 x nv, spatial velocity at the world
-            origin [v_o; omega]), filled by the Pinocchio pass.
         Rw, pw: body placements in the world; Rl, pl: in the parent body.
         A0: Jdot zeta of every body (body frame); Vb: body velocities J_i zeta (body frame).
         ee_body, ee_R0, ee_p0: the end-effector frame's body and placement in it.
@@ -43,7 +41,6 @@ class Kinematics:
     q: np.ndarray
     v: np.ndarray
     tree: Tree
-    Jw: np.ndarray
     Rw: np.ndarray
     pw: np.ndarray
     Rl: np.ndarray
@@ -61,19 +58,19 @@ class Kinematics:
     q4: np.ndarray  # scratch
 
     @classmethod
-    def build(cls, tree: Tree, Jw: np.ndarray, ee_body: int, ee_R0: np.ndarray, ee_p0: np.ndarray,
+    def build(cls, tree: Tree, ee_body: int, ee_R0: np.ndarray, ee_p0: np.ndarray,
               q: np.ndarray, v: np.ndarray) -> Kinematics:
         """Buffers for a tree; ``q`` and ``v`` are kept (not copied)."""
         nb, nv = tree.n_bodies, v.size
-        return cls(q, v, tree, Jw, np.zeros((nb, 3, 3)), np.zeros((nb, 3)), np.zeros((nb, 3, 3)),
+        return cls(q, v, tree, np.zeros((nb, 3, 3)), np.zeros((nb, 3)), np.zeros((nb, 3, 3)),
                    np.zeros((nb, 3)), np.zeros((nb, 6)), np.zeros((nb, 6)), int(ee_body),
                    np.ascontiguousarray(ee_R0, dtype=float), np.ascontiguousarray(ee_p0, dtype=float),
                    np.zeros(3), np.zeros((3, 3)), np.array([1.0, 0.0, 0.0, 0.0]), np.zeros((6, nv)),
                    np.zeros(3), np.zeros(4))
 
     def copy(self) -> Kinematics:
-        """A snapshot: the same tree and Pinocchio view, copies of every other array."""
-        kw = {f: (getattr(self, f).copy() if f not in ("tree", "Jw", "ee_body") else getattr(self, f))
+        """A snapshot: the same tree, copies of every other array."""
+        kw = {f: (getattr(self, f).copy() if f not in ("tree", "ee_body") else getattr(self, f))
               for f in self.__dataclass_fields__}
         return Kinematics(**kw)
 
@@ -85,8 +82,8 @@ class Kinematics:
 
 @njit(cache=True, fastmath=False)
 def update(kin):  # pragma: no cover - compiled
-    """Everything at (kin.q, kin.v) but the end-effector Jacobian (which needs the Pinocchio
-    pass): body placements, end-effector pose and attitude, base rpy."""
+    """Everything at (kin.q, kin.v) but the end-effector Jacobian (:func:`ee_jacobian`, which
+    the stages that need it call): body placements, end-effector pose and attitude, base rpy."""
     body_kinematics(kin, kin.q, kin.v)
     b = kin.ee_body
     R, p = kin.Rw[b], kin.pw[b]
@@ -113,21 +110,40 @@ def update(kin):  # pragma: no cover - compiled
 
 @njit(cache=True, fastmath=False)
 def ee_jacobian(kin):  # pragma: no cover - compiled
-    """The end-effector Jacobian (LOCAL_WORLD_ALIGNED) from the WORLD joint Jacobians data.J."""
+    """The end-effector Jacobian (Pinocchio's LOCAL_WORLD_ALIGNED frame Jacobian) at the
+    placements of :func:`update`: column k of a dof that moves the end effector is the motion
+    of its joint, [R_j s_lin + (R_j s_ang) x (p_ee - p_j); R_j s_ang] with s = S[j] in body j's
+    frame at its origin p_j; the base's six columns take s = the unit vectors (zeta's v and
+    omega are in the base frame)."""
     b = kin.ee_body
-    px, py, pz = kin.ee_pos[0], kin.ee_pos[1], kin.ee_pos[2]
-    Jw, J, support = kin.Jw, kin.ee_J, kin.tree.support
+    t = kin.tree
+    S, iv, parent, Rw, pw, J, support = t.S, t.iv, t.parent, kin.Rw, kin.pw, kin.ee_J, t.support
     for k in range(J.shape[1]):
         if not support[b, k]:
             for a in range(6):
                 J[a, k] = 0.0
-            continue
-        wx, wy, wz = Jw[3, k], Jw[4, k], Jw[5, k]
-        # velocity of the end-effector point: v_o + omega x p
-        J[0, k] = Jw[0, k] + wy * pz - wz * py
-        J[1, k] = Jw[1, k] + wz * px - wx * pz
-        J[2, k] = Jw[2, k] + wx * py - wy * px
+    R = Rw[0]
+    dx, dy, dz = kin.ee_pos[0] - pw[0, 0], kin.ee_pos[1] - pw[0, 1], kin.ee_pos[2] - pw[0, 2]
+    for a in range(3):
+        wx, wy, wz = R[0, a], R[1, a], R[2, a]
+        J[0, a], J[1, a], J[2, a] = wx, wy, wz
+        J[3, a], J[4, a], J[5, a] = 0.0, 0.0, 0.0
+        J[0, a + 3], J[1, a + 3], J[2, a + 3] = cross3(wx, wy, wz, dx, dy, dz)
+        J[3, a + 3], J[4, a + 3], J[5, a + 3] = wx, wy, wz
+    j = b
+    while j > 0:  # the joints from the end-effector body to the base
+        R, s, k = Rw[j], S[j], iv[j]
+        dx, dy, dz = kin.ee_pos[0] - pw[j, 0], kin.ee_pos[1] - pw[j, 1], kin.ee_pos[2] - pw[j, 2]
+        lx = R[0, 0] * s[0] + R[0, 1] * s[1] + R[0, 2] * s[2]
+        ly = R[1, 0] * s[0] + R[1, 1] * s[1] + R[1, 2] * s[2]
+        lz = R[2, 0] * s[0] + R[2, 1] * s[1] + R[2, 2] * s[2]
+        wx = R[0, 0] * s[3] + R[0, 1] * s[4] + R[0, 2] * s[5]
+        wy = R[1, 0] * s[3] + R[1, 1] * s[4] + R[1, 2] * s[5]
+        wz = R[2, 0] * s[3] + R[2, 1] * s[4] + R[2, 2] * s[5]
+        cx, cy, cz = cross3(wx, wy, wz, dx, dy, dz)
+        J[0, k], J[1, k], J[2, k] = lx + cx, ly + cy, lz + cz
         J[3, k], J[4, k], J[5, k] = wx, wy, wz
+        j = parent[j]
 
 
 @njit(cache=True, fastmath=False)

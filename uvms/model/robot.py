@@ -1,11 +1,11 @@
 """A UVMS on Pinocchio: its model, kinematics, the dynamics of eq. (1)-(2) and B(theta).
 
 :class:`Robot` is the model (built once from a description) and the public API. Every function
-of it runs the code the closed loop runs: one Pinocchio pass (:func:`~uvms.model.dynamics.pinocchio_pass`),
-then the compiled kinematics (:mod:`uvms.model.kinematics`), hydrodynamics
-(:mod:`uvms.model.hydrodynamics`) and actuators (:mod:`uvms.model.actuators`), on a workspace of
-its own (:attr:`Robot.plant`). A simulation makes one workspace per robot
-(:meth:`Robot.new_plant`).
+of it runs the code the closed loop runs: the compiled kinematics (:mod:`uvms.model.kinematics`),
+dynamics (:mod:`uvms.model.dynamics`), hydrodynamics (:mod:`uvms.model.hydrodynamics`) and
+actuators (:mod:`uvms.model.actuators`), on a workspace of its own (:attr:`Robot.plant`). A
+simulation makes one workspace per robot (:meth:`Robot.new_plant`). Pinocchio builds the model
+from the URDF; ``tests/`` checks the compiled functions against its algorithms.
 """
 
 from __future__ import annotations
@@ -185,7 +185,7 @@ class Robot:
     # -- workspaces ---------------------------------------------------------------------------
     def new_plant(self, q: np.ndarray | None = None, v: np.ndarray | None = None, *,
                   mismatch: Mismatch | None = None, water=None) -> Plant:
-        """A workspace of its own (Pinocchio data, kinematics, dynamics and B buffers) whose
+        """A workspace of its own (kinematics, dynamics and B buffers) whose
         state is the arrays ``q`` and ``v`` (kept, not copied; default: the neutral state).
 
         Args:
@@ -199,28 +199,22 @@ class Robot:
         model, hydro = self.model, self.hydro
         if mismatch is not None and not mismatch.nominal:
             model, hydro = mismatch.model(self.model), mismatch.hydro(self.hydro)
-        kin, data = self.new_kinematics(q, v, model)
+        kin = self.new_kinematics(q, v)
         vc, ac = (water.vc, water.ac) if water is not None else (None, None)
-        return Plant.build(model, kin, data, hydro, self.actuators.copy(), vc, ac)
+        return Plant.build(model, kin, hydro, self.actuators.copy(), vc, ac)
 
-    def new_kinematics(self, q: np.ndarray, v: np.ndarray,
-                       model: pin.Model | None = None) -> tuple[Kinematics, pin.Data]:
-        """Kinematics buffers over the arrays (q, v) (kept, not copied) and the Pinocchio data
-        whose joint Jacobians ``data.J`` they read (filled by a Pinocchio pass)."""
-        model = self.model if model is None else model
-        data = model.createData()
-        frame = model.frames[self.ee_frame]
-        kin = Kinematics.build(self.tree, data.J, frame.parentJoint - 1, frame.placement.rotation,
-                               frame.placement.translation, q, v)
-        return kin, data
+    def new_kinematics(self, q: np.ndarray, v: np.ndarray) -> Kinematics:
+        """Kinematics buffers over the arrays (q, v) (kept, not copied)."""
+        frame = self.model.frames[self.ee_frame]
+        return Kinematics.build(self.tree, frame.parentJoint - 1, frame.placement.rotation,
+                                frame.placement.translation, q, v)
 
     def _at(self, q: np.ndarray, v: np.ndarray | None = None, current=None, t: float = 0.0) -> Plant:
-        """The own workspace at (q, v) after the Pinocchio pass and the kinematics update."""
+        """The own workspace at (q, v) after the kinematics update."""
         p = self.plant
         p.kin.q[:] = self.check_configuration(q)
         p.kin.v[:] = 0.0 if v is None else self._vector(v, "velocity zeta")
         p.vc[:], p.ac[:] = _current(current)(t)
-        p.pinocchio_pass()
         update(p.kin.ref)
         return p
 
@@ -328,24 +322,28 @@ class Robot:
         """The separate terms of eq. (2) at (q, v), for inspection and tests.
 
         The loop's own functions, each part taken alone
-        (:data:`~uvms.model.hydrodynamics.ADDED_MASS`, ``DAMPING``, ``BUOYANCY``, ``RIGID_BODY``);
-        the rigid gravity, which the loop sums with C_RB zeta, from Pinocchio's
-        ``computeGeneralizedGravity``.
+        (:data:`~uvms.model.hydrodynamics.ADDED_MASS`, ``DAMPING``, ``BUOYANCY``, ``RIGID_BODY``;
+        none: M_RB with the armature); the rigid gravity, which the loop sums with C_RB zeta, is
+        the rigid-body part at zero velocity.
         """
-        p = self._at(q, v, current, t)
-        ref = p.ref
-        parts = {}
-        try:
-            for part in (ADDED_MASS, DAMPING, BUOYANCY, RIGID_BODY):
-                p.parts[0] = part
-                dynamics(ref)
-                parts[part] = (p.M.copy(), p.h.copy())
-        finally:
-            p.parts[0] = ALL_PARTS
-        grav = pin.computeGeneralizedGravity(self.model, p.data, p.kin.q)
-        return Terms(M=parts[ADDED_MASS][0], M_RB=np.array(p.M_rb),
+        grav = self._parts_at(self._at(q), (RIGID_BODY,))[RIGID_BODY][1]
+        parts = self._parts_at(self._at(q, v, current, t), (0, ADDED_MASS, DAMPING, BUOYANCY, RIGID_BODY))
+        return Terms(M=parts[ADDED_MASS][0], M_RB=parts[0][0],
                      coriolis=parts[RIGID_BODY][1] - grav + parts[ADDED_MASS][1], damping=parts[DAMPING][1],
                      restoring=grav + parts[BUOYANCY][1])
+
+    @staticmethod
+    def _parts_at(p: Plant, parts: tuple[int, ...]) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+        """(M, h) of the plant p at its state with each part of ``parts`` alone."""
+        out = {}
+        try:
+            for part in parts:
+                p.parts[0] = part
+                dynamics(p.ref)
+                out[part] = (p.M.copy(), p.h.copy())
+        finally:
+            p.parts[0] = ALL_PARTS
+        return out
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """M(theta) = M_RB + M_A, nv x nv, symmetric positive definite."""

@@ -1,9 +1,9 @@
 """The kinematic tree of a free-flyer UVMS and the recursions over it (Featherstone, ch. 5-6).
 
-Pinocchio computes M_RB and the joint Jacobians; the sums that are ours (sum_i J_i^T M_A,i J_i of
-the added mass, sum_i J_i^T f_i of the rigid-body bias, hydrodynamic and thruster wrenches) run
-over the same tree by the composite-rigid-body and Newton-Euler recursions, O(bodies x depth)
-instead of O(bodies x dofs^2), and no body Jacobian is formed. Frames: ``Rl[i]``, ``pl[i]``
+The sums of eq. (2) (sum_i J_i^T (I_i + M_A,i) J_i of the rigid body and its added mass,
+sum_i J_i^T f_i of the rigid-body bias, hydrodynamic and thruster wrenches) run over the tree by
+the composite-rigid-body and Newton-Euler recursions, as in Pinocchio's ``crba`` and ``rnea``,
+O(bodies x depth) instead of O(bodies x dofs^2), and no body Jacobian is formed. Frames: ``Rl[i]``, ``pl[i]``
 place body i in its parent (:mod:`uvms.model.kinematics` computes them); body quantities
 (velocities, wrenches, inertias) are in the body's frame at its origin.
 """
@@ -165,10 +165,10 @@ def generalized_forces(tree, kin, F, h):  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False)
-def composite_inertia_matrix(tree, kin, I, has_I, M, Ic, f):  # pragma: no cover - compiled
+def composite_inertia_matrix(tree, kin, I, M, Ic, f):  # pragma: no cover - compiled
     """M += sum_i J_i^T I_i J_i for symmetric 6 x 6 body inertias I_i (body frames, at the
-    origins; body i only if ``has_I[i]``), by the composite-rigid-body algorithm (Featherstone,
-    ch. 6), which holds for any symmetric body inertia and so for added mass:
+    origins), by the composite-rigid-body algorithm (Featherstone, ch. 6; Pinocchio's ``crba``),
+    which holds for any symmetric body inertia and so for rigid body plus added mass:
 
         Ic_i = I_i + sum over children c of X_c^T Ic_c X_c,
         M[k(i), k(j)] = S_j^T X^T ... Ic_i S_i for j = i and each ancestor j of i,
@@ -182,7 +182,7 @@ def composite_inertia_matrix(tree, kin, I, has_I, M, Ic, f):  # pragma: no cover
     for i in range(nb):
         for a in range(6):
             for b in range(6):
-                Ic[i, a, b] = I[i, a, b] if has_I[i] else 0.0
+                Ic[i, a, b] = I[i, a, b]
     for i in range(nb - 1, 0, -1):
         C, s, k = Ic[i], S[i], iv[i]
         for a in range(6):

@@ -8,12 +8,10 @@ the Python parts in between.
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
 from ..compiled import njit, struct
 from ..control.allocation import Allocation
@@ -190,9 +188,9 @@ class SimRobot:
         self.sensor = Sensor.build(setup.noise, rb.n_joints)
         if self.sensor.active:
             self.q_m, self.v_m = self.q.copy(), self.v.copy()
-            self.sensed, self.sensed_data = rb.new_kinematics(self.q_m, self.v_m)
+            self.sensed = rb.new_kinematics(self.q_m, self.v_m)
         else:
-            self.q_m, self.v_m, self.sensed, self.sensed_data = self.q, self.v, self.plant.kin, None
+            self.q_m, self.v_m, self.sensed = self.q, self.v, self.plant.kin
         self.faults = Schedule(*fault_schedule(self.plant.act.limits.copy(), setup.faults),
                                self.plant.act.limits) if setup.faults else None
         self.tasks = setup.tasks
@@ -233,13 +231,6 @@ class SimRobot:
         if self.sensor.active:
             src.update({"q_measured": self.q_m, "v_measured": self.v_m})
         return {f"{self.name}.{k}": a for k, a in src.items()}
-
-    def sensor_pass(self):
-        """The Pinocchio pass of the sensed state (its joint Jacobians), or None without noise."""
-        if not self.sensor.active:
-            return None
-        # a partial, called without a Python frame of its own (see uvms.model.dynamics._state_pass)
-        return functools.partial(pin.computeJointJacobians, self.robot.model, self.sensed_data, self.q_m)
 
     def measure(self) -> None:
         """Draw the sensed state from the true one now (the loop does it after every step)."""

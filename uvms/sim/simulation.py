@@ -215,7 +215,6 @@ class Simulation:
         pref = plant.ref
 
         def accel(q, v):
-            plant.pinocchio_pass_at(q)
             acceleration_at(pref, q, v, tau)
             return plant.acc.copy()
 
@@ -225,12 +224,10 @@ class Simulation:
         return finish_step(r.loop.ref, dt)
 
     def _step(self, t: float, row: int, mode: int) -> SimulationDiverged | None:
-        """Control (and, with Euler, the whole step) of every robot at instant t: the Pinocchio
-        passes, the Python schemes' references, the one compiled call, the staged robots."""
+        """Control (and, with Euler, the whole step) of every robot at instant t: the Python
+        schemes' references, the one compiled call, the staged robots."""
         compiled, ms, entry = self._mission
         dt = self.dt
-        for p in self._passes:
-            p()
         for s in self._python_schemes:
             s.references()
         failed = None
@@ -277,14 +274,10 @@ class Simulation:
         sensing.seed(int(np.random.SeedSequence([self.mission.seed, 1]).generate_state(1)[0]))
         for r in self.robots.values():
             r.measure()
-        self._passes = [p for r in self.robots.values() for p in (r.plant.pinocchio_pass, r.sensor_pass())
-                        if p is not None]
-        if self.grasps is not None:
-            self._passes.append(self.object_plant.pinocchio_pass)
         self._staged = [r for r in self.robots.values() if r.staged]
         self._python_schemes = [s for s in self.schemes if not s.compiled]
         euler = self.mission.integrator == "euler"
-        # anything beyond the Pinocchio passes and the one compiled call per step
+        # anything beyond the one compiled call per step
         extra = bool(self._staged or self._python_schemes or not euler or self._mission[2] is None)
         mode = EULER_STEP if euler else CONTROL_AND_ACCELERATION
         schedules = self.schedules()

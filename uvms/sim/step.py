@@ -1,7 +1,6 @@
 """The closed-loop step: every stage of every robot, composed in one compiled call.
 
-Per step the loop of :mod:`uvms.sim.simulation` makes, for each robot, one Pinocchio pass
-(:func:`~uvms.model.dynamics.pinocchio_pass`) and for all robots together one call of
+Per step the loop of :mod:`uvms.sim.simulation` makes, for all robots together, one call of
 :func:`mission_step`: the cooperation schemes' references (eq. 3-9), the log row of the
 mission, then for each robot :func:`robot_step`,
 
