@@ -287,3 +287,43 @@ def test_prepare_compiles_without_stepping():
         np.testing.assert_array_equal(r.v, before[n][1])
     assert sim.log.n == 0 and sim.prepare() == 0.0
     assert sim.run().status == "completed" and sim.log.n == 6
+
+
+def test_many_steps_per_call_log_what_one_step_per_call_logs(tmp_path):
+    """Without Python work at every step the loop makes up to 1000 steps per compiled call, up
+    to each set-point change; with ``on_sample`` it makes one. The logs are bitwise the same
+    (set-points change at 0.4-1.2 s, off the calls' ends, and rows every 7th step), and the
+    progress reports come at every 1000th step either way, and at the end."""
+    path = write(tmp_path, fast_data(), "fast")
+    results, reports = {}, {}
+    samples = []
+    for how in ("stepped", "chunked"):
+        m = load_mission(path)
+        m.duration, m.log_every = 2.5, 7
+        reports[how] = []
+        on_sample = (lambda t, sim: samples.append(t)) if how == "stepped" else None
+        results[how] = Simulation(m).run(progress=lambda t, wall, out=reports[how]: out.append(t),
+                                         on_sample=on_sample)
+    chunked, stepped = results["chunked"], results["stepped"]
+    assert chunked.status == stepped.status == "completed"
+    assert set(chunked.log) == set(stepped.log)
+    for key, a in chunked.log.items():
+        np.testing.assert_array_equal(a, stepped.log[key], err_msg=key)
+    np.testing.assert_array_equal(samples, stepped.log["t"])
+    assert reports["chunked"] == reports["stepped"] == pytest.approx([0.0, 1.0, 2.0, 2.5], abs=1e-12)
+
+
+def test_the_first_step_of_a_set_point_is_the_one_the_loop_tests():
+    """The step where a set-point applies: the first k with k dt + 1e-12 >= t, for times on and
+    off the grid and beyond the end."""
+    from uvms.sim.simulation import _first_step_at
+
+    rng = np.random.default_rng(5)
+    for dt in (1e-3, 0.3, 1.0 / 3.0, 0.01):
+        n = 1000
+        on_grid = np.arange(0, 40) * dt
+        times = np.concatenate([rng.uniform(0.0, n * dt, 50), on_grid, [0.0, n * dt, 2 * n * dt]])
+        for te in times:
+            want = next((k for k in range(n + 1) if k * dt + 1e-12 >= te), n + 1)
+            assert _first_step_at(float(te), dt, n) == want, (dt, te)
+    assert _first_step_at(np.inf, 1e-3, 10) == 11

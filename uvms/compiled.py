@@ -51,7 +51,7 @@ def kernels_cached() -> bool:
     """Whether numba's cache folder of this uvms already holds the loop's compiled step (else
     the next simulation compiles every kernel: about half a minute)."""
     d = Path(os.environ.get("NUMBA_CACHE_DIR") or cache_dir())
-    return any(d.rglob("step.mission_step-*.nbi")) or any(d.rglob("step.team_references-*.nbi"))
+    return any(d.rglob("step.mission_steps-*.nbi")) or any(d.rglob("step.team_references-*.nbi"))
 
 
 def _prune(base: Path, keep: Path, days: float = 30.0) -> None:

@@ -6,7 +6,7 @@ same mission and compiles the team's stages and the later stages of every compil
 (``conclude``: the log row, the dynamics, the Euler step, the reference models), while this
 process compiles the earlier ones (``sense``, ``plan``, the controller, ``actuate``). Both write
 numba's on-disk cache, whose writes :mod:`uvms.compiled` locks; the compile of
-:func:`~uvms.sim.step.mission_step` then loads the helper's functions from it instead of
+:func:`~uvms.sim.step.mission_steps` then loads the helper's functions from it instead of
 compiling them again. The compiled code is the same either way: only who compiles which
 function changes.
 

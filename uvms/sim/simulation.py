@@ -1,8 +1,11 @@
 """The closed loop at the control rate, for every robot and cooperation scheme of a mission.
 
-Per step: the set-point schedules (at their event times only), one Pinocchio pass per robot,
-then one compiled call (:func:`uvms.sim.step.mission_step`) for the cooperation schemes and
-every robot whose tasks and controller are compiled (all the built-in ones). A robot with a
+Per step: the set-point schedules (at their event times only), then the compiled step
+(:func:`uvms.sim.step.mission_step`) of the cooperation schemes and every robot whose tasks and
+controller are compiled (all the built-in ones). One compiled call
+(:func:`uvms.sim.step.mission_steps`) makes all the steps up to the next thing Python has to do:
+a set-point change, a progress report (every 1000 steps), the end; with a Python part it makes
+one step. A robot with a
 Python task or controller (a plugin) runs the same compiled stages one call at a time, with its
 Python parts in between (:func:`uvms.sim.step.staged_step`); the run says which and why. With
 ``rk4`` the integration runs after the control step, from Python, on the same compiled dynamics.
@@ -40,7 +43,7 @@ from .step import (
     NoScheme,
     Team,
     finish_step,
-    mission_step,
+    mission_steps,
     staged_step,
     team_advance,
     team_references,
@@ -197,7 +200,7 @@ class Simulation:
             # compile() returns the compiled overload's own entry point: calling it skips the
             # dispatcher's type resolution, which for a StructRef argument is Python code costing
             # about a microsecond per call, a few percent of a whole mission step
-            entry = mission_step.compile((numba.typeof(ms), f64, i64, i64))
+            entry = mission_steps.compile((numba.typeof(ms), f64, i64, i64, i64, i64, i64))
         else:
             team = numba.typeof(self.team.ref)
             team_references.compile((team, i64))
@@ -223,26 +226,31 @@ class Simulation:
         r.v[:] = v
         return finish_step(r.loop.ref, dt)
 
-    def _step(self, t: float, row: int, mode: int) -> SimulationDiverged | None:
-        """Control (and, with Euler, the whole step) of every robot at instant t: the Python
-        schemes' references, the one compiled call, the staged robots."""
+    def _steps(self, k: int, k_end: int, mode: int) -> tuple[int, SimulationDiverged | None]:
+        """Steps k, ..., k_end - 1 (one unless nothing runs in Python): control (and, with Euler,
+        the whole step) of every robot; the Python schemes' references, the compiled call, the
+        staged robots. Returns the next step and the divergence of the last one, if any."""
         compiled, ms, entry = self._mission
-        dt = self.dt
+        dt, lg = self.dt, self.log
+        row = lg.n if k % self.mission.log_every == 0 else -1
         for s in self._python_schemes:
             s.references()
         failed = None
         if entry is not None:
-            code = entry(ms, dt, row, mode)
+            k_next, lg.n, code = entry(ms, dt, k, k_end, self.mission.log_every, lg.n, mode)
             if code >= 0:
                 failed = self._diverged(compiled[code // 16] if code // 16 < len(compiled) else None,
-                                        code % 16, t + dt)
+                                        code % 16, k_next * dt)
+            if not self._staged:
+                return k_next, failed
         else:
             team_references(self.team.ref, row)
+            lg.n += 1 if row >= 0 else 0
         for r in self._staged:
             code = staged_step(r, dt, row, mode)
             if code and failed is None:
-                failed = self._diverged(r, code, t + dt)
-        return failed
+                failed = self._diverged(r, code, (k + 1) * dt)
+        return k + 1, failed
 
     def _advance(self, t: float) -> None:
         """After the control step: rk4 (if chosen), the Python parts' references, the schemes
@@ -277,37 +285,43 @@ class Simulation:
         self._staged = [r for r in self.robots.values() if r.staged]
         self._python_schemes = [s for s in self.schemes if not s.compiled]
         euler = self.mission.integrator == "euler"
-        # anything beyond the one compiled call per step
+        # Python work at every step: then each compiled call makes one step
         extra = bool(self._staged or self._python_schemes or not euler or self._mission[2] is None)
+        per_step = extra or on_sample is not None
         mode = EULER_STEP if euler else CONTROL_AND_ACCELERATION
         schedules = self.schedules()
         next_event = min(sc.next_t for sc in schedules) if schedules else np.inf
-        clock, lg, log_every, n_steps, dt = (self.clock, self.log, self.mission.log_every, self.n_steps,
-                                             self.dt)
+        clock, log_every, n_steps, dt = self.clock, self.mission.log_every, self.n_steps, self.dt
+        k_event = _first_step_at(next_event, dt, n_steps)
         status, message = "completed", ""
         start = time.perf_counter()
-        t = 0.0
+        k, t = 0, 0.0
         try:
-            for k in range(n_steps + 1):
+            while True:
                 t = k * dt
-                last = k == n_steps
-                row = lg.n if k % log_every == 0 else -1
                 clock[0] = t
-                if t + 1e-12 >= next_event:
+                if k == k_event:
                     next_event = _update_schedules(schedules, t)
-                failed = self._step(t, row, CONTROL_ONLY if last else mode)
-                if row >= 0:
-                    lg.n += 1
-                    if on_sample is not None:
-                        on_sample(t, self)
+                    k_event = _first_step_at(next_event, dt, n_steps)
+                last = k == n_steps
+                if last or per_step:
+                    k_end = k + 1
+                else:  # up to the next event, the next progress report (every 1000 steps), the end
+                    report = k if k % 1000 == 0 else k + 1000 - k % 1000
+                    k_end = min(report + 1, n_steps, k_event)
+                k_next, failed = self._steps(k, k_end, CONTROL_ONLY if last else mode)
+                t = (k_next - 1) * dt
+                if on_sample is not None and (k_next - 1) % log_every == 0:
+                    on_sample(t, self)
                 if failed is not None:
                     raise failed
                 if last:
                     break
                 if extra:
                     self._advance(t)
-                if progress is not None and k % 1000 == 0:
+                if progress is not None and (k_next - 1) % 1000 == 0:
                     progress(t, time.perf_counter() - start)
+                k = k_next
         except SimulationDiverged as exc:
             status, message = "diverged", str(exc)
         except KeyboardInterrupt:
@@ -317,7 +331,7 @@ class Simulation:
         wall = time.perf_counter() - start
         if progress is not None:
             progress(t, wall)
-        return SimulationResult(lg.trimmed(), status, message, wall, t)
+        return SimulationResult(self.log.trimmed(), status, message, wall, t)
 
     def _diverged(self, r: SimRobot | None, status: int, t: float) -> SimulationDiverged:
         """The divergence of robot r (None: the carried object)."""
@@ -325,6 +339,17 @@ class Simulation:
             why = divergence_message(status, float(self.team.carried.diag[0]))
             return SimulationDiverged(t, "object", why)
         return SimulationDiverged(t, r.name, divergence_message(status, float(r.diag[0])))
+
+
+def _first_step_at(t_event: float, dt: float, n_steps: int) -> int:
+    """The first step k whose time k dt reaches t_event, as the loop has always tested it
+    (k dt + 1e-12 >= t_event); n_steps + 1 if none does."""
+    if not t_event <= (n_steps + 1) * dt:
+        return n_steps + 1
+    k = max(int(np.floor((t_event - 1e-12) / dt)) - 1, 0)
+    while k * dt + 1e-12 < t_event:
+        k += 1
+    return k
 
 
 def _update_schedules(schedules: list, t: float) -> float:

@@ -1,8 +1,10 @@
 """The closed-loop step: every stage of every robot, composed in one compiled call.
 
-Per step the loop of :mod:`uvms.sim.simulation` makes, for all robots together, one call of
-:func:`mission_step`: the cooperation schemes' references (eq. 3-9), the log row of the
-mission, then for each robot :func:`robot_step`,
+The loop of :mod:`uvms.sim.simulation` calls :func:`mission_steps`, which makes as many steps
+as it can before Python has work to do (a set-point change, a progress report, a Python plugin:
+then one step). Each step is :func:`mission_step`, for all robots together: the cooperation
+schemes' references (eq. 3-9), the log row of the mission, then for each robot
+:func:`robot_step`,
 
     sense: end-effector Jacobian, every task's rows of J and c (eq. 13-24), on the kinematics
            the controllers see (the true ones, or with measurement noise: uvms.sim.sensing)
@@ -22,7 +24,8 @@ controllers and schemes are reached through their registered compiled functions
 (:func:`uvms.compiled.generic`): the step names none of them.
 
 Why one call: at 1 kHz a robot-step has a budget of a few microseconds per stage, and each
-Python call of a compiled function costs about a microsecond before it does any work.
+Python call of a compiled function costs about a microsecond before it does any work; a turn of
+Python's own loop around it costs about as much again.
 """
 
 from __future__ import annotations
@@ -114,7 +117,7 @@ class MissionLoop:
 # "The first run"). Stages with ``literal_unroll`` cannot be inlined by numba.
 @njit(cache=True, fastmath=False)
 def sense(r):  # pragma: no cover - compiled
-    """The end-effector Jacobian from the Pinocchio pass, then every compiled task's rows, on
+    """The end-effector Jacobian (from the placements), then every compiled task's rows, on
     the kinematics the controllers see (:mod:`uvms.sim.sensing`)."""
     kin, st = r.sensed, r.stack
     ee_jacobian(kin)
@@ -228,7 +231,7 @@ def conclude(r, dt, row, mode):  # pragma: no cover - compiled
 
 @njit(cache=True, fastmath=False, inline="always")
 def robot_step(r, dt, row, mode):  # pragma: no cover - compiled
-    """One closed-loop step of one robot after its Pinocchio pass at (q, v); see the module doc.
+    """One closed-loop step of one robot at (q, v); see the module doc.
 
     Args:
         dt: step [s].
@@ -260,9 +263,31 @@ def team_advance(team, dt):  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False)
+def mission_steps(ms, dt, k, k_end, log_every, n, mode):  # pragma: no cover - compiled
+    """Steps k, k + 1, ..., k_end - 1 of :func:`mission_step`, step j at t = j dt (the team's
+    clock), each logging row n, n + 1, ... if j is a multiple of ``log_every``; it stops after a
+    step in which a state diverged.
+
+    Returns:
+        (the next step, the next log row, -1 or :func:`mission_step`'s code of the last step).
+    """
+    clock = ms.team.clock
+    while k < k_end:
+        clock[0] = k * dt
+        row = n if k % log_every == 0 else -1
+        code = mission_step(ms, dt, row, mode)
+        k += 1
+        if row >= 0:
+            n += 1
+        if code >= 0:
+            return k, n, code
+    return k, n, -1
+
+
+@njit(cache=True, fastmath=False)
 def mission_step(ms, dt, row, mode):  # pragma: no cover - compiled
-    """One step of the team and every compiled robot after their Pinocchio pass (every robot
-    steps even after one diverged, so that all of them log this instant). With a carried
+    """One step of the team and every compiled robot (every robot steps even after one
+    diverged, so that all of them log this instant). With a carried
     object, every robot first computes its unconstrained zeta_dot, the closed-chain solve
     corrects them (:func:`uvms.model.closed_chain.constrain`), and then each one steps.
 
