@@ -289,28 +289,84 @@ def test_prepare_compiles_without_stepping():
     assert sim.run().status == "completed" and sim.log.n == 6
 
 
+def _run_both_ways(path: Path, **changes) -> tuple[dict, dict]:
+    """The mission run with one step per compiled call (an ``on_sample`` callback forces it)
+    and with many; per way: the result, the progress reports, the samples."""
+    out = {}
+    for how in ("stepped", "chunked"):
+        m = load_mission(path)
+        for k, v in changes.items():
+            setattr(m, k, v)
+        reports, samples = [], []
+        on_sample = (lambda t, sim, out=samples: out.append(t)) if how == "stepped" else None
+        res = Simulation(m).run(progress=lambda t, wall, out=reports: out.append(t), on_sample=on_sample)
+        out[how] = (res, reports, samples)
+    return out["stepped"], out["chunked"]
+
+
 def test_many_steps_per_call_log_what_one_step_per_call_logs(tmp_path):
     """Without Python work at every step the loop makes up to 1000 steps per compiled call, up
     to each set-point change; with ``on_sample`` it makes one. The logs are bitwise the same
-    (set-points change at 0.4-1.2 s, off the calls' ends, and rows every 7th step), and the
-    progress reports come at every 1000th step either way, and at the end."""
-    path = write(tmp_path, fast_data(), "fast")
-    results, reports = {}, {}
-    samples = []
-    for how in ("stepped", "chunked"):
-        m = load_mission(path)
-        m.duration, m.log_every = 2.5, 7
-        reports[how] = []
-        on_sample = (lambda t, sim: samples.append(t)) if how == "stepped" else None
-        results[how] = Simulation(m).run(progress=lambda t, wall, out=reports[how]: out.append(t),
-                                         on_sample=on_sample)
-    chunked, stepped = results["chunked"], results["stepped"]
+    (set-points change at 0.4-1.2 s, one of them at 1.0 s where a call ends anyway, and rows
+    every 7th step), and the progress reports come at every 1000th step either way, and at the
+    end."""
+    data = fast_data()
+    data["cooperation"]["schedule"].insert(2, {"t": 1.0, "P": [0.25, 0.1, 0.05]})
+    (stepped, rep_s, samples), (chunked, rep_c, _) = _run_both_ways(write(tmp_path, data, "fast"),
+                                                                   duration=2.5, log_every=7)
     assert chunked.status == stepped.status == "completed"
     assert set(chunked.log) == set(stepped.log)
     for key, a in chunked.log.items():
         np.testing.assert_array_equal(a, stepped.log[key], err_msg=key)
     np.testing.assert_array_equal(samples, stepped.log["t"])
-    assert reports["chunked"] == reports["stepped"] == pytest.approx([0.0, 1.0, 2.0, 2.5], abs=1e-12)
+    assert rep_c == rep_s == pytest.approx([0.0, 1.0, 2.0, 2.5], abs=1e-12)
+
+
+def test_a_divergence_inside_a_call_is_reported_as_with_one_step_per_call(tmp_path):
+    """dt = 0.3 s with the Table 1 gains blows up within a few steps (tests/test_mission.py):
+    the same time, robot and quantity, the same log, whether the steps run in one call or one
+    call each."""
+    (stepped, _, _), (chunked, _, _) = _run_both_ways(PAPER, duration=3.0, dt=0.3, log_every=1)
+    assert chunked.status == stepped.status == "diverged"
+    assert chunked.message == stepped.message and chunked.simulated_time == stepped.simulated_time
+    assert stepped.log["t"].size > 2  # it diverged after some steps of the first call
+    for key, a in chunked.log.items():
+        np.testing.assert_array_equal(a, stepped.log[key], err_msg=key)
+
+
+def test_ctrl_c_inside_a_call_keeps_every_step_it_made(tmp_path):
+    """SIGINT while a compiled call makes its steps: the log keeps every row the call wrote, the
+    reported time is the last step made, and the robot's live state is the one an uninterrupted
+    run to that time ends in (the log and the state agree on how far the run got)."""
+    import os
+    import signal
+    import subprocess
+
+    m = load_mission(ROOT / "config/missions/eelume_alone.yaml")
+    m.duration, m.log_every = 300.0, 10  # a second or more of loop: the signal lands inside it
+    sim = Simulation(m)
+    sim.prepare()
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    # from another process, as a terminal sends it: a thread of this one could not run (nor
+    # signal) before the compiled call, which holds the GIL, returns
+    killer = subprocess.Popen(["sh", "-c", f"sleep 0.3; kill -INT {os.getpid()}"])
+    try:
+        res = sim.run()
+    finally:
+        killer.wait()
+        signal.signal(signal.SIGINT, previous)
+    assert res.status == "interrupted", res.status
+    made = round(res.simulated_time / m.dt) + 1  # steps 0, ..., the last one made
+    assert 0.0 < res.simulated_time < 300.0 and f"t = {res.simulated_time:.3f} s" in res.message
+    assert res.log["t"].size == (made - 1) // 10 + 1  # every row the call wrote
+    assert res.log["t"][-1] == pytest.approx(10 * ((made - 1) // 10) * m.dt, abs=1e-9)
+    again = load_mission(ROOT / "config/missions/eelume_alone.yaml")
+    again.duration = made * m.dt
+    twin = Simulation(again)
+    twin.run()
+    for name, r in sim.robots.items():
+        np.testing.assert_array_equal(r.q, twin.robots[name].q, err_msg=name)
+        np.testing.assert_array_equal(r.v, twin.robots[name].v, err_msg=name)
 
 
 def test_the_first_step_of_a_set_point_is_the_one_the_loop_tests():
@@ -322,7 +378,8 @@ def test_the_first_step_of_a_set_point_is_the_one_the_loop_tests():
     for dt in (1e-3, 0.3, 1.0 / 3.0, 0.01):
         n = 1000
         on_grid = np.arange(0, 40) * dt
-        times = np.concatenate([rng.uniform(0.0, n * dt, 50), on_grid, [0.0, n * dt, 2 * n * dt]])
+        near = np.concatenate([on_grid + 0.5e-12, on_grid + 1.5e-12, on_grid - 0.5e-12])  # the tolerance
+        times = np.concatenate([rng.uniform(0.0, n * dt, 50), on_grid, near, [0.0, n * dt, 2 * n * dt]])
         for te in times:
             want = next((k for k in range(n + 1) if k * dt + 1e-12 >= te), n + 1)
             assert _first_step_at(float(te), dt, n) == want, (dt, te)

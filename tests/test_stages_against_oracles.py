@@ -46,7 +46,9 @@ def test_dynamics_terms_match_the_oracle(robot, rng):
 
     Measured over 100 random states per robot (relative to max(1, |term|)): M 1.2e-15, M_RB 0,
     coriolis 1.6e-14, damping 5.4e-15, restoring 8.5e-14, zeta_dot 6.3e-14, and at most 1.3e-13
-    over another 150; the bound is 1e-12.
+    over another 150; the bound is 1e-12. Since M_RB is uvms' own composite recursion and no
+    longer Pinocchio's crba: M 2.1e-15, M_RB 3.6e-15, coriolis 2.3e-14, damping 4.1e-15, restoring
+    8.3e-14 (the terms only, 100 states per robot, seed 0).
     """
     for _ in range(5):
         q = random_configuration(robot, rng)

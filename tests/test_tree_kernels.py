@@ -36,10 +36,11 @@ from uvms.model.linalg import gram_cholesky, smin_sq_lower_bound
 from uvms.model.tree import composite_inertia_matrix, generalized_forces, kinematic_tree
 
 
-def _branched_model(rng) -> pin.Model:
+def _branched_model(rng, depth_first: bool = False) -> pin.Model:
     """Free-flyer base with two branches and a side branch; joint axes not along frame axes.
-    Depth-first order, as Pinocchio's URDF parser makes it: its ``crba`` needs every subtree's
-    dofs contiguous."""
+    The side branch comes last, so that a subtree's dofs are not contiguous (uvms' recursions
+    do not need them to be); ``depth_first``: in the order of Pinocchio's URDF parser, which its
+    ``crba`` needs."""
     model = pin.Model()
 
     def add(parent, joint, name):
@@ -56,10 +57,13 @@ def _branched_model(rng) -> pin.Model:
     model.appendBodyToJoint(base, pin.Inertia.Random(), pin.SE3.Identity())
     a1 = add(base, pin.JointModelRevoluteUnaligned(axis()), "a1")
     add(a1, pin.JointModelRY(), "a2")
-    add(a1, pin.JointModelRevoluteUnaligned(axis()), "a_side")
+    if depth_first:
+        add(a1, pin.JointModelRevoluteUnaligned(axis()), "a_side")
     b1 = add(base, pin.JointModelPrismaticUnaligned(axis()), "b1")
     b2 = add(b1, pin.JointModelRevoluteUnaligned(axis()), "b2")
     add(b2, pin.JointModelPX(), "b3")
+    if not depth_first:
+        add(a1, pin.JointModelRevoluteUnaligned(axis()), "a_side")
     return model
 
 
@@ -188,7 +192,7 @@ def test_rigid_body_bias_is_pinocchios_nonlinear_effects(robot, rng):
 def test_rigid_body_inertia_recursion_is_pinocchios_crba(robot, rng):
     """The composite-rigid-body recursion on every body's rigid inertia, plus the armature on the
     diagonal, is Pinocchio's ``crba`` (M_RB of eq. 2, which the plant forms this way)."""
-    for label, model in _models(robot, rng):
+    for label, model in [("robot", robot.model), ("branched", _branched_model(rng, depth_first=True))]:
         model = pin.Model(model)
         model.armature = rng.uniform(0.0, 2.0, model.nv)
         nb = model.njoints - 1
@@ -219,6 +223,7 @@ def test_end_effector_jacobian_is_pinocchios_frame_jacobian(robot, rng):
         for _ in range(2):
             q, v = _state(model, rng)
             kin = Kinematics.build(tree, joint - 1, placement.rotation, placement.translation, q, v)
+            kin.ee_J[:] = np.nan  # every column is written, the zero ones too
             update(kin.ref)
             ee_jacobian(kin.ref)
             d = model.createData()

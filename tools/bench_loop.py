@@ -105,8 +105,9 @@ STAGES = ("sense: Jacobian and tasks", "plan: task priority, errors", "control (
 def bench_step() -> dict:
     """One closed-loop step per robot, stage by stage.
 
-    The call overhead (of a compiled entry point, as the loop calls it) is timed from Python;
-    every compiled stage of uvms.sim.step.robot_step is timed inside a compiled loop (no call
+    The call overhead (of a compiled entry point from Python) is shown apart and not in the total:
+    the loop pays it once per call of up to 1000 steps (uvms.sim.step.mission_steps). Every
+    compiled stage of uvms.sim.step.robot_step is timed inside a compiled loop (no call
     overhead) on a warm state, with dt = 0 so that repeating a stage changes nothing.
     ``measured_us`` times the real thing from Python: resetting q and v and one robot_step call.
     All figures are the best of 25 batches, the floor's too.
@@ -133,7 +134,7 @@ def bench_step() -> dict:
                 _repeat(ref, 2000, i)
                 batches.append((time.perf_counter() - t0) / 2000 * 1e6)
             out[stage] = min(batches) / (10.0 if stage == "logging" else 1.0)
-        out["total_us"] = sum(out.values())
+        out["total_us"] = sum(v for k, v in out.items() if k != "call_overhead")
         q0, v0 = r.q.copy(), r.v.copy()
         i64, f64 = numba.types.int64, numba.types.float64
         robot_step = step.robot_step.compile((numba.typeof(ref), f64, i64, i64))

@@ -8,8 +8,9 @@ Equations of motion in the body-fixed quaternion form of the paper (eq. 1-2),
 with xi = [p, quaternion, theta] stored in Pinocchio's layout and zeta = [v, omega, theta_dot]
 (v, omega in the base frame; Pinocchio's free-flyer velocity). The terms:
 
-* M = sum_i J_i^T (I_i + M_A,i) J_i + the joints' armature, J_i the body Jacobian of body i in
-  its own frame and I_i its rigid-body inertia (M_RB is the part of I_i);
+* M = M_RB + sum_i J_i^T M_A,i J_i = sum_i J_i^T (I_i + M_A,i) J_i + the joints' armature, J_i
+  the body Jacobian of body i in its own frame and I_i its rigid-body inertia (M_RB, as
+  Pinocchio's ``crba`` gives it, includes the armature);
 * C zeta = C_RB zeta + sum_i J_i^T [M_A,i (Jdot_i zeta - a_c,i) + C_A,i(nu_r,i) nu_r,i], with
   C_RB zeta = sum_i J_i^T [I_i Jdot_i zeta + nu_i x* I_i nu_i] (Newton-Euler: the bias of
   Pinocchio's RNEA) and C_A in the same (Kirchhoff) form, nu_r,i = nu_i - [R_i^T v_c; 0] the
@@ -67,8 +68,9 @@ class Plant:
             later edit of the Pinocchio model does not reach the plant; build a new one
             (:meth:`uvms.model.robot.Robot.new_plant`) instead.
         vc, ac: the current's velocity and acceleration in NED [m/s, m/s^2].
-        parts: which terms beyond M_RB and the armature are included (all of them but in
+        parts: which terms beyond M_RB (armature included) are included (all of them but in
             :meth:`uvms.model.robot.Robot.terms`).
+        I_body: scratch, every body's I_i + M_A,i for the composite recursion.
         M, h, acc: M, h = C zeta + D zeta + g and zeta_dot of eq. (2).
     """
 
@@ -87,7 +89,7 @@ class Plant:
     h: np.ndarray
     acc: np.ndarray
     rhs: np.ndarray
-    M_L: np.ndarray
+    M_L: np.ndarray  # scratch: the Cholesky factor of M
     model: pin.Model = python_field()
 
     @classmethod

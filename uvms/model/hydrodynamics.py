@@ -147,7 +147,7 @@ def make_strips(x0: float, x1: float, n: int, rho: float, cd_y: float, cd_z: flo
 
 
 # -- the hydrodynamic terms of every link, summed over the body tree -----------------------------
-# the terms of eq. (2) beyond M_RB and the armature, which a plant's ``parts`` selects
+# the terms of eq. (2) beyond M_RB (armature included), which a plant's ``parts`` selects
 # (:func:`hydro_terms` sums the first three; RIGID_BODY, C_RB zeta + g, is
 # :func:`uvms.model.dynamics.rigid_body_wrenches`)
 ADDED_MASS, DAMPING, BUOYANCY, RIGID_BODY = 1, 2, 4, 8

@@ -144,8 +144,9 @@ class Robot:
         env = desc.environment
         model.gravity = pin.Motion(np.array([0.0, 0.0, env.gravity]), np.zeros(3))
         for jname, value in desc.armature.items():
-            # reflected rotor inertia of the joint's actuator (gear ratio^2 x rotor inertia):
-            # Pinocchio adds it to the diagonal of M in crba/computeAllTerms/aba
+            # reflected rotor inertia of the joint's actuator (gear ratio^2 x rotor inertia): the
+            # plant copies it onto the diagonal of M (uvms.model.dynamics.Plant.armature), as
+            # Pinocchio's crba, computeAllTerms and aba add it in the tests' oracles
             model.armature[model.joints[model.getJointId(jname)].idx_v] = value
         self.model = model
         self.nq, self.nv = model.nq, model.nv

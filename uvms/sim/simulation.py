@@ -99,6 +99,7 @@ class Simulation:
                           f"compiled step (docs/extending.md): {', '.join(r.python_parts)} "
                           "has no compiled form" for r in self.robots.values() if r.staged]
         self._mission = None  # MissionLoop and the compiled entry point, from prepare()
+        self._at = np.zeros(2, dtype=np.int64)  # the next step and log row (uvms.sim.step.mission_steps)
 
     def _build(self, mission) -> None:
         """Every robot's compiled state, the schemes bound to their robots, the log channels."""
@@ -200,7 +201,7 @@ class Simulation:
             # compile() returns the compiled overload's own entry point: calling it skips the
             # dispatcher's type resolution, which for a StructRef argument is Python code costing
             # about a microsecond per call, a few percent of a whole mission step
-            entry = mission_steps.compile((numba.typeof(ms), f64, i64, i64, i64, i64, i64))
+            entry = mission_steps.compile((numba.typeof(ms), f64, i64, i64, i64, numba.typeof(self._at)))
         else:
             team = numba.typeof(self.team.ref)
             team_references.compile((team, i64))
@@ -237,7 +238,10 @@ class Simulation:
             s.references()
         failed = None
         if entry is not None:
-            k_next, lg.n, code = entry(ms, dt, k, k_end, self.mission.log_every, lg.n, mode)
+            at = self._at
+            at[0], at[1] = k, lg.n
+            code = entry(ms, dt, k_end, self.mission.log_every, mode, at)
+            k_next, lg.n = int(at[0]), int(at[1])
             if code >= 0:
                 failed = self._diverged(compiled[code // 16] if code // 16 < len(compiled) else None,
                                         code % 16, k_next * dt)
@@ -300,7 +304,7 @@ class Simulation:
             while True:
                 t = k * dt
                 clock[0] = t
-                if k == k_event:
+                if k >= k_event:
                     next_event = _update_schedules(schedules, t)
                     k_event = _first_step_at(next_event, dt, n_steps)
                 last = k == n_steps
@@ -308,7 +312,7 @@ class Simulation:
                     k_end = k + 1
                 else:  # up to the next event, the next progress report (every 1000 steps), the end
                     report = k if k % 1000 == 0 else k + 1000 - k % 1000
-                    k_end = min(report + 1, n_steps, k_event)
+                    k_end = max(k + 1, min(report + 1, n_steps, k_event))
                 k_next, failed = self._steps(k, k_end, CONTROL_ONLY if last else mode)
                 t = (k_next - 1) * dt
                 if on_sample is not None and (k_next - 1) % log_every == 0:
@@ -324,14 +328,24 @@ class Simulation:
                 k = k_next
         except SimulationDiverged as exc:
             status, message = "diverged", str(exc)
-        except KeyboardInterrupt:
-            status, message = "interrupted", f"interrupted by the user at t = {t:.3f} s"
-        except Terminated:
-            status, message = "terminated", f"terminated (SIGTERM) at t = {t:.3f} s"
+        except (KeyboardInterrupt, Terminated) as exc:
+            t = self._interrupted(per_step, t)
+            status, message = (("interrupted", f"interrupted by the user at t = {t:.3f} s")
+                               if isinstance(exc, KeyboardInterrupt) else
+                               ("terminated", f"terminated (SIGTERM) at t = {t:.3f} s"))
         wall = time.perf_counter() - start
         if progress is not None:
             progress(t, wall)
         return SimulationResult(self.log.trimmed(), status, message, wall, t)
+
+    def _interrupted(self, per_step: bool, t: float) -> float:
+        """After a signal: with many steps per call, the log keeps every row that the call wrote
+        before the signal stopped it (``_at``; the steps before the last counted one are whole);
+        returns the time of the last step made (the loop's own t with one step per call)."""
+        if per_step:
+            return t
+        self.log.n = int(self._at[1])
+        return max(int(self._at[0]) - 1, 0) * self.dt
 
     def _diverged(self, r: SimRobot | None, status: int, t: float) -> SimulationDiverged:
         """The divergence of robot r (None: the carried object)."""

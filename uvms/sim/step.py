@@ -263,15 +263,20 @@ def team_advance(team, dt):  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False)
-def mission_steps(ms, dt, k, k_end, log_every, n, mode):  # pragma: no cover - compiled
-    """Steps k, k + 1, ..., k_end - 1 of :func:`mission_step`, step j at t = j dt (the team's
-    clock), each logging row n, n + 1, ... if j is a multiple of ``log_every``; it stops after a
-    step in which a state diverged.
+def mission_steps(ms, dt, k_end, log_every, mode, at):  # pragma: no cover - compiled
+    """Steps k = at[0], ..., k_end - 1 of :func:`mission_step`, step j at t = j dt (the team's
+    clock), each logging row n = at[1], n + 1, ... if j is a multiple of ``log_every``; it stops
+    after a step in which a state diverged.
+
+    ``at`` (int64, 2): the next step and the next log row, updated after every step, so that
+    Python knows how far the call got even when a signal interrupts it before the return value
+    is read.
 
     Returns:
-        (the next step, the next log row, -1 or :func:`mission_step`'s code of the last step).
+        -1, or :func:`mission_step`'s code of the last step.
     """
     clock = ms.team.clock
+    k, n = at[0], at[1]
     while k < k_end:
         clock[0] = k * dt
         row = n if k % log_every == 0 else -1
@@ -279,9 +284,10 @@ def mission_steps(ms, dt, k, k_end, log_every, n, mode):  # pragma: no cover - c
         k += 1
         if row >= 0:
             n += 1
+        at[0], at[1] = k, n
         if code >= 0:
-            return k, n, code
-    return k, n, -1
+            return code
+    return -1
 
 
 @njit(cache=True, fastmath=False)
