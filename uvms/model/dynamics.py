@@ -70,7 +70,8 @@ class Plant:
         vc, ac: the current's velocity and acceleration in NED [m/s, m/s^2].
         parts: which terms beyond M_RB (armature included) are included (all of them but in
             :meth:`uvms.model.robot.Robot.terms`).
-        I_body: scratch, every body's I_i + M_A,i for the composite recursion.
+        I_body: every body's I_i + M_A,i (nb x 6 x 6, constant in its frame), which the
+            composite recursion sums into M; a copy taken when the plant is built, as above.
         M, h, acc: M, h = C zeta + D zeta + g and zeta_dot of eq. (2).
     """
 
@@ -81,7 +82,7 @@ class Plant:
     inertia: np.ndarray
     armature: np.ndarray
     gravity: np.ndarray
-    I_body: np.ndarray  # (nb, 6, 6) scratch: I_i + M_A,i
+    I_body: np.ndarray  # (nb, 6, 6) I_i + M_A,i
     vc: np.ndarray
     ac: np.ndarray
     parts: np.ndarray  # (1,) int64
@@ -101,8 +102,9 @@ class Plant:
         vc = np.zeros(3) if vc is None else vc
         ac = np.zeros(3) if ac is None else ac
         inertia = np.array([model.inertias[j].matrix() for j in range(1, model.njoints)])
+        I_body = inertia + np.where(hydro.has_MA[:, None, None], hydro.MA, 0.0)
         return cls(kin, hydro, act, HydroWork.build(hydro), inertia, np.array(model.armature, dtype=float),
-                   model.gravity.linear.copy(), np.zeros_like(inertia), vc, ac,
+                   model.gravity.linear.copy(), I_body, vc, ac,
                    np.array([ALL_PARTS], dtype=np.int64), np.zeros((nv, nv)), np.zeros(nv), np.zeros(nv),
                    np.zeros(nv), np.zeros((nv, nv)), model)
 
@@ -113,27 +115,16 @@ def dynamics(plant):  # pragma: no cover - compiled
     composite-rigid-body recursion over every body's I_i + M_A,i, plus the armature; every body's
     hydrodynamic and rigid-body bias wrench, summed into h by one backward pass."""
     nv = plant.M.shape[0]
-    h, M, I_body, arm = plant.h, plant.M, plant.I_body, plant.armature
+    h, M, arm = plant.h, plant.M, plant.armature
     for i in range(nv):
         h[i] = 0.0
         for k in range(nv):
             M[i, k] = 0.0
         M[i, i] = arm[i]
-    kin, F, parts, hy = plant.kin, plant.work.F, plant.parts[0], plant.hydro
-    added = parts & ADDED_MASS
-    MA, has_MA, inertia = hy.MA, hy.has_MA, plant.inertia
-    for i in range(I_body.shape[0]):
-        Ii, Mi = I_body[i], MA[i]
-        if added and has_MA[i]:
-            for a in range(6):
-                for b in range(6):
-                    Ii[a, b] = inertia[i, a, b] + Mi[a, b]
-        else:
-            for a in range(6):
-                for b in range(6):
-                    Ii[a, b] = inertia[i, a, b]
-    composite_inertia_matrix(kin.tree, kin, I_body, M, plant.work.Ic, plant.work.v12)
-    hydro_terms(kin, hy, plant.work, plant.vc, plant.ac, parts)
+    kin, F, parts = plant.kin, plant.work.F, plant.parts[0]
+    body_inertia = plant.I_body if parts & ADDED_MASS else plant.inertia
+    composite_inertia_matrix(kin.tree, kin, body_inertia, M, plant.work.Ic, plant.work.v12)
+    hydro_terms(kin, plant.hydro, plant.work, plant.vc, plant.ac, parts)
     if parts & RIGID_BODY:
         rigid_body_wrenches(kin, plant.inertia, plant.gravity, F)
     generalized_forces(kin.tree, kin, F, h)
