@@ -18,7 +18,7 @@ run: $(STAMP)
 	$(BIN)/uvms run config/missions/paper.yaml --force --html
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --dist loadfile
 	$(BIN)/ruff check uvms tests tools examples
 
 bench: $(STAMP)
