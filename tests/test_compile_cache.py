@@ -197,7 +197,7 @@ def test_the_first_compile_on_two_processes_shares_the_work_and_runs_the_same(tm
     two, two_log = _cold_compile(tmp_path, "two")
     assert two["parallel"]
     assert not helpers_share & set(two["compiled"]), two["compiled"]
-    assert {"sense", "task_priority", "allocate_into", "mission_step"} <= set(two["compiled"])
+    assert {"sense", "task_priority", "allocate_into", "mission_steps"} <= set(two["compiled"])
     m = load_mission(PAPER)
     m.duration = 1.0
     here = Simulation(m).run().log

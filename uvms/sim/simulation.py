@@ -1,8 +1,8 @@
 """The closed loop at the control rate, for every robot and cooperation scheme of a mission.
 
-Per step: the set-point schedules (at their event times only), then the compiled step
-(:func:`uvms.sim.step.mission_step`) of the cooperation schemes and every robot whose tasks and
-controller are compiled (all the built-in ones). One compiled call
+Per step: the set-point schedules (at their event times only), then the compiled step of the
+cooperation schemes and every robot whose tasks and controller are compiled (all the built-in
+ones). One compiled call
 (:func:`uvms.sim.step.mission_steps`) makes all the steps up to the next thing Python has to do:
 a set-point change, a progress report (every 1000 steps), the end; with a Python part it makes
 one step. A robot with a

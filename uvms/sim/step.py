@@ -2,7 +2,7 @@
 
 The loop of :mod:`uvms.sim.simulation` calls :func:`mission_steps`, which makes as many steps
 as it can before Python has work to do (a set-point change, a progress report, a Python plugin:
-then one step). Each step is :func:`mission_step`, for all robots together: the cooperation
+then one step). Each step is for all robots together: the cooperation
 schemes' references (eq. 3-9), the log row of the mission, then for each robot
 :func:`robot_step`,
 
@@ -104,7 +104,7 @@ held = generic("held", 1)
 @struct
 @dataclass(frozen=True)
 class MissionLoop:
-    """Everything one :func:`mission_step` advances: the team and every compiled robot."""
+    """Everything a step of :func:`mission_steps` advances: the team and every compiled robot."""
 
     team: Team
     robots: tuple
@@ -264,70 +264,63 @@ def team_advance(team, dt):  # pragma: no cover - compiled
 
 @njit(cache=True, fastmath=False)
 def mission_steps(ms, dt, k_end, log_every, mode, at):  # pragma: no cover - compiled
-    """Steps k = at[0], ..., k_end - 1 of :func:`mission_step`, step j at t = j dt (the team's
-    clock), each logging row n = at[1], n + 1, ... if j is a multiple of ``log_every``; it stops
-    after a step in which a state diverged.
+    """Steps k = at[0], ..., k_end - 1 of the team and every compiled robot, step j at t = j dt
+    (the team's clock), each logging row n = at[1], n + 1, ... if j is a multiple of
+    ``log_every``; it stops after a step in which a state diverged.
+
+    In a step every robot steps even after one diverged, so that all of them log this instant.
+    With a carried object, every robot first computes its unconstrained zeta_dot, the
+    closed-chain solve corrects them (:func:`uvms.model.closed_chain.constrain`), and then each
+    one steps. The step is written out here rather than called: a separately compiled step
+    function would cost the first run's compile one more pass over everything (see the stages'
+    note above).
 
     ``at`` (int64, 2): the next step and the next log row, updated after every step, so that
     Python knows how far the call got even when a signal interrupts it before the return value
     is read.
 
     Returns:
-        -1, or :func:`mission_step`'s code of the last step.
+        -1, or, for the last step, 16 * j + status for the first robot j whose new state
+        diverged (j = the number of robots: the object).
     """
-    clock = ms.team.clock
+    team = ms.team
+    clock = team.clock
     k, n = at[0], at[1]
     while k < k_end:
         clock[0] = k * dt
         row = n if k % log_every == 0 else -1
-        code = mission_step(ms, dt, row, mode)
+        team_references(team, row)
+        coupled = held(team.carried)
+        inner = CONTROL_AND_ACCELERATION if coupled else mode
+        failed = -1
+        j = 0
+        for r in literal_unroll(ms.robots):
+            code = robot_step(r, dt, row, inner)
+            if code != 0 and failed < 0:
+                failed = 16 * j + code
+            j += 1
+        if coupled:
+            code = couple(team.carried, dt, row, mode)
+            if code != 0 and failed < 0:
+                failed = 16 * j + code
+            if mode == EULER_STEP:
+                j = 0
+                for r in literal_unroll(ms.robots):
+                    kin = r.plant.kin
+                    euler_step(kin.q, kin.v, r.plant.acc, dt)
+                    code = finish_step(r, dt)
+                    if code != 0 and failed < 0:
+                        failed = 16 * j + code
+                    j += 1
+        if mode != CONTROL_ONLY:
+            team_advance(team, dt)
         k += 1
         if row >= 0:
             n += 1
         at[0], at[1] = k, n
-        if code >= 0:
-            return code
+        if failed >= 0:
+            return failed
     return -1
-
-
-@njit(cache=True, fastmath=False)
-def mission_step(ms, dt, row, mode):  # pragma: no cover - compiled
-    """One step of the team and every compiled robot (every robot steps even after one
-    diverged, so that all of them log this instant). With a carried
-    object, every robot first computes its unconstrained zeta_dot, the closed-chain solve
-    corrects them (:func:`uvms.model.closed_chain.constrain`), and then each one steps.
-
-    Returns:
-        -1, or 16 * j + status for the first robot j whose new state diverged (j = the number
-        of robots: the object).
-    """
-    team = ms.team
-    team_references(team, row)
-    coupled = held(team.carried)
-    inner = CONTROL_AND_ACCELERATION if coupled else mode
-    failed = -1
-    j = 0
-    for r in literal_unroll(ms.robots):
-        code = robot_step(r, dt, row, inner)
-        if code != 0 and failed < 0:
-            failed = 16 * j + code
-        j += 1
-    if coupled:
-        code = couple(team.carried, dt, row, mode)
-        if code != 0 and failed < 0:
-            failed = 16 * j + code
-        if mode == EULER_STEP:
-            j = 0
-            for r in literal_unroll(ms.robots):
-                kin = r.plant.kin
-                euler_step(kin.q, kin.v, r.plant.acc, dt)
-                code = finish_step(r, dt)
-                if code != 0 and failed < 0:
-                    failed = 16 * j + code
-                j += 1
-    if mode != CONTROL_ONLY:
-        team_advance(team, dt)
-    return failed
 
 
 def staged_step(sr, dt: float, row: int, mode: int) -> int:
