@@ -137,6 +137,20 @@ def test_a_helper_only_when_it_can_shorten_the_compile(monkeypatch, cached, env,
     assert first_compile.wanted(_Sim(*staged)) is expected
 
 
+def test_the_helper_loads_the_mission_with_the_command_s_overrides(tmp_path):
+    """``uvms run --set`` can change a robot's types (another controller): the helper loads the
+    mission with the same overrides, or it would compile another step. A misspelt key makes the
+    helper's load fail as the command's does (the helper's output goes nowhere in a run)."""
+    from uvms.app import first_compile
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    cmd = [sys.executable, "-m", first_compile.__name__, str(PAPER), str(os.getpid())]
+    p = subprocess.run(cmd, input="robots.eelume.controller.no_such_gain: 1\n", capture_output=True,
+                       text=True, env=env, timeout=120)
+    assert p.returncode != 0
+    assert "robots.eelume.controller.no_such_gain" in p.stderr, p.stderr
+
+
 PROBE = """
 import json, math, sys
 from numba.core import event
@@ -150,12 +164,13 @@ class Compiles(event.Listener):
         names.append(e.data["dispatcher"].py_func.__name__)
     def on_end(self, e):
         pass
+event.register("numba:compile", Compiles())
+helper = first_compile.start(sys.argv[1])  # before the load, as `uvms run` does
 m = load_mission(sys.argv[1])
 m.duration = 1.0
 sim = Simulation(m)
-parallel = first_compile.wanted(sim)
-event.register("numba:compile", Compiles())
-first_compile.prepare(sim, patience=math.inf)  # the suite's load must not decide who compiles what
+parallel = helper is not None and first_compile.wanted(sim)
+first_compile.prepare(sim, helper, patience=math.inf)  # the suite's load must not decide who compiles what
 r = sim.run()
 import numpy as np
 np.savez(sys.argv[2], **r.log)
@@ -178,8 +193,8 @@ def _cold_compile(tmp_path, name: str) -> tuple[dict, Path]:
 
 @pytest.mark.slow
 def test_the_first_compile_on_two_processes_shares_the_work_and_runs_the_same(tmp_path):
-    """With an empty cache, the helper compiles the late stages (this process then loads them
-    from the cache and compiles none of them), and the run's log is bitwise the one this test's
+    """With an empty cache, the helper compiles its share (this process then loads it from the
+    cache and compiles none of it), and the run's log is bitwise the one this test's
     process gets from its own cache (another compile of the same code)."""
     import numba
 
@@ -190,14 +205,14 @@ def test_the_first_compile_on_two_processes_shares_the_work_and_runs_the_same(tm
 
     if first_compile._cores() < 2:
         pytest.skip("one core: the first compile stays in one process")
-    helpers_share = {"finish_step", "euler_step", "advance_reference", "team_references", "team_advance"}
+    helpers_share = {"sense", "finish_step", "euler_step", "advance_reference", "team_references"}
     step_functions = {n: getattr(step, n) for n in helpers_share}
     # the names are the step's own compiled functions (a rename would make the check below empty)
     assert all(isinstance(f, numba.core.registry.CPUDispatcher) for f in step_functions.values())
     two, two_log = _cold_compile(tmp_path, "two")
     assert two["parallel"]
     assert not helpers_share & set(two["compiled"]), two["compiled"]
-    assert {"sense", "task_priority", "allocate_into", "mission_steps"} <= set(two["compiled"])
+    assert {"task_priority", "allocate_into", "team_advance", "mission_steps"} <= set(two["compiled"])
     m = load_mission(PAPER)
     m.duration = 1.0
     here = Simulation(m).run().log
@@ -216,11 +231,12 @@ def _children(pid: int) -> list[int]:
 
 @pytest.mark.skipif(not list(Path("/proc/self/task").glob("*/children")),
                     reason="reads the process tree from /proc (CONFIG_PROC_CHILDREN)")
-@pytest.mark.parametrize("wait", [0.5, 2.0])
-def test_ctrl_c_during_the_first_compile_stops_the_helper_too(tmp_path, wait):
-    """Ctrl-C to the command alone (not to its process group) while both processes compile: one
-    line, exit 130, no results folder, and no helper left compiling. Repeated: a Ctrl-C raised as
-    an exception inside numba's compile was once swallowed by an llvmlite callback."""
+@pytest.mark.parametrize("phase", ["load", "step"])
+def test_ctrl_c_during_the_first_compile_stops_the_helper_too(tmp_path, phase):
+    """Ctrl-C to the command alone (not to its process group) while both processes compile, as
+    the command loads the mission (compiling the models' kernels) or compiles the step: one
+    line, exit 130, no results folder, and no helper left compiling. A Ctrl-C raised as an
+    exception inside numba's compile was once swallowed by an llvmlite callback."""
 
     from uvms.app import first_compile
 
@@ -229,10 +245,12 @@ def test_ctrl_c_during_the_first_compile_stops_the_helper_too(tmp_path, wait):
     env = {k: v for k, v in os.environ.items() if k != first_compile.ENV}
     env["NUMBA_CACHE_DIR"] = str(tmp_path / "empty")
     out = tmp_path / "r"
-    cmd = [sys.executable, "-m", "uvms.app.cli", "run", str(PAPER), "--out", str(out), "--no-plots"]
+    # 1 s: the warning that set-points come after the end is the line just before the step's compile
+    cmd = [sys.executable, "-m", "uvms.app.cli", "run", str(PAPER), "--out", str(out), "--no-plots",
+           "--duration", "1"]
     p = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, env=env)
     try:
-        _interrupt_while_compiling(p, wait, out)
+        _interrupt_while_compiling(p, phase, out)
     finally:
         if p.poll() is None:
             p.kill()
@@ -246,7 +264,7 @@ def _cmdline(pid: int) -> str:
         return ""
 
 
-def _interrupt_while_compiling(p: subprocess.Popen, wait: float, out: Path) -> None:
+def _interrupt_while_compiling(p: subprocess.Popen, phase: str, out: Path) -> None:
     import signal
 
     line = p.stderr.readline()  # the first line says what the silence that follows is
@@ -257,7 +275,11 @@ def _interrupt_while_compiling(p: subprocess.Popen, wait: float, out: Path) -> N
         helpers = [c for c in _children(p.pid) if "uvms.app.first_compile" in _cmdline(c)]
         time.sleep(0.05)
     assert len(helpers) == 1
-    time.sleep(wait)  # both compiling
+    if phase == "step":  # the mission is loaded: the next thing is the step's compile
+        line = p.stderr.readline()
+        assert "after the end of the mission" in line, line
+        assert Path(f"/proc/{helpers[0]}").exists()  # still compiling its share
+    time.sleep(0.5)  # both compiling
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=60)
     assert p.returncode == 130 and "Traceback" not in err, err

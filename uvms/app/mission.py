@@ -380,11 +380,12 @@ def _object(top: Section, mission_dir: Path, rho: float, dt: float) -> ObjectSet
 
 
 def _robot_setup(sec: Section, name: str, mission_dir: Path, rho: float,
-                 held: tuple | None = None) -> tuple[RobotSetup, str]:
+                 held: tuple | None = None, checks: bool = True) -> tuple[RobotSetup, str]:
     raw_path = sec.string("path")
     path = (mission_dir / raw_path).resolve()
     try:
-        robot = load_robot(path, water_density=rho)  # the mission's water, not the description's
+        # the mission's water, not the description's
+        robot = load_robot(path, water_density=rho, checks=checks)
     except ConfigError as exc:
         if not path.exists():
             raise sec.fail("path", f"robot directory '{path}' does not exist") from None
@@ -405,7 +406,8 @@ def _robot_setup(sec: Section, name: str, mission_dir: Path, rho: float,
     return RobotSetup(name, robot, q0, v0, levels, weight, controller, mismatch, faults, noise), str(path)
 
 
-def load_mission(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Mission:
+def load_mission(path: str | Path, overrides: Mapping[str, Any] | None = None,
+                 checks: bool = True) -> Mission:
     """Read and validate a mission YAML (see ``config/missions/paper.yaml``).
 
     Args:
@@ -413,6 +415,8 @@ def load_mission(path: str | Path, overrides: Mapping[str, Any] | None = None) -
         overrides: dotted key -> value (``robots.phoenix.controller.beta: 60``), set in the file's
             data before it is read (``uvms run --set``, campaigns); a misspelt key is then an
             unknown key of the mission, named with its dotted path.
+        checks: the robots' checks of M(theta) and B(theta) (:class:`~uvms.model.robot.Robot`);
+            only the first run's compile helper, whose parent makes them, leaves them out.
     """
     path = Path(path)
     data = load_yaml(path, MissionError)
@@ -423,13 +427,13 @@ def load_mission(path: str | Path, overrides: Mapping[str, Any] | None = None) -
                 set_dotted(data, key, value)
             except ValueError as exc:
                 raise MissionError(path, str(key), f"cannot set this key: {exc}") from None
-    return mission_from_data(data, path)
+    return mission_from_data(data, path, checks)
 
 
-def mission_from_data(data: dict, path: Path) -> Mission:
+def mission_from_data(data: dict, path: Path, checks: bool = True) -> Mission:
     """A mission from its YAML data, validated as :func:`load_mission` does; ``path`` names it in
     messages and anchors its relative paths (``Mission.data`` of an earlier load, whose paths are
-    absolute, gives the same mission: the first run's compile helper loads it so)."""
+    absolute, gives the same mission); ``checks``: see :func:`load_mission`."""
     top = Section(data, path, "", MissionError, MISSION)
     plugins = load_plugins(top)
     name = top.string("name", path.stem)
@@ -465,7 +469,7 @@ def mission_from_data(data: dict, path: Path) -> Mission:
                         "robot another name")
     for rname in rsec.keys():
         held = carried.end_effector_pose(str(rname)) if carried and str(rname) in carried.grasps else None
-        setup, rpath = _robot_setup(rsec.section(str(rname)), str(rname), path.parent, rho, held)
+        setup, rpath = _robot_setup(rsec.section(str(rname)), str(rname), path.parent, rho, held, checks)
         robots[str(rname)] = setup
         resolved_paths[str(rname)] = rpath
     rsec.finish(extra_valid=rsec.keys())

@@ -98,6 +98,7 @@ def run_mission(mission_path: Path, out: Path | None = None, duration: float | N
     keys to set first (``--set``); ``checkpoint_every``: wall seconds between checkpoints of the
     log (0: none); ``exiting``: the process exits after this (:class:`TermGuard`)."""
     notice = _CompileNotice(not quiet and not kernels_cached())
+    helper = first_compile.start(mission_path, sets)  # on a first run: compiles beside the load
     try:
         mission, sim, out = _load(mission_path, out, duration, dt, html, force, sets, checkpoint_every)
         created = not Path(out).exists()
@@ -107,13 +108,14 @@ def run_mission(mission_path: Path, out: Path | None = None, duration: float | N
                 if exiting:  # until the step is compiled (in _run_into): see _stopped_in_the_compile
                     guard.at_once = functools.partial(_stopped_in_the_compile, out, created)
                 outputs = (plots, html, live, quiet)
-                return _run_into(out, mission, sim, outputs, guard, checkpoint_every, notice)
+                return _run_into(out, mission, sim, outputs, guard, checkpoint_every, notice, helper)
         finally:
             release_output(out)
             if created:  # a run stopped before its first write (the step's compile) leaves no folder
                 with contextlib.suppress(OSError):
                     out.rmdir()  # only if empty
     finally:
+        first_compile.stop(helper)  # a mission refused, or a run stopped, before the compile
         notice.close()
 
 
@@ -254,9 +256,10 @@ class TermGuard:
 
 
 def _run_into(out: Path, mission, sim: Simulation, outputs: tuple[bool, bool, bool, bool],
-              guard: TermGuard, checkpoint_every: float, notice: _CompileNotice) -> tuple[Path, dict]:
+              guard: TermGuard, checkpoint_every: float, notice: _CompileNotice,
+              helper=None) -> tuple[Path, dict]:
     """The run proper, into a prepared (and locked) results folder; ``outputs``: plots, html,
-    live, quiet."""
+    live, quiet; ``helper``: the first compile's (:func:`uvms.app.first_compile.start`)."""
     plots, html, live, quiet = outputs
     on_sample = None
     if live:
@@ -284,7 +287,7 @@ def _run_into(out: Path, mission, sim: Simulation, outputs: tuple[bool, bool, bo
             print(f"uvms: {line}", file=sys.stderr)
         for line in gain_warnings(mission):
             print(f"uvms: warning: robot {line}", file=sys.stderr)
-    compile_time = first_compile.prepare(sim)
+    compile_time = first_compile.prepare(sim, helper)
     notice.close()
     guard.at_once = None  # from here a Ctrl-C stops the loop and keeps its results
     if compile_time > 2.0 and not quiet:

@@ -131,7 +131,14 @@ class Mismatch:
 class Robot:
     """A UVMS model built from a :class:`RobotDescription`."""
 
-    def __init__(self, desc: RobotDescription) -> None:
+    def __init__(self, desc: RobotDescription, checks: bool = True) -> None:
+        """Args:
+            desc: the validated description.
+            checks: check that M(theta) is positive definite and B(theta) has full rank at the
+                neutral configuration. Only the first run's compile helper
+                (:mod:`uvms.app.first_compile`) leaves them out: its parent process makes them,
+                and they compile the dynamics that the helper would otherwise compile twice.
+        """
         self.description = desc
         self.name = desc.name
         try:
@@ -180,8 +187,9 @@ class Robot:
         self.volume = float(sum(lh.volume for lh in desc.links))
         self.mass = float(sum(model.inertias[j].mass for j in range(1, model.njoints)))
         self.plant = self.new_plant()  # the workspace of this object's own functions
-        self._check_actuation()
-        self._check_inertia()
+        if checks:
+            self._check_actuation()
+            self._check_inertia()
 
     # -- workspaces ---------------------------------------------------------------------------
     def new_plant(self, q: np.ndarray | None = None, v: np.ndarray | None = None, *,
@@ -432,7 +440,8 @@ def _current(current: CurrentLike | Current) -> Current:
     return current if isinstance(current, Current) else Current(current)
 
 
-def load_robot(path: str | Path, water_density: float | None = None) -> Robot:
+def load_robot(path: str | Path, water_density: float | None = None, checks: bool = True) -> Robot:
     """Load a robot directory (or robot.yaml), validated; see :mod:`uvms.model.description`.
-    ``water_density``: the water it is in [kg/m^3] (default: its description's)."""
-    return Robot(read_description(path, water_density))
+    ``water_density``: the water it is in [kg/m^3] (default: its description's); ``checks``:
+    see :class:`Robot`."""
+    return Robot(read_description(path, water_density), checks)
