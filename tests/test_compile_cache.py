@@ -137,6 +137,31 @@ def test_a_helper_only_when_it_can_shorten_the_compile(monkeypatch, cached, env,
     assert first_compile.wanted(_Sim(*staged)) is expected
 
 
+def test_a_helper_is_stopped_when_no_robot_runs_compiled():
+    """``uvms run`` starts the helper before it knows the robots; when every robot turns out to
+    be staged (Python plugins), there is no compiled step to share: the helper is stopped and
+    reaped, and this process prepares alone."""
+    from uvms.app import first_compile
+
+    class StagedSim(_Sim):
+        prepared = 0
+
+        def prepare(self):
+            self.prepared += 1
+            return 0.0
+
+    sim = StagedSim(True, True)
+    helper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        first_compile.prepare(sim, helper)
+        assert helper.returncode is not None  # killed and waited for
+        assert sim.prepared == 1
+    finally:
+        if helper.poll() is None:
+            helper.kill()
+            helper.wait()
+
+
 def test_the_helper_loads_the_mission_with_the_command_s_overrides(tmp_path):
     """``uvms run --set`` can change a robot's types (another controller): the helper loads the
     mission with the same overrides, or it would compile another step. A misspelt key makes the

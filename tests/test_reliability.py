@@ -401,9 +401,10 @@ def test_ctrl_c_again_while_the_results_are_written(tmp_path):
 
 
 @pytest.mark.parametrize("delay", [0.05, 0.4, 1.0])
-def test_ctrl_c_in_the_start_up_is_one_line(tmp_path, delay):
-    """Ctrl-C while the interpreter loads numba, Pinocchio and the models (or, on a fast machine,
-    already in the loop): never a traceback, never ignored; exit 130."""
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+def test_ctrl_c_in_the_start_up_is_one_line(tmp_path, delay, sig):
+    """Ctrl-C or SIGTERM while the interpreter loads numba, Pinocchio and the models (or, on a
+    fast machine, already in the loop): never a traceback, never ignored; exit 130 or 143."""
     import signal
     import time
 
@@ -416,12 +417,14 @@ def test_ctrl_c_in_the_start_up_is_one_line(tmp_path, delay):
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert p.stdout.readline() == "ready\n"
     time.sleep(delay)
-    p.send_signal(signal.SIGINT)
+    p.send_signal(getattr(signal, sig))
     _, err = p.communicate(timeout=120)
-    assert p.returncode == 130 and "Traceback" not in err, err
+    assert p.returncode == (130 if sig == "SIGINT" else 143) and "Traceback" not in err, err
     last = err.strip().splitlines()[-1]
-    assert ("interrupted during the start-up; nothing written" in last
-            or "interrupted before the simulation started" in last or "interrupted by the user" in last), last
+    what, in_loop = (("interrupted", "interrupted by the user") if sig == "SIGINT" else
+                      ("terminated (SIGTERM)", "terminated (SIGTERM) at t ="))
+    assert (f"{what} during the start-up; nothing written" in last
+            or f"{what} before the simulation started" in last or in_loop in last), last
 
 
 def _list_summary(folder: Path) -> Path:

@@ -86,24 +86,28 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     return p
 
 
-def _interrupted_at_start(signum, frame) -> None:
-    """Ctrl-C before a command has begun its work (numba, Pinocchio and the models loading):
-    nothing is written yet, so one line and exit, whatever library code is running."""
-    os.write(2, b"uvms: interrupted during the start-up; nothing written\n")
-    os._exit(130)
+def _stopped_at_start(signum, frame) -> None:
+    """Ctrl-C or SIGTERM before a command has begun its work (numba, Pinocchio and the models
+    loading; on a first run the models' kernels compiling): nothing is written yet, so one line
+    and exit, whatever library code is running."""
+    what = "interrupted" if signum == signal.SIGINT else "terminated (SIGTERM)"
+    os.write(2, f"uvms: {what} during the start-up; nothing written\n".encode())
+    os._exit(130 if signum == signal.SIGINT else 143)
 
 
 def main(argv: list[str] | None = None) -> int:
     """The ``uvms`` command (``argv`` None: the process's own arguments, and the process is the
     command's: it takes charge of Ctrl-C from its first line)."""
     if argv is None and threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGINT, _interrupted_at_start)
+        signal.signal(signal.SIGINT, _stopped_at_start)
+        signal.signal(signal.SIGTERM, _stopped_at_start)
     if argv is None:  # after the handler: a Ctrl-C while numba loads is one line too
         _tune_the_process()
     parser = build_parser(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
-    if argv is None and args.command != "run":  # `run` hands Ctrl-C to its own guard (runner.TermGuard)
+    if argv is None and args.command != "run":  # `run` hands both to its own guard (runner.TermGuard)
         signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
     try:
         return int(args.func(args) or 0)
     except UvmsError as exc:

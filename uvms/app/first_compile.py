@@ -13,8 +13,10 @@ and the schemes' reference models. Both write numba's on-disk cache, whose write
 the helper's functions from it instead of compiling them again. The compiled code is the same
 either way: only who compiles which function changes.
 
-Used by ``uvms run``; the Python API (:meth:`~uvms.sim.simulation.Simulation.prepare`) and a
-campaign's workers (already one process per core) compile in their own process.
+Used by ``uvms run`` (:func:`uvms.app.runner.run_mission`); :meth:`Simulation.prepare
+<uvms.sim.simulation.Simulation.prepare>` and a campaign's workers (already one process per
+core) compile in their own process. The helper is started before the robots are known: for a
+mission whose robots are all staged (Python plugins) :func:`prepare` stops it.
 ``UVMS_COMPILE_PROCESSES=1`` keeps ``uvms run`` to one process too.
 """
 
@@ -54,8 +56,10 @@ def _distinct(sim) -> list:
 
     seen, out = set(), []
     for r in sim.robots.values():
+        if r.staged:
+            continue
         t = numba.typeof(r.loop.ref)
-        if not r.staged and t not in seen:
+        if t not in seen:
             seen.add(t)
             out.append(r)
     return out
@@ -109,16 +113,22 @@ def start(mission_file: str | Path, sets: dict | None = None) -> subprocess.Pope
 
     if not wanted():
         return None
+    try:
+        payload = yaml.safe_dump(dict(sets or {}), sort_keys=False).encode()
+    except (TypeError, ValueError, yaml.YAMLError):  # overrides YAML cannot carry (the Python API)
+        return None
     root = str(Path(__file__).resolve().parents[2])  # this uvms, installed or not
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p)}
+    # absolute but not resolved: a symlinked mission anchors its relative paths where the command does
+    mission = os.path.abspath(mission_file)
     try:
-        proc = subprocess.Popen([sys.executable, "-m", __name__, str(Path(mission_file).resolve()),
-                                 str(os.getpid())], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
+        proc = subprocess.Popen([sys.executable, "-m", __name__, mission, str(os.getpid())],
+                                stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL, env=env)
     except OSError:  # no process to be had (fork refused): one process
         return None
     try:
-        proc.stdin.write(yaml.safe_dump(dict(sets or {}), sort_keys=False).encode())
+        proc.stdin.write(payload)
         proc.stdin.close()
     except OSError:  # it could not start its work: this process compiles everything
         with contextlib.suppress(OSError):

@@ -98,8 +98,9 @@ def run_mission(mission_path: Path, out: Path | None = None, duration: float | N
     keys to set first (``--set``); ``checkpoint_every``: wall seconds between checkpoints of the
     log (0: none); ``exiting``: the process exits after this (:class:`TermGuard`)."""
     notice = _CompileNotice(not quiet and not kernels_cached())
-    helper = first_compile.start(mission_path, sets)  # on a first run: compiles beside the load
+    helper = None
     try:
+        helper = first_compile.start(mission_path, sets)  # on a first run: compiles beside the load
         mission, sim, out = _load(mission_path, out, duration, dt, html, force, sets, checkpoint_every)
         created = not Path(out).exists()
         out = prepare_output(out, force)
