@@ -6,9 +6,8 @@
 numba adds one to an array's or StructRef's reference count (``NRT_incref``) for every view,
 struct field or argument that compiled code keeps, and subtracts it again (``NRT_decref``);
 its pruning pass removes the pairs it can prove redundant. This tool counts the ones that are
-left: it compiles the mission's step into a new, empty kernel cache with numba's counter update
-(``uvms.compiled._plain_inc_dec``) replaced by one that also records its caller's return
-address, runs the mission, and maps the addresses onto the compiled functions (their symbols in
+left: it compiles the mission's step into a new, empty kernel cache with uvms' counter update
+(``uvms.compiled._plain_inc_dec``) extended to record its caller's return address, runs the mission, and maps the addresses onto the compiled functions (their symbols in
 the cached object code). Two processes: the first compiles, the second loads the step from that
 cache, where the functions' addresses are known. The user's kernel cache is not touched.
 
@@ -33,12 +32,15 @@ N = 1 << 22  # ring buffer of return addresses per kind (a power of two)
 
 
 def _install_recorder():
-    """numba's counter update, recording the return address of NRT_incref / NRT_decref (it is
-    inlined there) in ring buffers that this process allocates."""
+    """uvms' plain counter update (:func:`uvms.compiled._plain_inc_dec`), also recording the
+    return address of NRT_incref / NRT_decref (it is inlined there) in ring buffers that this
+    process allocates."""
     import llvmlite.binding as llb
     import numpy as np
     from llvmlite import ir
     from numba.core.runtime import nrtdynmod
+
+    from uvms.compiled import _plain_inc_dec
 
     bufs = {"add": np.zeros(N, np.uint64), "sub": np.zeros(N, np.uint64), "n": np.zeros(2, np.uint64)}
     for k, a in bufs.items():
@@ -48,14 +50,12 @@ def _install_recorder():
     def global_array(module, name, n):
         return module.globals.get(name) or ir.GlobalVariable(module, ir.ArrayType(i64, n), name)
 
-    def inc_dec(module, op, ordering):  # noqa: ARG001  (numba's signature)
-        word = nrtdynmod._word_type
-        fn = ir.Function(module, ir.FunctionType(word, [word.as_pointer()]), name=f"nrt_atomic_{op}")
-        fn.attributes.add("alwaysinline")
-        [ptr] = fn.args
-        b = ir.IRBuilder(fn.append_basic_block())
-        new = getattr(b, op)(b.load(ptr), ir.Constant(word, 1))
-        b.store(new, ptr)
+    def inc_dec(module, op, ordering):
+        # uvms' plain counter update, then the recording before its return
+        fn = _plain_inc_dec(module, op, ordering)
+        block = fn.blocks[0]
+        b = ir.IRBuilder(block)
+        b.position_before(block.instructions[-1])
         slot = b.gep(global_array(module, "uvms_rc_n", 2), [ir.Constant(i32, 0), ir.Constant(i32, int(op == "sub"))])
         n = b.load(slot)
         b.store(b.add(n, ir.Constant(i64, 1)), slot)
@@ -64,7 +64,6 @@ def _install_recorder():
         ra = b.ptrtoint(b.call(ra_fn, [ir.Constant(i32, 0)]), i64)
         idx = b.and_(n, ir.Constant(i64, N - 1))
         b.store(ra, b.gep(global_array(module, f"uvms_rc_{op}", N), [ir.Constant(i32, 0), idx]))
-        b.ret(new)
         return fn
 
     nrtdynmod._disable_atomicity = 1
