@@ -115,16 +115,15 @@ class _Sim:
         self.robots = {f"r{i}": _Robot(s) for i, s in enumerate(staged)}
 
 
-@pytest.mark.parametrize(("cached", "env", "cores", "staged", "locked", "expected"), [
-    (False, None, 2, (False, True), True, True),
-    (True, None, 2, (False,), True, False),  # the step is in the cache: nothing to share
-    (False, "1", 2, (False,), True, False),  # the user's choice
-    (False, None, 1, (False,), True, False),  # one core: a helper would only compete
-    (False, None, 2, (True, True), True, False),  # every robot staged: no compiled step
-    (False, None, 2, (False,), False, False),  # no locked cache writes (Windows): not safe
+@pytest.mark.parametrize(("cached", "env", "cores", "locked", "expected"), [
+    (False, None, 2, True, True),
+    (True, None, 2, True, False),  # the step is in the cache: nothing to share
+    (False, "1", 2, True, False),  # the user's choice
+    (False, None, 1, True, False),  # one core: a helper would only compete
+    (False, None, 2, False, False),  # no locked cache writes (Windows): not safe
 ])
-def test_a_helper_only_when_it_can_shorten_the_compile(monkeypatch, cached, env, cores, staged, locked,
-                                                       expected):
+def test_a_helper_only_when_it_can_shorten_the_compile(monkeypatch, cached, env, cores, locked, expected):
+    """(Every robot staged: the next test.)"""
     from uvms.app import first_compile
 
     monkeypatch.setattr("uvms.compiled.kernels_cached", lambda: cached)
@@ -134,7 +133,7 @@ def test_a_helper_only_when_it_can_shorten_the_compile(monkeypatch, cached, env,
         monkeypatch.delenv(first_compile.ENV, raising=False)
     else:
         monkeypatch.setenv(first_compile.ENV, env)
-    assert first_compile.wanted(_Sim(*staged)) is expected
+    assert first_compile.wanted() is expected
 
 
 def test_a_helper_is_stopped_when_no_robot_runs_compiled():
@@ -194,7 +193,7 @@ helper = first_compile.start(sys.argv[1])  # before the load, as `uvms run` does
 m = load_mission(sys.argv[1])
 m.duration = 1.0
 sim = Simulation(m)
-parallel = helper is not None and first_compile.wanted(sim)
+parallel = helper is not None
 first_compile.prepare(sim, helper, patience=math.inf)  # the suite's load must not decide who compiles what
 r = sim.run()
 import numpy as np

@@ -40,14 +40,15 @@ def _cores() -> int:
         return os.cpu_count() or 1
 
 
-def wanted(sim=None) -> bool:
-    """Whether a helper would shorten the compile: the step is not in the cache, there are two
-    cores and the user has not said otherwise; with ``sim``, also that a robot runs compiled."""
+def wanted() -> bool:
+    """Whether a helper could shorten the compile: the step is not in the cache, there are two
+    cores, the cache writes are locked and the user has not said otherwise. (Whether a robot
+    runs compiled is known only after the load: :func:`prepare` stops a helper that has no
+    compiled step to share.)"""
     from .. import compiled
 
     return (os.environ.get(ENV, "") != "1" and _cores() >= 2 and compiled.CACHE_WRITES_LOCKED
-            and not compiled.kernels_cached()
-            and (sim is None or any(not r.staged for r in sim.robots.values())))
+            and not compiled.kernels_cached())
 
 
 def _distinct(sim) -> list:
