@@ -152,57 +152,20 @@ exit_now(3)
     assert rc.returncode == 1 and "the standard output could not be written" in rc.stderr, rc.stderr
 
 
-def test_the_command_counts_references_plainly_and_the_results_do_not_change(tmp_path):
-    """The uvms command makes numba's reference counts plain (uvms.compiled.plain_reference_counts)
-    before numba's runtime starts; UVMS_ATOMIC_REFCOUNTS=1 keeps them atomic, and once the runtime
-    has started the choice stands. The log of a run is bitwise the same either way."""
+def test_the_log_does_not_depend_on_how_references_are_counted(tmp_path):
+    """uvms' code counts references inline (uvms.compiled.inline_reference_counts);
+    UVMS_ATOMIC_REFCOUNTS=1 keeps numba's own counts, compiled anew (the choice is part of the
+    cache key). The log of a run is bitwise the same either way."""
     import os
 
-    probe = ("import sys, numba\nfrom uvms.compiled import plain_reference_counts\n"
-             "if sys.argv[1] == 'late':\n    numba.njit(lambda x: x + 1)(1)\n"
-             "print(plain_reference_counts())\n")
-    env = dict(os.environ)
-
-    def probe_says(when, **extra):
-        rc = subprocess.run([sys.executable, "-c", probe, when], capture_output=True, text=True, timeout=120,
-                            env={**env, **extra})
-        assert rc.returncode == 0, rc.stderr
-        return rc.stdout.strip()
-
-    assert probe_says("early") == "True"
-    assert probe_says("late") == "False"  # the runtime started with atomic counts: they stay
-    assert probe_says("early", UVMS_ATOMIC_REFCOUNTS="1") == "False"
     logs = {}
     for atomic in ("0", "1"):
         out = tmp_path / f"atomic{atomic}"
         rc = subprocess.run([*UVMS, "run", str(MISSION), "--out", str(out), "--no-plots", "--duration", "2"],
-                            capture_output=True, text=True, timeout=300,
-                            env={**env, "UVMS_ATOMIC_REFCOUNTS": atomic})
+                            capture_output=True, text=True, timeout=600,
+                            env={**os.environ, "UVMS_ATOMIC_REFCOUNTS": atomic})
         assert rc.returncode == 0, rc.stderr
         logs[atomic] = dict(np.load(out / "log.npz"))
     assert logs["0"].keys() == logs["1"].keys()
     for k in logs["0"]:
         assert np.array_equal(logs["0"][k], logs["1"][k]), k
-
-
-def test_plain_reference_counts_free_what_compiled_code_allocates():
-    """With plain counts, an array that compiled code allocates and drops is freed when its
-    count reaches zero, as with atomic ones: 20 000 arrays of 80 kB made and dropped in a
-    compiled loop leave the process's peak memory where it was (numba's own plain form returns
-    the count before the decrement, so nothing made in compiled code was ever freed: 1.5 GB)."""
-    import os
-
-    probe = ("import resource\nfrom uvms.compiled import plain_reference_counts\n"
-             "plain = plain_reference_counts()\nimport numba, numpy as np\n"
-             "@numba.njit\ndef churn(n):\n    s = 0.0\n    for i in range(n):\n"
-             "        s += np.ones(10000)[0]\n    return s\n"
-             "churn(1)\nbefore = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
-             "assert churn(20000) == 20000.0\n"
-             "print(plain, (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before) / 1024)\n")
-    for atomic in ("0", "1"):
-        rc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120,
-                            env={**os.environ, "UVMS_ATOMIC_REFCOUNTS": atomic})
-        assert rc.returncode == 0, rc.stderr
-        plain, growth_mb = rc.stdout.split()
-        assert plain == ("True" if atomic == "0" else "False")
-        assert float(growth_mb) < 50.0, (atomic, growth_mb)

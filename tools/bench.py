@@ -13,8 +13,8 @@
 
 Each prints a table and writes bench.json (merged with earlier subcommands' results).
 Timings are medians of repeated batches on one core; the machine's other load adds noise.
-numba's reference counts are plain, as in the `uvms` command (uvms.compiled.plain_reference_counts);
-UVMS_ATOMIC_REFCOUNTS=1 measures with numba's atomic ones, as the Python API has them.
+uvms' compiled code counts references inline (uvms.compiled.inline_reference_counts);
+UVMS_ATOMIC_REFCOUNTS=1 measures with numba's own (atomic, called) counts.
 """
 
 from __future__ import annotations
@@ -33,10 +33,7 @@ import pinocchio as pin
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from uvms.compiled import plain_reference_counts  # noqa: E402
-
-PLAIN_COUNTS = plain_reference_counts()  # before numba's runtime starts, as the uvms command does
-
+from uvms.compiled import INLINE_COUNTS  # noqa: E402
 from uvms.model.robot import load_robot  # noqa: E402
 
 ROBOTS = {"phoenix": ROOT / "robots/phoenix", "eelume": ROOT / "robots/eelume",
@@ -98,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
                                        "startup", "plant"])
     p.add_argument("--out", type=Path, default=Path("bench.json"))
     args = p.parse_args(argv)
-    print(f"numba reference counts: {'plain' if PLAIN_COUNTS else 'atomic'}")
+    print(f"reference counts in uvms' code: {'inline' if INLINE_COUNTS else 'numba' + chr(39) + 's own'}")
     if args.what == "dynamics":
         result = bench_dynamics()
     elif args.what == "campaign":

@@ -6,10 +6,13 @@
 numba adds one to an array's or StructRef's reference count (``NRT_incref``) for every view,
 struct field or argument that compiled code keeps, and subtracts it again (``NRT_decref``);
 its pruning pass removes the pairs it can prove redundant. This tool counts the ones that are
-left: it compiles the mission's step into a new, empty kernel cache with uvms' counter update
-(``uvms.compiled._plain_inc_dec``) extended to record its caller's return address, runs the mission, and maps the addresses onto the compiled functions (their symbols in
-the cached object code). Two processes: the first compiles, the second loads the step from that
-cache, where the functions' addresses are known. The user's kernel cache is not touched.
+left (in uvms' machine code they are inlined, :func:`uvms.compiled.inline_reference_counts`,
+so they are counted in a build that keeps them calls): it compiles the mission's step into a
+new, empty kernel cache with numba's own calls (``UVMS_ATOMIC_REFCOUNTS=1``) and a counter
+update that records its caller's return address, runs the mission, and maps the addresses onto
+the compiled functions (their symbols in the cached object code). Two processes: the first
+compiles, the second loads the step from that cache, where the functions' addresses are known.
+The user's kernel cache is not touched.
 
 A developer's tool of docs/performance.md ("Reference counts"); it relies on numba internals
 (``nrtdynmod._define_atomic_inc_dec``, the cache's object code), like uvms.compiled.
@@ -32,15 +35,13 @@ N = 1 << 22  # ring buffer of return addresses per kind (a power of two)
 
 
 def _install_recorder():
-    """uvms' plain counter update (:func:`uvms.compiled._plain_inc_dec`), also recording the
-    return address of NRT_incref / NRT_decref (it is inlined there) in ring buffers that this
-    process allocates."""
+    """numba's counter update (``nrt_atomic_add`` / ``nrt_atomic_sub``, inlined into NRT_incref /
+    NRT_decref) as a plain update that also records the return address of NRT_incref /
+    NRT_decref in ring buffers that this process allocates."""
     import llvmlite.binding as llb
     import numpy as np
     from llvmlite import ir
     from numba.core.runtime import nrtdynmod
-
-    from uvms.compiled import _plain_inc_dec
 
     bufs = {"add": np.zeros(N, np.uint64), "sub": np.zeros(N, np.uint64), "n": np.zeros(2, np.uint64)}
     for k, a in bufs.items():
@@ -51,11 +52,12 @@ def _install_recorder():
         return module.globals.get(name) or ir.GlobalVariable(module, ir.ArrayType(i64, n), name)
 
     def inc_dec(module, op, ordering):
-        # uvms' plain counter update, then the recording before its return
-        fn = _plain_inc_dec(module, op, ordering)
-        block = fn.blocks[0]
-        b = ir.IRBuilder(block)
-        b.position_before(block.instructions[-1])
+        # the update (the new count returned, as numba's atomic form does), then the recording
+        fn = ir.Function(module, ir.FunctionType(i64, [i64.as_pointer()]), name=f"nrt_atomic_{op}")
+        fn.attributes.add("alwaysinline")
+        b = ir.IRBuilder(fn.append_basic_block())
+        new = getattr(b, op)(b.load(fn.args[0]), ir.Constant(i64, 1))
+        b.store(new, fn.args[0])
         slot = b.gep(global_array(module, "uvms_rc_n", 2), [ir.Constant(i32, 0), ir.Constant(i32, int(op == "sub"))])
         n = b.load(slot)
         b.store(b.add(n, ir.Constant(i64, 1)), slot)
@@ -64,9 +66,9 @@ def _install_recorder():
         ra = b.ptrtoint(b.call(ra_fn, [ir.Constant(i32, 0)]), i64)
         idx = b.and_(n, ir.Constant(i64, N - 1))
         b.store(ra, b.gep(global_array(module, f"uvms_rc_{op}", N), [ir.Constant(i32, 0), idx]))
+        b.ret(new)
         return fn
 
-    nrtdynmod._disable_atomicity = 1
     nrtdynmod._define_atomic_inc_dec = inc_dec
     return bufs
 
@@ -180,7 +182,7 @@ def main(argv: list[str] | None = None) -> int:
         for phase in ("compile", "count"):
             cmd = [sys.executable, __file__, args.mission, "--duration", str(args.duration),
                    "--top", str(args.top), "--phase", phase, "--cache", cache]
-            if subprocess.run(cmd).returncode != 0:
+            if subprocess.run(cmd, env={**os.environ, "UVMS_ATOMIC_REFCOUNTS": "1"}).returncode != 0:
                 return 1
     return 0
 

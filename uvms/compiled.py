@@ -28,7 +28,9 @@ import hashlib
 import itertools
 import os
 import sys
+import threading
 import time
+import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -87,9 +89,12 @@ def _set_cache_dir() -> None:
 
 _set_cache_dir()
 
-from numba import njit, types  # noqa: E402  (after the cache folder is chosen)
+from numba import njit as _numba_njit  # noqa: E402  (after the cache folder is chosen)
+from numba import types  # noqa: E402
 from numba.core import caching as _caching  # noqa: E402
+from numba.core import codegen as _codegen  # noqa: E402
 from numba.core import config as _numba_config  # noqa: E402
+from numba.core import event as _event  # noqa: E402
 from numba.experimental import structref  # noqa: E402
 from numba.extending import overload  # noqa: E402
 
@@ -148,6 +153,157 @@ def lock_cache_writes() -> bool:
 
 
 CACHE_WRITES_LOCKED = lock_cache_writes()  # the first run's helper needs them (uvms.app.first_compile)
+
+
+ATOMIC_ENV = "UVMS_ATOMIC_REFCOUNTS"  # "1": numba's own reference counts in uvms' code too
+# read once: the compiled code and its cache keys depend on it (:func:`inline_reference_counts`)
+_ATOMIC_WANTED = os.environ.get(ATOMIC_ENV) == "1"
+_OURS: weakref.WeakSet = weakref.WeakSet()  # the dispatchers made by this module's njit
+_compiling = threading.local()  # .stack: the dispatchers numba is compiling here, innermost last
+
+
+def njit(*args, **kwargs):
+    """numba's ``njit``, whose dispatcher is uvms' compiled code: its machine code counts
+    references inline (:func:`inline_reference_counts`), and its cache entries carry that choice
+    in their key. Every uvms kernel and a compiled plugin use this one."""
+    if len(args) == 1 and callable(args[0]) and not kwargs:
+        return _ours(_numba_njit(args[0]))
+    make = _numba_njit(*args, **kwargs)
+    return lambda fn: _ours(make(fn))
+
+
+def _ours(disp):
+    _OURS.add(disp)
+    cache = getattr(disp, "_cache", None)
+    key = getattr(cache, "_index_key", None)  # numba's NullCache (no cache=True) has none
+    if key is not None:
+        cache._index_key = lambda sig, codegen: (*key(sig, codegen), COUNTS_KEY)
+    return disp
+
+
+def _plain_counts_ir() -> str:
+    """``NRT_incref`` and ``NRT_decref`` as plain arithmetic on the count (load, add or subtract
+    one, store; the destructor called when the count reaches zero), marked ``alwaysinline``."""
+    from llvmlite import ir
+    from numba.core import cgutils
+    from numba.core.runtime import nrtdynmod
+
+    word = nrtdynmod._word_type
+    m = ir.Module("uvms_plain_counts")
+    dtor = ir.Function(m, ir.FunctionType(ir.VoidType(), [nrtdynmod._pointer_type]), "NRT_MemInfo_call_dtor")
+    for name, op in (("NRT_incref", "add"), ("NRT_decref", "sub")):
+        fn = ir.Function(m, nrtdynmod.incref_decref_ty, name)
+        fn.attributes.add("alwaysinline")
+        [ptr] = fn.args
+        b = ir.IRBuilder(fn.append_basic_block())
+        with cgutils.if_likely(b, cgutils.is_not_null(b, ptr)):
+            count = b.bitcast(ptr, word.as_pointer())
+            new = getattr(b, op)(b.load(count), ir.Constant(word, 1))
+            b.store(new, count)
+            if op == "sub":
+                with cgutils.if_unlikely(b, b.icmp_unsigned("==", new, ir.Constant(word, 0))):
+                    b.call(dtor, [ptr])
+        b.ret_void()
+    return str(m)
+
+
+def _for_linking(module):
+    """What numba's ``_get_module_for_linking`` makes of ``module``: a copy whose exported
+    functions are ``linkonce_odr``, for callers to link in and inline."""
+    import llvmlite.binding as llb
+
+    mod = module.clone()
+    for fn in mod.functions:
+        if not fn.is_declaration and fn.linkage == llb.Linkage.external:
+            fn.linkage = "linkonce_odr"
+    return mod
+
+
+def _inline_counts(library) -> None:
+    """Replace, in ``library``'s final module (its machine code), every call of ``NRT_incref``
+    and ``NRT_decref`` by the plain update, inlined. Callers keep linking in numba's module,
+    calls included, so that their own pruning still finds the pairs across the call."""
+    import llvmlite.binding as llb
+
+    mod = library._final_module
+    names = {f.name for f in mod.functions if f.name in ("NRT_incref", "NRT_decref")}
+    if not names:
+        return
+    library._shared_module = _for_linking(mod)
+    for name in names:
+        mod.get_function(name).linkage = "available_externally"  # the linker takes ours instead
+    plain = llb.parse_assembly(_PLAIN_COUNTS_IR)
+    plain.triple, plain.data_layout = mod.triple, mod.data_layout
+    mod.link_in(plain)
+    for name in ("NRT_incref", "NRT_decref"):
+        mod.get_function(name).linkage = "internal"  # never the symbol the runtime exports
+    pm = llb.create_new_module_pass_manager()
+    pm.add_always_inliner_pass()
+    pm.add_global_dead_code_eliminate_pass()
+    pm.run(mod, library._codegen._pass_builder(opt=0))
+
+
+def _optimize_final_module(library) -> None:
+    """numba's optimisation of a library's final module (its reference-count pruning
+    included), then, for the library of a uvms dispatcher, :func:`_inline_counts`."""
+    NUMBA_OPTIMIZE_FINAL(library)
+    stack = getattr(_compiling, "stack", None)
+    if stack and stack[-1] in _OURS:
+        _inline_counts(library)
+
+
+class _Compiling(_event.Listener):
+    """Keeps :data:`_compiling`'s stack: a library is finalised inside its dispatcher's compile."""
+
+    def on_start(self, ev):
+        if not hasattr(_compiling, "stack"):
+            _compiling.stack = []
+        _compiling.stack.append(ev.data["dispatcher"])
+
+    def on_end(self, ev):
+        _compiling.stack.pop()
+
+
+def inline_reference_counts() -> bool:
+    """Make uvms' compiled code count references with plain, inlined updates; runs when this
+    module loads; returns whether it does.
+
+    numba counts the references to every array and StructRef a compiled function touches
+    (each view, each struct field read) and prunes the pairs it can prove redundant. What is
+    left is a call of ``NRT_incref`` or ``NRT_decref`` per update, never inlined (the pruning
+    finds them by name), each an atomic instruction so that threads running compiled code at
+    once (``nogil=True``, ``parallel=True``) keep the counts right: some 500 pairs per step of
+    the paper mission, about a tenth of its loop (docs/performance.md, "Reference counts").
+    No uvms kernel releases the GIL, so two counts of uvms' code never change at once. After
+    numba's passes (its pruning included), the machine code of a uvms dispatcher (one made by
+    :func:`njit`) gets the plain update inlined instead of the calls. numba's runtime is left
+    as it is, and so is the compiled code of any other package in the process.
+
+    ``UVMS_ATOMIC_REFCOUNTS=1`` keeps numba's own counts in uvms' code too: a compiled plugin
+    that runs threads inside the step (``parallel=True``) needs it. The choice is part of every
+    cache entry's key of uvms' dispatchers, so code compiled one way is never loaded the other.
+    Without the numba internals this relies on (``CPUCodeLibrary._optimize_final_module``,
+    llvmlite's new pass manager) or under numba's reference-count debugging, the counts stay
+    numba's.
+    """
+    if _ATOMIC_WANTED or _numba_config.DEBUG_NRT:
+        return False
+    import llvmlite.binding as llb
+
+    lib = _codegen.CPUCodeLibrary
+    if not (hasattr(lib, "_optimize_final_module") and hasattr(llb, "create_new_module_pass_manager")
+            and hasattr(_codegen.CPUCodegen, "_pass_builder")):
+        return False
+    if lib._optimize_final_module is not _optimize_final_module:
+        lib._optimize_final_module = _optimize_final_module
+        _event.register("numba:compile", _Compiling())
+    return True
+
+
+NUMBA_OPTIMIZE_FINAL = _codegen.CPUCodeLibrary._optimize_final_module  # numba's own
+_PLAIN_COUNTS_IR = _plain_counts_ir()
+INLINE_COUNTS = inline_reference_counts()
+COUNTS_KEY = "uvms: reference counts inline" if INLINE_COUNTS else "numba's reference counts"
 
 
 def _numba_value(value, owner: str, name: str):
@@ -220,58 +376,6 @@ def struct(cls: type) -> type:
     cls.ref.__set_name__(cls, "ref")
     cls._struct_type = StructType
     return cls
-
-
-ATOMIC_ENV = "UVMS_ATOMIC_REFCOUNTS"  # "1": keep numba's atomic reference counts (see below)
-
-
-def plain_reference_counts() -> bool:
-    """Count references with plain increments in this process, if numba's runtime has not
-    started yet and ``UVMS_ATOMIC_REFCOUNTS`` is not ``1``; returns whether the counts are plain.
-
-    numba counts the references to every array and StructRef a compiled function touches, with
-    atomic instructions so that threads running compiled code at once (``nogil=True``,
-    ``parallel=True``) keep the counts right. No uvms kernel releases the GIL, so in a process
-    whose compiled code is uvms' (the ``uvms`` command, a campaign's worker) two counts never
-    change at once, and the atomic form is a large share of the loop's compiled step
-    (docs/performance.md, "Reference counts", has the measurements). The Python API leaves
-    numba as it is: a program that imports uvms may run its own numba code in threads. numba
-    keeps the choice in a module-level switch of its runtime (``nrtdynmod._disable_atomicity``,
-    which its comment offers for measuring this overhead), but that switch's counter update
-    frees nothing; so uvms also replaces the definition of the update (:func:`_plain_inc_dec`).
-    Without the two, the counts stay atomic.
-    """
-    if os.environ.get(ATOMIC_ENV) == "1":
-        return False
-    from numba.core.runtime import nrt, nrtdynmod
-
-    if getattr(nrt.rtsys, "_init", True) or not hasattr(nrtdynmod, "_define_atomic_inc_dec"):
-        return bool(getattr(nrtdynmod, "_disable_atomicity", 0))
-    nrtdynmod._disable_atomicity = 1  # what this function's early return reads
-    nrtdynmod._define_atomic_inc_dec = _plain_inc_dec
-    return True
-
-
-def _plain_inc_dec(module, op: str, ordering: str):
-    """numba's ``nrt_atomic_add`` / ``nrt_atomic_sub`` as plain arithmetic (the counter update of
-    every reference count, :func:`plain_reference_counts`): load, add or subtract one, store, and
-    return the new count, as the atomic form does. numba's own plain form
-    (``_disable_atomicity``) returns the old count, so ``NRT_decref`` never sees zero and never
-    frees what compiled code allocated (tests/test_cli.py measures it). Inlined into
-    ``NRT_incref`` and ``NRT_decref``, which stay calls: numba's reference-count pruning looks for
-    them by name."""
-    from llvmlite import ir
-    from numba.core.runtime import nrtdynmod
-
-    word = nrtdynmod._word_type
-    fn = ir.Function(module, ir.FunctionType(word, [word.as_pointer()]), name=f"nrt_atomic_{op}")
-    fn.attributes.add("alwaysinline")
-    [ptr] = fn.args
-    builder = ir.IRBuilder(fn.append_basic_block())
-    new = getattr(builder, op)(builder.load(ptr), ir.Constant(word, 1))
-    builder.store(new, ptr)
-    builder.ret(new)
-    return fn
 
 
 def _as_ref(a):
@@ -364,5 +468,5 @@ def record(ch, row):  # pragma: no cover - compiled
     _copy_rows(ch, row)
 
 
-__all__ = ["Channels", "cache_dir", "generic", "kernels_cached", "njit", "plain_reference_counts",
+__all__ = ["Channels", "cache_dir", "generic", "inline_reference_counts", "kernels_cached", "njit",
            "python_field", "record", "struct"]

@@ -182,12 +182,8 @@ GC_THRESHOLD = 50_000
 
 
 def _tune_the_process() -> None:
-    """What the command's own process sets first: the GC threshold, and numba's plain reference
-    counts before its runtime starts (:func:`uvms.compiled.plain_reference_counts`)."""
+    """What the command's own process sets first: the GC threshold."""
     gc.set_threshold(GC_THRESHOLD, *gc.get_threshold()[1:])
-    from ..compiled import plain_reference_counts
-
-    plain_reference_counts()
 
 
 def entry() -> NoReturn:

@@ -27,13 +27,11 @@ def execute(mission: str, run_id: str, seed: int, values: dict, overrides: dict[
         overrides: the dotted keys to set.
         keep: a folder to write the run's results to (``--keep-logs``), or None.
     """
-    from ...compiled import plain_reference_counts
     from ...sim.simulation import Simulation
     from ..mission import load_mission
     from ..results import summarize, write_results
     from .table import make_row
 
-    plain_reference_counts()  # a worker's compiled code is uvms' (no effect after its first run)
     start = time.perf_counter()
     try:
         m = load_mission(Path(mission), overrides)

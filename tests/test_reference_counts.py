@@ -1,0 +1,120 @@
+"""uvms' compiled code counts references inline (uvms.compiled.inline_reference_counts): its
+machine code has no call of numba's NRT_incref / NRT_decref, the counts it leaves are numba's,
+what it allocates is freed, and the two ways never share a cache entry."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import numba
+import numpy as np
+import pytest
+
+from uvms import compiled
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+needs_inline = pytest.mark.skipif(not compiled.INLINE_COUNTS,
+                                  reason="UVMS_ATOMIC_REFCOUNTS=1: numba's own counts in this process")
+
+
+def _views(a, n):
+    """Views kept across a loop, a new array, a tuple of views: what numba counts."""
+    out = np.empty((n, 3))
+    s = 0.0
+    for i in range(n):
+        row = a[i % a.shape[0]]
+        out[i] = row[:3]
+        s += row[0]
+    tail = out[1:]
+    return tail, (tail, out[2]), s
+
+
+def _library(disp):
+    return disp.overloads[disp.signatures[0]].library
+
+
+@needs_inline
+def test_uvms_machine_code_has_no_reference_count_calls_and_its_callers_still_prune():
+    ours, numbas = compiled.njit(_views), numba.njit(_views)
+    a = np.arange(12.0).reshape(4, 3)
+    ours(a, 5)
+    numbas(a, 5)
+    mine, theirs = _library(ours), _library(numbas)
+    assert "call void @NRT_incref" in theirs.get_llvm_str()  # what numba leaves: calls
+    for call in ("call void @NRT_incref", "call void @NRT_decref"):
+        assert call not in mine.get_llvm_str()
+    assert "NRT_incref" not in mine.get_asm_str()
+    # what a caller links in keeps numba's calls, so that the caller's pruning finds the pairs
+    assert "call void @NRT_incref" in str(mine._get_module_for_linking())
+
+
+def test_the_counts_uvms_code_leaves_are_numbas():
+    """The reference counts of what compiled code returns (a view of a new array, views in a
+    tuple) are the same from a uvms dispatcher as from numba's own."""
+    ours, numbas = compiled.njit(_views), numba.njit(_views)
+    a = np.arange(12.0).reshape(4, 3)
+    r_ours, r_numbas = ours(a, 5), numbas(a, 5)
+    for x, y in ((r_ours[0], r_numbas[0]), (r_ours[1][1], r_numbas[1][1])):
+        assert x.base.refcount == y.base.refcount  # the MemInfo that numba allocated
+        assert np.array_equal(x, y)
+    del r_numbas
+    count = r_ours[0].base.refcount
+    keep = ours(r_ours[0].copy(), 2)  # another call: the first result's count does not move
+    assert r_ours[0].base.refcount == count and keep[2] == r_ours[0][0, 0] + r_ours[0][1, 0]
+
+
+@pytest.mark.parametrize("atomic", ["0", "1"])
+def test_what_uvms_code_allocates_and_drops_is_freed(atomic):
+    """20 000 arrays of 80 kB made and dropped in a loop of a uvms dispatcher leave the peak
+    memory where it was (a decrement that never reached zero would free nothing: 1.6 GB)."""
+    probe = textwrap.dedent("""
+        import resource, sys
+        import numpy as np
+        from uvms.compiled import INLINE_COUNTS, njit
+
+        @njit
+        def churn(n):
+            s = 0.0
+            for i in range(n):
+                s += np.ones(10000)[0]
+            return s
+
+        churn(1)
+        before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        assert churn(20000) == 20000.0
+        print(INLINE_COUNTS, (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before) / 1024)
+    """)
+    rc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, cwd=ROOT,
+                        env={**os.environ, "UVMS_ATOMIC_REFCOUNTS": atomic})
+    assert rc.returncode == 0, rc.stderr
+    inline, growth_mb = rc.stdout.split()
+    assert inline == ("True" if atomic == "0" else "False")
+    assert float(growth_mb) < 50.0, growth_mb
+
+
+def test_code_compiled_one_way_is_never_loaded_the_other(tmp_path):
+    """A uvms dispatcher's cache entry carries how it counts references: a process with the
+    other choice compiles its own entry instead of loading the first one's machine code."""
+    (tmp_path / "kernel_mod.py").write_text(textwrap.dedent("""
+        from uvms.compiled import njit
+
+        @njit(cache=True)
+        def twice(a):
+            b = a[1:]
+            return 2.0 * b.sum()
+    """))
+    probe = ("import sys, numpy as np\nsys.path.insert(0, sys.argv[1])\nimport kernel_mod\n"
+             "assert kernel_mod.twice(np.arange(4.0)) == 12.0\n"
+             "print(sum(kernel_mod.twice.stats.cache_hits.values()))\n")
+
+    def hits(atomic: str) -> int:
+        env = {**os.environ, "UVMS_ATOMIC_REFCOUNTS": atomic, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+        rc = subprocess.run([sys.executable, "-c", probe, str(tmp_path)], capture_output=True, text=True,
+                            timeout=120, cwd=ROOT, env=env)
+        assert rc.returncode == 0, rc.stderr
+        return int(rc.stdout.strip())
+
+    assert [hits("0"), hits("1"), hits("0"), hits("1")] == [0, 0, 1, 1]
