@@ -320,3 +320,24 @@ def test_base_actuation_allocation_is_the_identity(phoenix, rng):
         _check_against_oracle(al, B, tau, lim, rule)
         saturated += int(np.sum(np.abs(tau) > lim))
     assert saturated > 0  # the clip was exercised
+
+
+def test_solve_spd_into_solves_spd_indefinite_and_singular_systems():
+    """Cholesky for an SPD matrix; for a symmetric indefinite one, Gaussian elimination with
+    partial pivoting, numpy's answer to round-off (A and b untouched); NaN for a singular one."""
+    from uvms.model.linalg import solve_spd_into
+
+    rng = np.random.default_rng(3)
+    Q = np.linalg.qr(rng.normal(size=(6, 6)))[0]
+    for eig in (np.linspace(0.5, 40.0, 6), np.array([-3.0, -0.2, 0.4, 1.0, 5.0, 9.0])):
+        A = Q @ np.diag(eig) @ Q.T
+        A = 0.5 * (A + A.T)
+        b = rng.normal(size=6)
+        A0, b0 = A.copy(), b.copy()
+        x, L = np.full(6, np.nan), np.empty((6, 6))
+        solve_spd_into(A, b, L, x)
+        assert np.allclose(x, np.linalg.solve(A0, b0), rtol=1e-12, atol=1e-12), eig
+        assert np.array_equal(A, A0) and np.array_equal(b, b0)
+    x = np.zeros(2)
+    solve_spd_into(np.array([[1.0, 2.0], [2.0, 4.0]]), np.array([1.0, 1.0]), np.empty((2, 2)), x)
+    assert np.isnan(x).all()

@@ -151,7 +151,9 @@ def allocate_into(al, B, tau_c, limits):  # pragma: no cover - compiled
                 u_cmd[j] = limits[j] * s
         else:
             U, s_, Vt = np.linalg.svd(Bs, full_matrices=False)
-            u_cmd[:] = limits * damped_svd_solve(U, s_, Vt, tau_c, eps, lam_max)
+            d = damped_svd_solve(U, s_, Vt, tau_c, eps, lam_max)
+            for j in range(na):  # a loop: numba's array-to-slice copy compiles a 2-s error message
+                u_cmd[j] = limits[j] * d[j]
     for j in range(na):
         u[j] = min(max(u_cmd[j], -limits[j]), limits[j])
     for i in range(nv):

@@ -227,7 +227,9 @@ def task_priority(st):  # pragma: no cover - compiled
                 step[k] = s * sih[k]
         else:
             U, s_, Vt = np.linalg.svd(np.ascontiguousarray(Js[:m]), full_matrices=False)
-            step[:] = damped_svd_solve(U, s_, Vt, c[a:b], eps, lam_max) * sih
+            d = damped_svd_solve(U, s_, Vt, c[a:b], eps, lam_max)
+            for k in range(nv):  # a loop: numba's array-to-slice copy compiles a 2-s error message
+                step[k] = d[k] * sih[k]
             rq = _rank_rows(s_, Vt, rank_tol, Q)
         if i > 0:
             _project(Qp, rp, sih, sq, step)

@@ -145,13 +145,25 @@ def lu_solve(A, b, n):  # pragma: no cover - compiled
 
 @njit(cache=True, fastmath=False)
 def solve_spd_into(A, b, L, x):  # pragma: no cover - compiled
-    """x with A x = b for a symmetric positive definite A (Cholesky; LU if A is not SPD), with
-    ``L`` (n x n) as scratch."""
+    """x with A x = b for a symmetric positive definite A (Cholesky), with ``L`` (n x n) as
+    scratch. If A is not SPD: Gaussian elimination with partial pivoting (:func:`lu_solve`) on a
+    copy of A in ``L``; x is NaN if A is singular (a zero pivot), which the loop's divergence
+    check reports.
+
+    Why not numba's ``np.linalg.solve`` for that rare case: its LAPACK wrapper and the error
+    messages of its array copies cost a first run about 5 s of compiling (docs/performance.md,
+    "The first run")."""
     n = A.shape[0]
     if cholesky(A, L, n):
         cholesky_solve(L, b, x, n)
-    else:
-        x[:] = np.linalg.solve(A, b)
+        return
+    for i in range(n):
+        x[i] = b[i]
+        for k in range(n):
+            L[i, k] = A[i, k]
+    if not lu_solve(L, x, n):
+        for i in range(n):
+            x[i] = np.nan
 
 
 @njit(cache=True, fastmath=False)
