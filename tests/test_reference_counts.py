@@ -37,7 +37,7 @@ def _library(disp):
 
 
 @needs_inline
-def test_uvms_machine_code_has_no_reference_count_calls_and_its_callers_still_prune():
+def test_uvms_machine_code_has_no_reference_count_calls_and_what_callers_link_keeps_them():
     ours, numbas = compiled.njit(_views), numba.njit(_views)
     a = np.arange(12.0).reshape(4, 3)
     ours(a, 5)
@@ -50,6 +50,79 @@ def test_uvms_machine_code_has_no_reference_count_calls_and_its_callers_still_pr
     # what a caller links in keeps numba's calls, so that the caller's pruning finds the pairs
     assert "call void @NRT_incref" in str(mine._get_module_for_linking())
 
+    def caller(a, n):
+        return ours(a, n)[2]
+
+    numba_caller = numba.njit(caller)  # another package's code calling uvms': numba's counts
+    assert numba_caller(a, 5) == ours(a, 5)[2]
+    assert "call void @NRT_incref" in _library(numba_caller).get_llvm_str()
+    uvms_caller = compiled.njit(caller)
+    assert uvms_caller(a, 5) == ours(a, 5)[2]
+    assert "call void @NRT_incref" not in _library(uvms_caller).get_llvm_str()
+
+
+def test_the_runtime_and_code_compiled_after_uvms_keep_numbas_counts():
+    """Only a uvms dispatcher's own machine code changes: numba's runtime, which numba builds
+    inside the process's first compile (here a uvms dispatcher's), still defines and exports its
+    NRT_incref / NRT_decref; numba's implementation of ``a.sum()`` compiled for it keeps numba's
+    definitions; a numba function compiled afterwards calls them, and a threaded (parallel) uvms
+    njit keeps them too."""
+    probe = textwrap.dedent("""
+        import numba, numpy as np
+        from numba.core import codegen
+        from numba.core.runtime import nrt
+        from uvms.compiled import INLINE_COUNTS, njit
+
+        libraries = []
+        create = codegen.CPUCodegen.create_library
+
+        def recorded(self, name, **kw):
+            libraries.append(create(self, name, **kw))
+            return libraries[-1]
+
+        codegen.CPUCodegen.create_library = recorded
+
+        def views(a):
+            out = np.empty((a.shape[0], 2))
+            s = 0.0
+            for i in range(a.shape[0]):
+                row = a[i]
+                out[i] = row[:2]
+                s += row[0]
+            return out[1:], (out[1:], out[2]), s + a.sum()
+
+        a = np.ones((3, 2))
+        ours = njit(views)
+        ours(a)  # the process's first compile
+        sums = [lib._final_module for lib in libraries if lib.name.endswith("array_sum_impl")]
+        kept = bool(sums) and all("define linkonce_odr void @NRT_incref" in str(m) for m in sums)
+        rt = nrt.rtsys.library  # built inside that compile
+        exported = all(rt.get_function(n).linkage.name == "external" for n in ("NRT_incref", "NRT_decref"))
+        theirs = numba.njit(views)
+        theirs(a)
+        threaded = njit(parallel=True)(views)
+        threaded(a)
+        lib = lambda d: d.overloads[d.signatures[0]].library.get_llvm_str()
+        print(INLINE_COUNTS, exported, kept, "atomicrmw" in rt.get_llvm_str(),
+              "call void @NRT_incref" in lib(ours), "call void @NRT_incref" in lib(theirs),
+              "call void @NRT_incref" in lib(threaded))
+    """)
+    rc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, cwd=ROOT,
+                        env={k: v for k, v in os.environ.items() if k != "UVMS_ATOMIC_REFCOUNTS"})
+    assert rc.returncode == 0, rc.stderr
+    assert rc.stdout.split() == ["True", "True", "True", "True", "False", "True", "True"]
+
+
+def test_uvms_njit_takes_numbas_forms_but_no_signature():
+    def f(x):
+        return x + 1.0
+
+    forms = compiled.njit(f), compiled.njit(cache=False)(f), compiled.njit(f, cache=False)
+    assert [g(1.0) for g in forms] == [2.0, 2.0, 2.0]
+    assert compiled.njit(f, cache=False) in compiled._OURS
+    with pytest.raises(TypeError, match="no signature"):
+        compiled.njit("float64(float64)")(f)
+
 
 def test_the_counts_uvms_code_leaves_are_numbas():
     """The reference counts of what compiled code returns (a view of a new array, views in a
@@ -60,10 +133,10 @@ def test_the_counts_uvms_code_leaves_are_numbas():
     for x, y in ((r_ours[0], r_numbas[0]), (r_ours[1][1], r_numbas[1][1])):
         assert x.base.refcount == y.base.refcount  # the MemInfo that numba allocated
         assert np.array_equal(x, y)
-    del r_numbas
     count = r_ours[0].base.refcount
-    keep = ours(r_ours[0].copy(), 2)  # another call: the first result's count does not move
-    assert r_ours[0].base.refcount == count and keep[2] == r_ours[0][0, 0] + r_ours[0][1, 0]
+    again = ours(r_ours[0], 2), numbas(r_numbas[0], 2)  # a result passed back in: counts as before
+    assert r_ours[0].base.refcount == count == r_numbas[0].base.refcount
+    assert again[0][2] == again[1][2] == r_ours[0][0, 0] + r_ours[0][1, 0]
 
 
 @pytest.mark.parametrize("atomic", ["0", "1"])
@@ -97,7 +170,9 @@ def test_what_uvms_code_allocates_and_drops_is_freed(atomic):
 
 def test_code_compiled_one_way_is_never_loaded_the_other(tmp_path):
     """A uvms dispatcher's cache entry carries how it counts references: a process with the
-    other choice compiles its own entry instead of loading the first one's machine code."""
+    other choice compiles its own entry instead of loading the first one's machine code, in a
+    folder shared by both (``NUMBA_CACHE_DIR``); uvms' own cache folder differs between the two,
+    so that whether the step is compiled (``kernels_cached``) is known for each."""
     (tmp_path / "kernel_mod.py").write_text(textwrap.dedent("""
         from uvms.compiled import njit
 
@@ -108,13 +183,18 @@ def test_code_compiled_one_way_is_never_loaded_the_other(tmp_path):
     """))
     probe = ("import sys, numpy as np\nsys.path.insert(0, sys.argv[1])\nimport kernel_mod\n"
              "assert kernel_mod.twice(np.arange(4.0)) == 12.0\n"
-             "print(sum(kernel_mod.twice.stats.cache_hits.values()))\n")
+             "from uvms.compiled import cache_dir\n"
+             "print(sum(kernel_mod.twice.stats.cache_hits.values()), cache_dir().name)\n")
+    folders = set()
 
     def hits(atomic: str) -> int:
         env = {**os.environ, "UVMS_ATOMIC_REFCOUNTS": atomic, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
         rc = subprocess.run([sys.executable, "-c", probe, str(tmp_path)], capture_output=True, text=True,
                             timeout=120, cwd=ROOT, env=env)
         assert rc.returncode == 0, rc.stderr
-        return int(rc.stdout.strip())
+        n, folder = rc.stdout.split()
+        folders.add((atomic, folder))
+        return int(n)
 
     assert [hits("0"), hits("1"), hits("0"), hits("1")] == [0, 0, 1, 1]
+    assert len(folders) == 2 and len({f for _, f in folders}) == 2

@@ -323,8 +323,9 @@ def test_base_actuation_allocation_is_the_identity(phoenix, rng):
 
 
 def test_solve_spd_into_solves_spd_indefinite_and_singular_systems():
-    """Cholesky for an SPD matrix; for a symmetric indefinite one, Gaussian elimination with
-    partial pivoting, numpy's answer to round-off (A and b untouched); NaN for a singular one."""
+    """Cholesky for an SPD matrix (L its factor); for a symmetric indefinite one, Gaussian
+    elimination with partial pivoting, numpy's answer to round-off (A and b untouched, L NaN);
+    NaN for a singular one."""
     from uvms.model.linalg import solve_spd_into
 
     rng = np.random.default_rng(3)
@@ -338,6 +339,10 @@ def test_solve_spd_into_solves_spd_indefinite_and_singular_systems():
         solve_spd_into(A, b, L, x)
         assert np.allclose(x, np.linalg.solve(A0, b0), rtol=1e-12, atol=1e-12), eig
         assert np.array_equal(A, A0) and np.array_equal(b, b0)
+        if eig.min() > 0:  # the factor, for callers that reuse it
+            assert np.allclose(np.tril(L) @ np.tril(L).T, A0, rtol=1e-12, atol=1e-12)
+        else:  # no factor: NaN, not a wrong one
+            assert np.isnan(L).all()
     x = np.zeros(2)
     solve_spd_into(np.array([[1.0, 2.0], [2.0, 4.0]]), np.array([1.0, 1.0]), np.empty((2, 2)), x)
     assert np.isnan(x).all()

@@ -15,7 +15,8 @@ compiles, the second loads the step from that cache, where the functions' addres
 The user's kernel cache is not touched.
 
 A developer's tool of docs/performance.md ("Reference counts"); it relies on numba internals
-(``nrtdynmod._define_atomic_inc_dec``, the cache's object code), like uvms.compiled.
+(``nrtdynmod._define_atomic_inc_dec``, the cache's object code), as uvms.compiled relies on
+others (``CPUCodeLibrary._optimize_final_module``).
 """
 
 from __future__ import annotations
@@ -43,6 +44,8 @@ def _install_recorder():
     from llvmlite import ir
     from numba.core.runtime import nrtdynmod
 
+    from uvms.compiled import plain_update
+
     bufs = {"add": np.zeros(N, np.uint64), "sub": np.zeros(N, np.uint64), "n": np.zeros(2, np.uint64)}
     for k, a in bufs.items():
         llb.add_symbol(f"uvms_rc_{k}", a.ctypes.data)
@@ -52,12 +55,11 @@ def _install_recorder():
         return module.globals.get(name) or ir.GlobalVariable(module, ir.ArrayType(i64, n), name)
 
     def inc_dec(module, op, ordering):
-        # the update (the new count returned, as numba's atomic form does), then the recording
+        # uvms' plain update (the new count returned, as numba's atomic form does), then the recording
         fn = ir.Function(module, ir.FunctionType(i64, [i64.as_pointer()]), name=f"nrt_atomic_{op}")
         fn.attributes.add("alwaysinline")
         b = ir.IRBuilder(fn.append_basic_block())
-        new = getattr(b, op)(b.load(fn.args[0]), ir.Constant(i64, 1))
-        b.store(new, fn.args[0])
+        new = plain_update(b, fn.args[0], op)
         slot = b.gep(global_array(module, "uvms_rc_n", 2), [ir.Constant(i32, 0), ir.Constant(i32, int(op == "sub"))])
         n = b.load(slot)
         b.store(b.add(n, ir.Constant(i64, 1)), slot)

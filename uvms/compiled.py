@@ -36,12 +36,17 @@ from dataclasses import dataclass
 from pathlib import Path
 
 _PACKAGE = Path(__file__).resolve().parent
+ATOMIC_ENV = "UVMS_ATOMIC_REFCOUNTS"  # "1": numba's own reference counts in uvms' code too
+# read once: the compiled code, its cache folder and keys depend on it (inline_reference_counts)
+_ATOMIC_WANTED = os.environ.get(ATOMIC_ENV) == "1"
 
 
 def cache_dir() -> Path:
     """``$XDG_CACHE_HOME/uvms/numba/<hash>`` (``~/.cache`` by default), the hash of every uvms
-    source with compiled code (all but :mod:`uvms.app`, which has none)."""
-    h = hashlib.sha256()
+    source with compiled code (all but :mod:`uvms.app`, which has none) and of how that code
+    counts references (:func:`inline_reference_counts`), so that :func:`kernels_cached` sees the
+    step of this process's choice only."""
+    h = hashlib.sha256(b"reference counts: numba's" if _ATOMIC_WANTED else b"reference counts: inline")
     for path in sorted(p for p in _PACKAGE.rglob("*.py") if p.relative_to(_PACKAGE).parts[0] != "app"):
         h.update(str(path.relative_to(_PACKAGE)).encode())
         h.update(path.read_bytes())
@@ -155,21 +160,22 @@ def lock_cache_writes() -> bool:
 CACHE_WRITES_LOCKED = lock_cache_writes()  # the first run's helper needs them (uvms.app.first_compile)
 
 
-ATOMIC_ENV = "UVMS_ATOMIC_REFCOUNTS"  # "1": numba's own reference counts in uvms' code too
-# read once: the compiled code and its cache keys depend on it (:func:`inline_reference_counts`)
-_ATOMIC_WANTED = os.environ.get(ATOMIC_ENV) == "1"
 _OURS: weakref.WeakSet = weakref.WeakSet()  # the dispatchers made by this module's njit
 _compiling = threading.local()  # .stack: the dispatchers numba is compiling here, innermost last
 
 
-def njit(*args, **kwargs):
-    """numba's ``njit``, whose dispatcher is uvms' compiled code: its machine code counts
-    references inline (:func:`inline_reference_counts`), and its cache entries carry that choice
-    in their key. Every uvms kernel and a compiled plugin use this one."""
-    if len(args) == 1 and callable(args[0]) and not kwargs:
-        return _ours(_numba_njit(args[0]))
-    make = _numba_njit(*args, **kwargs)
-    return lambda fn: _ours(make(fn))
+def njit(fn=None, **options):
+    """numba's ``njit`` (``@njit`` or ``@njit(cache=True, ...)``), whose dispatcher is uvms'
+    compiled code: its machine code counts references inline (:func:`inline_reference_counts`),
+    and its cache entries carry that choice in their key. Every uvms kernel and a compiled
+    plugin use this one. A function that runs threads (``parallel=True``, ``nogil=True``) keeps
+    numba's counts. Compiled lazily: no signature (numba would compile it before it is marked)."""
+    if fn is not None and not callable(fn):
+        raise TypeError("uvms.compiled.njit compiles lazily: give no signature")
+    if fn is None:
+        return lambda f: njit(f, **options)
+    disp = _numba_njit(**options)(fn)
+    return disp if options.get("parallel") or options.get("nogil") else _ours(disp)
 
 
 def _ours(disp):
@@ -179,6 +185,18 @@ def _ours(disp):
     if key is not None:
         cache._index_key = lambda sig, codegen: (*key(sig, codegen), COUNTS_KEY)
     return disp
+
+
+def plain_update(builder, count, op: str):
+    """Load ``*count`` (a pointer to numba's count, a machine word), add (``op="add"``) or
+    subtract one, store it; returns the new count: a reference count's update where no other
+    thread changes it at once (:func:`inline_reference_counts`; ``tools/refcounts.py``)."""
+    from llvmlite import ir
+    from numba.core.runtime import nrtdynmod
+
+    new = getattr(builder, op)(builder.load(count), ir.Constant(nrtdynmod._word_type, 1))
+    builder.store(new, count)
+    return new
 
 
 def _plain_counts_ir() -> str:
@@ -197,9 +215,7 @@ def _plain_counts_ir() -> str:
         [ptr] = fn.args
         b = ir.IRBuilder(fn.append_basic_block())
         with cgutils.if_likely(b, cgutils.is_not_null(b, ptr)):
-            count = b.bitcast(ptr, word.as_pointer())
-            new = getattr(b, op)(b.load(count), ir.Constant(word, 1))
-            b.store(new, count)
+            new = plain_update(b, b.bitcast(ptr, word.as_pointer()), op)
             if op == "sub":
                 with cgutils.if_unlikely(b, b.icmp_unsigned("==", new, ir.Constant(word, 0))):
                     b.call(dtor, [ptr])
@@ -248,7 +264,10 @@ def _optimize_final_module(library) -> None:
     included), then, for the library of a uvms dispatcher, :func:`_inline_counts`."""
     NUMBA_OPTIMIZE_FINAL(library)
     stack = getattr(_compiling, "stack", None)
-    if stack and stack[-1] in _OURS:
+    # the dispatcher's own library only (numba names it after the function): not numba's runtime
+    # (made during a process's first compile), nor the process-wide subroutines and parfor
+    # kernels finalised during that compile, whose machine code others may call
+    if stack and stack[-1] in _OURS and library.name == stack[-1].py_func.__qualname__:
         _inline_counts(library)
 
 
@@ -273,18 +292,23 @@ def inline_reference_counts() -> bool:
     left is a call of ``NRT_incref`` or ``NRT_decref`` per update, never inlined (the pruning
     finds them by name), each an atomic instruction so that threads running compiled code at
     once (``nogil=True``, ``parallel=True``) keep the counts right: some 500 pairs per step of
-    the paper mission, about a tenth of its loop (docs/performance.md, "Reference counts").
-    No uvms kernel releases the GIL, so two counts of uvms' code never change at once. After
-    numba's passes (its pruning included), the machine code of a uvms dispatcher (one made by
-    :func:`njit`) gets the plain update inlined instead of the calls. numba's runtime is left
+    the paper mission, about a tenth of its loop (docs/performance.md, "Reference counts", has
+    the measurements). After numba's passes (its pruning included), the machine code of a
+    uvms dispatcher (one made by :func:`njit`; its own library, not the runtime's or numba's
+    subroutines') gets the plain update inlined instead of the calls. numba's runtime is left
     as it is, and so is the compiled code of any other package in the process.
 
-    ``UVMS_ATOMIC_REFCOUNTS=1`` keeps numba's own counts in uvms' code too: a compiled plugin
-    that runs threads inside the step (``parallel=True``) needs it. The choice is part of every
-    cache entry's key of uvms' dispatchers, so code compiled one way is never loaded the other.
-    Without the numba internals this relies on (``CPUCodeLibrary._optimize_final_module``,
-    llvmlite's new pass manager) or under numba's reference-count debugging, the counts stay
-    numba's.
+    Plain updates are right as long as no other thread changes the same counts while uvms'
+    code runs. uvms' kernels hold the GIL, so they never run at once with each other or with
+    Python; what could is other compiled code that releases the GIL (``nogil=True``,
+    ``parallel=True``) in another thread and holds references to the same arrays or StructRefs
+    (uvms' compiled state, arrays made in compiled code), or that calls uvms' kernels itself.
+    Such a program, and a compiled plugin that runs threads inside the step, needs
+    ``UVMS_ATOMIC_REFCOUNTS=1``: numba's own counts in uvms' code too. The choice is part of
+    the cache folder's name and of every cache entry's key of uvms' dispatchers, so code
+    compiled one way is never loaded the other. Without the numba internals this relies on
+    (``CPUCodeLibrary._optimize_final_module``, llvmlite's new pass manager) or under numba's
+    reference-count debugging, the counts stay numba's.
     """
     if _ATOMIC_WANTED or _numba_config.DEBUG_NRT:
         return False

@@ -145,10 +145,11 @@ def lu_solve(A, b, n):  # pragma: no cover - compiled
 
 @njit(cache=True, fastmath=False)
 def solve_spd_into(A, b, L, x):  # pragma: no cover - compiled
-    """x with A x = b for a symmetric positive definite A (Cholesky), with ``L`` (n x n) as
-    scratch. If A is not SPD: Gaussian elimination with partial pivoting (:func:`lu_solve`) on a
-    copy of A in ``L``; x is NaN if A is singular (a zero pivot), which the loop's divergence
-    check reports.
+    """x with A x = b for a symmetric positive definite A (Cholesky), ``L`` (n x n) its Cholesky
+    factor. If A is not SPD: Gaussian elimination with partial pivoting (:func:`lu_solve`) on a
+    copy of A in ``L``, then ``L`` filled with NaN (a caller that reuses it as the factor, the
+    closed chains, gets NaN rather than a wrong factor); x is NaN if A is singular (a zero
+    pivot). The loop's divergence check reports either.
 
     Why not numba's ``np.linalg.solve`` for that rare case: its LAPACK wrapper and the error
     messages of its array copies cost a first run about 5 s of compiling (docs/performance.md,
@@ -161,9 +162,12 @@ def solve_spd_into(A, b, L, x):  # pragma: no cover - compiled
         x[i] = b[i]
         for k in range(n):
             L[i, k] = A[i, k]
-    if not lu_solve(L, x, n):
-        for i in range(n):
+    ok = lu_solve(L, x, n)
+    for i in range(n):
+        if not ok:
             x[i] = np.nan
+        for k in range(n):
+            L[i, k] = np.nan
 
 
 @njit(cache=True, fastmath=False)
