@@ -66,7 +66,8 @@ def test_the_runtime_and_code_compiled_after_uvms_keep_numbas_counts():
     inside the process's first compile (here a uvms dispatcher's), still defines and exports its
     NRT_incref / NRT_decref; numba's implementation of ``a.sum()`` compiled for it keeps numba's
     definitions; a numba function compiled afterwards calls them, and a threaded (parallel) uvms
-    njit keeps them too."""
+    njit keeps them too, and so does a uvms kernel that calls a parallel function (its threads
+    share the kernel's counts)."""
     probe = textwrap.dedent("""
         import numba, numpy as np
         from numba.core import codegen
@@ -102,15 +103,24 @@ def test_the_runtime_and_code_compiled_after_uvms_keep_numbas_counts():
         theirs(a)
         threaded = njit(parallel=True)(views)
         threaded(a)
+        parallel = numba.njit(parallel=True)(views)
+
+        def calls_parallel(a):
+            return parallel(a)[2]
+
+        caller = njit(calls_parallel)  # a uvms kernel with a plugin's parallel loop inside
+        caller(a)
         lib = lambda d: d.overloads[d.signatures[0]].library.get_llvm_str()
         print(INLINE_COUNTS, exported, kept, "atomicrmw" in rt.get_llvm_str(),
               "call void @NRT_incref" in lib(ours), "call void @NRT_incref" in lib(theirs),
-              "call void @NRT_incref" in lib(threaded))
+              "call void @NRT_incref" in lib(threaded), "numba_parallel_for" in lib(caller),
+              "define linkonce_odr void @NRT_incref" in lib(caller))
     """)
-    rc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, cwd=ROOT,
-                        env={k: v for k, v in os.environ.items() if k != "UVMS_ATOMIC_REFCOUNTS"})
+    env = {k: v for k, v in os.environ.items() if k not in ("UVMS_ATOMIC_REFCOUNTS", "NUMBA_DEBUG_NRT")}
+    rc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=180, cwd=ROOT,
+                        env=env)
     assert rc.returncode == 0, rc.stderr
-    assert rc.stdout.split() == ["True", "True", "True", "True", "False", "True", "True"]
+    assert rc.stdout.split() == ["True", "True", "True", "True", "False", "True", "True", "True", "True"]
 
 
 def test_uvms_njit_takes_numbas_forms_but_no_signature():

@@ -62,7 +62,7 @@ def _processes(mission: str) -> int:
         (tmp / "site" / "sitecustomize.py").write_text(_RECORDER)
         (tmp / "events").mkdir()
         env = {**os.environ, "XDG_CACHE_HOME": str(tmp / "cache"), "UVMS_COMPILE_EVENTS": str(tmp / "events"),
-               "PYTHONPATH": os.pathsep.join([str(tmp / "site"), os.environ.get("PYTHONPATH", "")])}
+               "PYTHONPATH": os.pathsep.join(p for p in (str(tmp / "site"), os.environ.get("PYTHONPATH")) if p)}
         env.pop("NUMBA_CACHE_DIR", None)
         uvms = Path(sys.executable).with_name("uvms")
         t0 = time.time()

@@ -15,9 +15,10 @@ readable objects whose numpy arrays are the very memory the compiled code reads 
   ``fn.register(StructClass, impl)`` in the module that defines the struct, so a new task,
   controller or scheme is one module, and the loop that calls ``fn`` never names it.
 
-numba's on-disk cache is kept in a folder named after a hash of uvms' sources
-(:func:`cache_dir`): numba checks only the timestamp of a function's own file, so a changed
-kernel in another module would otherwise leave its (inlined) callers stale.
+numba's on-disk cache is kept in a folder named after a hash of uvms' sources and of how
+their machine code counts references (:func:`cache_dir`): numba checks only the timestamp of a
+function's own file, so a changed kernel in another module would otherwise leave its (inlined)
+callers stale.
 """
 
 from __future__ import annotations
@@ -37,8 +38,10 @@ from pathlib import Path
 
 _PACKAGE = Path(__file__).resolve().parent
 ATOMIC_ENV = "UVMS_ATOMIC_REFCOUNTS"  # "1": numba's own reference counts in uvms' code too
-# read once: the compiled code, its cache folder and keys depend on it (inline_reference_counts)
-_ATOMIC_WANTED = os.environ.get(ATOMIC_ENV) == "1"
+# read once: the compiled code, its cache folder and keys depend on it (inline_reference_counts);
+# numba's reference-count debugging (NUMBA_DEBUG_NRT) keeps numba's counts too
+_ATOMIC_WANTED = (os.environ.get(ATOMIC_ENV) == "1"
+                  or os.environ.get("NUMBA_DEBUG_NRT", "0").strip() not in ("", "0"))
 
 
 def cache_dir() -> Path:
@@ -169,7 +172,8 @@ def njit(fn=None, **options):
     compiled code: its machine code counts references inline (:func:`inline_reference_counts`),
     and its cache entries carry that choice in their key. Every uvms kernel and a compiled
     plugin use this one. A function that runs threads (``parallel=True``, ``nogil=True``) keeps
-    numba's counts. Compiled lazily: no signature (numba would compile it before it is marked)."""
+    numba's counts, and so does any uvms kernel whose code contains a parallel loop (a plugin's
+    called from it). Compiled lazily: no signature (numba would compile it before it is marked)."""
     if fn is not None and not callable(fn):
         raise TypeError("uvms.compiled.njit compiles lazily: give no signature")
     if fn is None:
@@ -242,7 +246,10 @@ def _inline_counts(library) -> None:
     import llvmlite.binding as llb
 
     mod = library._final_module
-    names = {f.name for f in mod.functions if f.name in ("NRT_incref", "NRT_decref")}
+    functions = {f.name for f in mod.functions}
+    if functions & _THREADED:
+        return  # a parallel loop inside (a parfor, e.g. a plugin's): its threads share counts
+    names = functions & {"NRT_incref", "NRT_decref"}
     if not names:
         return
     library._shared_module = _for_linking(mod)
@@ -257,6 +264,9 @@ def _inline_counts(library) -> None:
     pm.add_always_inliner_pass()
     pm.add_global_dead_code_eliminate_pass()
     pm.run(mod, library._codegen._pass_builder(opt=0))
+
+
+_THREADED = {"numba_parallel_for", "do_scheduling_signed", "do_scheduling_unsigned"}  # numba's parfors
 
 
 def _optimize_final_module(library) -> None:
@@ -303,10 +313,11 @@ def inline_reference_counts() -> bool:
     Python; what could is other compiled code that releases the GIL (``nogil=True``,
     ``parallel=True``) in another thread and holds references to the same arrays or StructRefs
     (uvms' compiled state, arrays made in compiled code), or that calls uvms' kernels itself.
-    Such a program, and a compiled plugin that runs threads inside the step, needs
-    ``UVMS_ATOMIC_REFCOUNTS=1``: numba's own counts in uvms' code too. The choice is part of
-    the cache folder's name and of every cache entry's key of uvms' dispatchers, so code
-    compiled one way is never loaded the other. Without the numba internals this relies on
+    Such a program needs ``UVMS_ATOMIC_REFCOUNTS=1``: numba's own counts in uvms' code too. A
+    kernel whose code contains a parallel loop (numba's parfors, a plugin's ``parallel=True``
+    function called from the step) keeps numba's counts by itself. The choice is part of uvms'
+    cache folder's name and of every cache entry's key of uvms' dispatchers, so code compiled
+    one way is never loaded the other. Without the numba internals this relies on
     (``CPUCodeLibrary._optimize_final_module``, llvmlite's new pass manager) or under numba's
     reference-count debugging, the counts stay numba's.
     """
