@@ -66,7 +66,7 @@ def test_two_writers_at_once_keep_both_overloads_each_with_its_own_code(cache_fo
 def test_numba_s_own_writes_lose_one_of_them(cache_folder):
     """The race the lock closes is real: numba's unlocked writes give both overloads the same data
     file, so one key is lost or names the other's code."""
-    from uvms.compiled import NUMBA_SAVE, _locked_save
+    from uvms.compiled._cache import NUMBA_SAVE, _locked_save
 
     assert caching.IndexDataCacheFile.save is _locked_save and NUMBA_SAVE is not _locked_save
     unlocked = NUMBA_SAVE

@@ -1,4 +1,4 @@
-"""uvms' compiled code counts references inline (uvms.compiled.inline_reference_counts): its
+"""uvms' compiled code counts references inline (uvms.compiled._refcounts.inline_reference_counts): its
 machine code has no call of numba's NRT_incref / NRT_decref, the counts it leaves are numba's,
 what it allocates is freed, and the two ways never share a cache entry."""
 
@@ -14,9 +14,10 @@ import numpy as np
 import pytest
 
 from uvms import compiled
+from uvms.compiled import _refcounts
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-needs_inline = pytest.mark.skipif(not compiled.INLINE_COUNTS,
+needs_inline = pytest.mark.skipif(not _refcounts.INLINE_COUNTS,
                                   reason="UVMS_ATOMIC_REFCOUNTS=1: numba's own counts in this process")
 
 
@@ -72,7 +73,8 @@ def test_the_runtime_and_code_compiled_after_uvms_keep_numbas_counts():
         import numba, numpy as np
         from numba.core import codegen
         from numba.core.runtime import nrt
-        from uvms.compiled import INLINE_COUNTS, njit
+        from uvms.compiled import njit
+        from uvms.compiled._refcounts import INLINE_COUNTS
 
         libraries = []
         create = codegen.CPUCodegen.create_library
@@ -129,7 +131,7 @@ def test_uvms_njit_takes_numbas_forms_but_no_signature():
 
     forms = compiled.njit(f), compiled.njit(cache=False)(f), compiled.njit(f, cache=False)
     assert [g(1.0) for g in forms] == [2.0, 2.0, 2.0]
-    assert compiled.njit(f, cache=False) in compiled._OURS
+    assert compiled.njit(f, cache=False) in _refcounts._OURS
     with pytest.raises(TypeError, match="no signature"):
         compiled.njit("float64(float64)")(f)
 
@@ -156,7 +158,8 @@ def test_what_uvms_code_allocates_and_drops_is_freed(atomic):
     probe = textwrap.dedent("""
         import resource, sys
         import numpy as np
-        from uvms.compiled import INLINE_COUNTS, njit
+        from uvms.compiled import njit
+        from uvms.compiled._refcounts import INLINE_COUNTS
 
         @njit
         def churn(n):

@@ -13,7 +13,7 @@
 
 Each prints a table and writes bench.json (merged with earlier subcommands' results).
 Timings are medians of repeated batches on one core; the machine's other load adds noise.
-uvms' compiled code counts references inline (uvms.compiled.inline_reference_counts);
+uvms' compiled code counts references inline (uvms.compiled._refcounts.inline_reference_counts);
 UVMS_ATOMIC_REFCOUNTS=1 measures with numba's own (atomic, called) counts.
 """
 
@@ -33,7 +33,7 @@ import pinocchio as pin
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from uvms.compiled import INLINE_COUNTS  # noqa: E402
+from uvms.compiled._refcounts import INLINE_COUNTS  # noqa: E402
 from uvms.model.robot import load_robot  # noqa: E402
 
 ROBOTS = {"phoenix": ROOT / "robots/phoenix", "eelume": ROOT / "robots/eelume",

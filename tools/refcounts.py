@@ -6,7 +6,7 @@
 numba adds one to an array's or StructRef's reference count (``NRT_incref``) for every view,
 struct field or argument that compiled code keeps, and subtracts it again (``NRT_decref``);
 its pruning pass removes the pairs it can prove redundant. This tool counts the ones that are
-left (in uvms' machine code they are inlined, :func:`uvms.compiled.inline_reference_counts`,
+left (in uvms' machine code they are inlined, :func:`uvms.compiled._refcounts.inline_reference_counts`,
 so they are counted in a build that keeps them calls): it compiles the mission's step into a
 new, empty kernel cache with numba's own calls (``UVMS_ATOMIC_REFCOUNTS=1``) and a counter
 update that records its caller's return address, runs the mission, and maps the addresses onto
@@ -44,7 +44,7 @@ def _install_recorder():
     from llvmlite import ir
     from numba.core.runtime import nrtdynmod
 
-    from uvms.compiled import plain_update
+    from uvms.compiled._refcounts import plain_update
 
     bufs = {"add": np.zeros(N, np.uint64), "sub": np.zeros(N, np.uint64), "n": np.zeros(2, np.uint64)}
     for k, a in bufs.items():
