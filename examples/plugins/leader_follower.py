@@ -8,6 +8,7 @@ docs/extending.md walks through it.
 
 import numpy as np
 
+from uvms.app.reports import SchemeReport, register_scheme_report
 from uvms.control.cooperation import CooperationScheme, register_cooperation
 from uvms.control.cooperation.base import check_robots
 
@@ -36,10 +37,6 @@ class LeaderFollower(CooperationScheme):
     def signals(self):
         return {"follower_error": self.error}
 
-    def summary(self, log, after):
-        e = np.linalg.norm(log["follower_error"][after], axis=1)
-        return {"follower_error_max": float(e.max()) if e.size else None}
-
     @classmethod
     def from_yaml(cls, sec, tasks):
         robots = check_robots(sec, sec.list("robots"), tasks)
@@ -47,3 +44,12 @@ class LeaderFollower(CooperationScheme):
             raise sec.fail("robots", f"expected [leader, follower], found {robots}")
         return cls(robots, sec.vector("target", 3), sec.vector("offset", 3),
                    sec.number("gain", min=0.0, strict_min=True))
+
+
+@register_scheme_report("leader_follower")
+class LeaderFollowerReport(SchemeReport):
+    """What the run's summary adds for this scheme (optional: a scheme reports nothing without)."""
+
+    def summary(self, scheme, log, after):
+        e = np.linalg.norm(log["follower_error"][after], axis=1)
+        return {"follower_error_max": float(e.max()) if e.size else None}

@@ -6,7 +6,7 @@ and attitude errors, the share of samples with a saturated actuator (against the
 instant, faults included), the conditioning of the allocation (B(theta) scaled by the actuator
 limits, as the allocation solves it), the gain checks of docs/control.md on the gains the
 controller reached, and what the controller itself checks
-(:meth:`~uvms.control.controllers.base.DynamicController.health`: AGSTA's sliding surfaces
+(its report's ``health``, :mod:`uvms.app.reports`: AGSTA's sliding surfaces
 inside alpha_m and whether its adaptive gains still grow). The verdict is ``failed`` for a run
 that did not complete, ``warnings`` if any check fails, else ``healthy``; ``uvms run --strict``
 exits with status 1 on warnings.
@@ -115,7 +115,10 @@ def robot_findings(log: dict, sr, summary: dict, after: np.ndarray, limits: Heal
                            limits.allocation_condition))
     for w in summary.get("gain_warnings", []):
         out.append(finding("gains", False, w))
-    out += sr.controller.health(log, name, after, list(sr.robot.dof_names))
+    from .reports import controller_report  # its modules make findings with this module's finding
+
+    out += controller_report(sr.controller).health(sr.controller, log, name, after,
+                                                   list(sr.robot.dof_names))
     return out
 
 

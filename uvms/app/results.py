@@ -22,6 +22,7 @@ from ..exceptions import ConfigError, OutputExistsError, ResultsWriteError
 from ..sim.simulation import Simulation, SimulationResult, ee_attitude_error_deg
 from .health import assess, robot_findings, sample_indices, worst_condition
 from .info import gain_check
+from .reports import controller_report, scheme_report
 
 if TYPE_CHECKING:
     from ..model.payload import Payload
@@ -180,9 +181,10 @@ def _robot_summary(log: dict, sr, t: np.ndarray, after: np.ndarray, span: float,
     cond = thrust_condition(rb, log[f"{name}.q"], t) if t.size else None
     if cond is not None:
         out["thrust_condition"] = cond
-    out.update(sr.controller.summary(log, name, after))
+    report = controller_report(sr.controller)
+    out.update(report.summary(sr.controller, log, name, after))
     out.update({
-        "controller_figure": sr.controller.figure(),
+        "controller_figure": report.figure(sr.controller),
         "dof_names": list(rb.dof_names),
         "actuator_names": list(rb.actuator_names),
         "actuator_limits": dict(zip(rb.actuator_names, lim.tolist(), strict=True)),
@@ -206,9 +208,10 @@ def summarize(result: SimulationResult, sim: Simulation) -> dict:
                  "dt": mission.dt, "integrator": mission.integrator,
                  "transient": mission.transient, "cooperation": [], "robots": {}}
     for s in sim.schemes:
-        out["cooperation"].append({"type": s.type_name, "robots": s.robots, "figure": s.figure(),
-                                   "markers": s.markers()})
-        out.update(s.summary(log, after))
+        report = scheme_report(s)
+        out["cooperation"].append({"type": s.type_name, "robots": s.robots, "figure": report.figure(s),
+                                   "markers": report.markers(s)})
+        out.update(report.summary(s, log, after))
     events = sim.event_times()
     for name, sr in sim.robots.items():
         out["robots"][name] = _robot_summary(log, sr, t, after, span, events)

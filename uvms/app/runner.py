@@ -34,6 +34,7 @@ from . import first_compile
 from .health import health_lines
 from .info import gain_warnings
 from .mission import load_mission
+from .reports import scheme_report
 from .results import prepare_output, release_output, write_checkpoint, write_results
 
 CHECKPOINT_EVERY = 60.0  # [s] of wall time between checkpoints of a long run's log
@@ -354,7 +355,7 @@ def _markers(sim: Simulation) -> dict:
     """Every cooperation scheme's markers of the 3-D view, together."""
     m: dict = {"points": [], "lines": []}
     for s in sim.schemes:
-        spec = s.markers()
+        spec = scheme_report(s).markers(s)
         m["points"] += spec.get("points", [])
         m["lines"] += spec.get("lines", [])
     return m

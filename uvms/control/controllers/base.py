@@ -170,27 +170,6 @@ class DynamicController:
         """
         return []
 
-    def summary(self, log: dict[str, np.ndarray], name: str, after: np.ndarray) -> dict:
-        """Controller-specific figures of merit of robot ``name`` from the log (``after``: the
-        samples after the initial transient), merged into that robot's summary."""
-        return {}
-
-    def health(self, log: dict[str, np.ndarray], name: str, after: np.ndarray,
-               dof_names: list[str]) -> list[dict]:
-        """Checks of the health verdict that only this controller knows (each made with
-        :func:`uvms.app.health.finding`: check, ok, message, value, limit) from the log of robot
-        ``name`` (``after``: the samples after the transient; ``dof_names`` to name them)."""
-        return []
-
-    def figure(self) -> dict | None:
-        """What the results figure of this controller shows (stored in summary.json, so that
-        ``uvms plot`` can redraw it): ``signal`` (a log key suffix of the robot, one value per
-        degree of freedom: one of :meth:`signals` or the robot's own, such as ``xi_err``),
-        ``label``, ``units`` (base, joints) and optionally ``bands``
-        (per DOF, drawn as +-band in the zoom after the transient) with ``band_label``, and
-        ``adaptive`` (a signal of adaptive gains, drawn on a log scale: AGSTA's ``k1``)."""
-        return None
-
     @classmethod
     def from_yaml(cls, sec: Section, robot: Robot) -> DynamicController:
         raise NotImplementedError(f"controller type '{cls.type_name}' cannot be built from YAML")

@@ -88,9 +88,6 @@ def pd_transition(M_inv: np.ndarray, K_p: np.ndarray, K_d: np.ndarray, dt: float
     return np.block([[I, h * I], [-h * A_p, I - h * A_d]])
 
 
-INTEGRATOR_HELD = 0.5  # health: the largest share of samples with the integrator held
-
-
 @register_controller("pid")
 class Pid(DynamicController):
     """PID on xi_tilde and zeta - zeta_d with conditional-integration anti-windup; logs
@@ -134,32 +131,6 @@ class Pid(DynamicController):
                        f"({plant.integrator}) through the off-diagonal terms of M^-1 (spectral radius "
                        f"{radius:.4f} > 1)")
         return out
-
-    def summary(self, log: dict[str, np.ndarray], name: str, after: np.ndarray) -> dict:
-        frozen = log[f"{name}.frozen"][after]
-        return {"integrator_frozen_fraction": frozen.mean(axis=0).tolist() if frozen.size else None,
-                "gains": {"K_p": self.state.K_p.tolist(), "K_i": self.state.K_i.tolist(),
-                          "K_d": self.state.K_d.tolist()}}
-
-    def health(self, log: dict[str, np.ndarray], name: str, after: np.ndarray,
-               dof_names: list[str]) -> list[dict]:
-        """The integrator held (anti-windup) in at most half the samples after the transient:
-        held longer, the loop runs saturated and the integral action is gone."""
-        from ...app.health import finding
-
-        frozen = log[f"{name}.frozen"][after]
-        if not len(frozen):
-            return []
-        share = frozen.mean(axis=0)
-        held = [dof_names[j] for j in np.flatnonzero(share > INTEGRATOR_HELD)]
-        return [finding("integrator_held", not held, f"integrator held in up to "
-                        f"{100 * float(share.max()):.3g} % of the samples after the transient"
-                        + (f" ({', '.join(held)})" if held else ""),
-                        float(share.max()), INTEGRATOR_HELD)]
-
-    def figure(self) -> dict:
-        return {"signal": "xi_err", "label": "configuration error xi_tilde (eq. 30)",
-                "units": ["m, -", "rad"]}
 
     @classmethod
     def from_yaml(cls, sec: Section, robot: Robot) -> Pid:

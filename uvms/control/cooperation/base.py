@@ -93,23 +93,6 @@ class CooperationScheme(ABC):
         """Mission-level arrays logged every logged step, by log key (1-D float arrays)."""
         return {}
 
-    def summary(self, log: dict[str, np.ndarray], after: np.ndarray) -> dict:
-        """Figures of merit from the log (``after``: samples after the transient)."""
-        return {}
-
-    def markers(self) -> dict:
-        """What the 3-D view draws (stored in summary.json): ``points``, pairs [actual, desired]
-        of logged 3-vectors drawn as spheres; ``lines``, each ``{"key", "key_d"}`` of a logged
-        vector and its reference drawn as a cylinder, centred at the midpoint of the end
-        effectors of the robots ``between`` (actual and desired), or at the logged points
-        ``at``/``at_d``."""
-        return {"points": [], "lines": []}
-
-    def figure(self) -> dict | None:
-        """What the scheme's results figure shows (stored in summary.json): ``title`` and
-        ``pairs``, a list of [actual key, desired key] of 3-vector signals."""
-        return None
-
     @classmethod
     def from_yaml(cls, sec: Section, tasks: dict) -> CooperationScheme:
         """Build from the mission's ``cooperation`` section; ``tasks`` maps every robot name to

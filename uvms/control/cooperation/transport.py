@@ -229,29 +229,6 @@ class ObjectTransport(CooperationScheme):
     def signals(self) -> dict[str, np.ndarray]:
         return {"object.pos_d": self.position.out, "object.quat_d": self._quat_d}
 
-    def summary(self, log: dict[str, np.ndarray], after: np.ndarray) -> dict:
-        def stats(x):
-            return {"max": float(x.max()), "rms": float(np.sqrt(np.mean(x**2)))} if x.size else \
-                {"max": None, "rms": None}
-
-        pos = np.linalg.norm(log["object.pos"] - log["object.pos_d"], axis=1)[after]
-        dots = np.abs(np.sum(log["object.quat"] * log["object.quat_d"], axis=1))
-        att = np.rad2deg(2.0 * np.arccos(np.clip(dots, -1.0, 1.0)))[after]
-        out = {"object_position_error": stats(pos), "object_attitude_error_deg": stats(att),
-               "constraint_error_max": float(np.nanmax(log["constraint_error"])),
-               "constraint_angle_max": float(np.nanmax(log["constraint_angle"]))}
-        f = log["internal_force"][after]
-        if f.size:
-            out["internal_force"] = {"min": float(f.min()), "max": float(f.max()),
-                                     "mean": float(f.mean())}
-        return out
-
-    def markers(self) -> dict:
-        return {"points": [["object.pos", "object.pos_d"]], "lines": []}
-
-    def figure(self) -> dict:
-        return {"title": "Object position vs reference", "pairs": [["object.pos", "object.pos_d"]]}
-
     @classmethod
     def from_yaml(cls, sec: Section, tasks: dict, carried=None) -> ObjectTransport:
         """``carried``: the mission's :class:`~uvms.sim.robot.ObjectSetup` (None: no object)."""

@@ -127,21 +127,6 @@ class OperationPointVirtualLine(CooperationScheme):
         return {"P": self._P, "L": self._L, "P_d": r.out[:3], "L_d": r.out[3:],
                 "P_set": r.setpoint[:3], "L_set": r.setpoint[3:]}
 
-    def summary(self, log: dict[str, np.ndarray], after: np.ndarray) -> dict:
-        def stats(x):
-            return {"max": float(x.max()), "rms": float(np.sqrt(np.mean(x**2)))} if x.size else \
-                {"max": None, "rms": None}
-
-        return {"P_error": stats(np.linalg.norm(log["P"] - log["P_d"], axis=1)[after]),
-                "L_error": stats(np.linalg.norm(log["L"] - log["L_d"], axis=1)[after])}
-
-    def markers(self) -> dict:
-        return {"points": [["P", "P_d"]], "lines": [{"key": "L", "key_d": "L_d", "at": "P", "at_d": "P_d"}]}
-
-    def figure(self) -> dict:
-        return {"title": "Operation point P and virtual line L vs references (Fig. 1)",
-                "pairs": [["P", "P_d"], ["L", "L_d"]]}
-
     @classmethod
     def from_yaml(cls, sec: Section, tasks: dict) -> OperationPointVirtualLine:
         names = sec.list("robots")

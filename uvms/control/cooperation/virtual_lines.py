@@ -184,24 +184,6 @@ class OperationPointVirtualLines(CooperationScheme):
             out.update({key: self._now[sl], f"{key}_d": r.out[sl], f"{key}_set": r.setpoint[sl]})
         return out
 
-    def summary(self, log: dict[str, np.ndarray], after: np.ndarray) -> dict:
-        def stats(x):
-            return {"max": float(x.max()), "rms": float(np.sqrt(np.mean(x**2)))} if x.size else \
-                {"max": None, "rms": None}
-
-        return {f"{key}_error": stats(np.linalg.norm(log[key] - log[f"{key}_d"], axis=1)[after])
-                for key in ["P"] + self.lines}
-
-    def markers(self) -> dict:
-        names = self.robots
-        return {"points": [["P", "P_d"]],
-                "lines": [{"key": key, "key_d": f"{key}_d", "between": [names[a], names[b]]}
-                          for key, (a, b) in zip(self.lines, edges(len(names), self.graph), strict=True)]}
-
-    def figure(self) -> dict:
-        return {"title": f"Operation point P and virtual lines {', '.join(self.lines)} vs references",
-                "pairs": [[key, f"{key}_d"] for key in ["P"] + self.lines]}
-
     @classmethod
     def from_yaml(cls, sec: Section, tasks: dict) -> OperationPointVirtualLines:
         robots = check_robots(sec, sec.list("robots"), tasks)
