@@ -3,6 +3,7 @@ that the README's own sequence (make run, then uvms view) works."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -153,7 +154,7 @@ exit_now(3)
 
 
 def test_the_log_does_not_depend_on_how_references_are_counted(tmp_path):
-    """uvms' code counts references inline (uvms.compiled.inline_reference_counts);
+    """uvms' code counts references inline (uvms.compiled._refcounts.inline_reference_counts);
     UVMS_ATOMIC_REFCOUNTS=1 keeps numba's own counts, compiled anew (the choice is part of the
     cache key). The log of a run is bitwise the same either way."""
     import os
@@ -169,3 +170,21 @@ def test_the_log_does_not_depend_on_how_references_are_counted(tmp_path):
     assert logs["0"].keys() == logs["1"].keys()
     for k in logs["0"]:
         assert np.array_equal(logs["0"][k], logs["1"][k]), k
+
+
+def test_an_existing_results_folder_is_refused_before_the_mission_loads(tmp_path):
+    """`uvms run --out DIR` onto a folder with files, without --force: one line, exit 2, the
+    folder untouched, and no compile first (an empty cache would compile for tens of seconds
+    while loading the mission; the line that announces it is never printed)."""
+    out = tmp_path / "r"
+    out.mkdir()
+    (out / "log.npz").write_bytes(b"an earlier run")
+    env = {**os.environ, "XDG_CACHE_HOME": str(tmp_path / "cold"), "NUMBA_CACHE_DIR": ""}
+    rc = subprocess.run([*UVMS, "run", str(MISSION), "--out", str(out), "--no-plots"], capture_output=True,
+                        text=True, timeout=300, env=env)
+    assert rc.returncode == 2, rc.stderr
+    assert rc.stderr.strip().count("\n") == 0 and "use --force" in rc.stderr, rc.stderr
+    assert "compiling" not in rc.stderr
+    assert (out / "log.npz").read_bytes() == b"an earlier run" and sorted(out.iterdir()) == [out / "log.npz"]
+    assert not (tmp_path / "cold" / "uvms" / "numba").exists() or not any(
+        (tmp_path / "cold" / "uvms" / "numba").rglob("*.nbi"))

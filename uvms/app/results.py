@@ -30,8 +30,10 @@ if TYPE_CHECKING:
 TRANSIENT = 10.0  # [s] the default of simulation.transient (the paper's "after the initial transient")
 
 
-def prepare_output(out: Path, force: bool) -> Path:
-    """Create the results folder; refuse an existing non-empty one without ``force``."""
+def check_output(out: Path, force: bool) -> None:
+    """Refuse a results folder that cannot be written: not a folder, in use by another run, or
+    (without ``force``) holding files. Writes nothing: the command checks it before the
+    mission's load, which may compile for half a minute."""
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise OutputExistsError(f"{out}: exists and is not a folder")
@@ -44,6 +46,13 @@ def prepare_output(out: Path, force: bool) -> Path:
     if out.is_dir() and any(p.name != LOCK for p in out.iterdir()) and not force:
         raise OutputExistsError(f"{out}: output folder exists; use --force to overwrite it "
                                 "(or --out to write elsewhere)")
+
+
+def prepare_output(out: Path, force: bool) -> Path:
+    """Create the results folder and take it (its lock); refuse what :func:`check_output` does."""
+    out = Path(out)
+    check_output(out, force)
+    lock = out / LOCK
     try:
         out.mkdir(parents=True, exist_ok=True)
         if lock.is_file():  # stale: its process is gone (checked above), killed or crashed

@@ -24,7 +24,6 @@ from ..config import StrictLoader
 from ..exceptions import (
     ConfigError,
     MissionError,
-    OutputExistsError,
     ResultsWriteError,
     Terminated,
     UvmsError,
@@ -35,7 +34,7 @@ from .health import health_lines
 from .info import gain_warnings
 from .mission import load_mission
 from .reports import scheme_report
-from .results import prepare_output, release_output, write_checkpoint, write_results
+from .results import check_output, prepare_output, release_output, write_checkpoint, write_results
 
 CHECKPOINT_EVERY = 60.0  # [s] of wall time between checkpoints of a long run's log
 
@@ -98,11 +97,14 @@ def run_mission(mission_path: Path, out: Path | None = None, duration: float | N
     """Load, run and write a mission; returns (results folder, summary). ``sets``: dotted mission
     keys to set first (``--set``); ``checkpoint_every``: wall seconds between checkpoints of the
     log (0: none); ``exiting``: the process exits after this (:class:`TermGuard`)."""
+    # the file's name, not its `name:` key: a copy of a mission with other gains keeps the key
+    out = Path(out) if out is not None else Path("results") / Path(mission_path).stem
+    check_output(out, force)  # before the load, which may compile for half a minute
     notice = _CompileNotice(not quiet and not kernels_cached())
     helper = None
     try:
         helper = first_compile.start(mission_path, sets)  # on a first run: compiles beside the load
-        mission, sim, out = _load(mission_path, out, duration, dt, html, force, sets, checkpoint_every)
+        mission, sim = _load(mission_path, out, duration, dt, sets, checkpoint_every)
         created = not Path(out).exists()
         out = prepare_output(out, force)
         try:
@@ -147,10 +149,10 @@ class _CompileNotice(event.Listener):
             event.unregister("numba:compile", self)
 
 
-def _load(mission_path: Path, out: Path | None, duration: float | None, dt: float | None, html: bool,
-          force: bool, sets: dict | None, checkpoint_every: float) -> tuple:
-    """The mission with the command's overrides, its Simulation and the results folder's path,
-    every check made before anything is written."""
+def _load(mission_path: Path, out: Path, duration: float | None, dt: float | None, sets: dict | None,
+          checkpoint_every: float) -> tuple:
+    """The mission with the command's overrides and its Simulation (writing into ``out``), every
+    check made before anything is written."""
     mission = load_mission(mission_path, sets)
     if duration is not None:
         if not math.isfinite(duration) or duration <= 0:
@@ -168,13 +170,9 @@ def _load(mission_path: Path, out: Path | None, duration: float | None, dt: floa
     if mission.dt > mission.duration:
         raise MissionError(mission_path, "--dt", f"dt = {mission.dt} s exceeds the duration "
                            f"{mission.duration} s")
-    # the file's name, not its `name:` key: a copy of a mission with other gains keeps the key
-    out = Path(out) if out is not None else Path("results") / Path(mission_path).stem
-    if html and (out / "mission.html").exists() and not force:
-        raise OutputExistsError(f"{out / 'mission.html'}: exists; use --force to replace it")
     sim = Simulation(mission)  # before the output folder: a mission refused leaves nothing behind
     _check_disk(mission, sim, out)
-    return mission, sim, out
+    return mission, sim
 
 
 def _stopped_in_the_compile(out: Path, created: bool, signum: int) -> NoReturn:
