@@ -7,7 +7,9 @@ checked against, from single stages at random points to the whole closed loop
 hydrodynamics of each link in its own hydrodynamic frame (not the package's tree recursion over
 bodies), SVD-based task priority and allocation, AGSTA, PID, the reference models and the
 cooperation scheme. Nothing here imports uvms' compiled functions; the mission objects are read
-for their parameters only.
+for their parameters only. The compiled kernels that unroll a formula in scalars name the
+function here that computes the same thing readably (the spatial-algebra section below, the
+conventions, the kinematics), and the tests check each against it on random inputs.
 """
 
 from __future__ import annotations
@@ -78,10 +80,58 @@ def motion_transform(R: np.ndarray, p: np.ndarray) -> np.ndarray:
 
 
 def kirchhoff(M: np.ndarray, nu: np.ndarray) -> np.ndarray:
-    """C_A(nu) nu in Kirchhoff form (Fossen eq. 6.43)."""
+    """C_A(nu) nu in Kirchhoff form (Fossen eq. 6.43): nu x* (M nu), the force cross product."""
     h = M @ nu
     v, w = nu[:3], nu[3:]
     return np.concatenate((np.cross(w, h[:3]), np.cross(v, h[:3]) + np.cross(w, h[3:])))
+
+
+# -- spatial algebra: the formulas that uvms' kernels unroll in scalars ---------------------------
+# (R, p): a child frame's placement in its parent; X = motion_transform(R, p), parent -> child.
+
+
+def motion_to_child(R: np.ndarray, p: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    """X nu: the parent's motion nu = [v; omega] expressed in the child
+    (``uvms.model.kinematics._motion_to_child``)."""
+    return motion_transform(R, p) @ nu
+
+
+def force_to_parent(R: np.ndarray, p: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """X^T f: the child's wrench f = [force; moment] (child frame, its origin) in the parent's
+    frame at the parent's origin (``uvms.model.tree.force_to_parent``)."""
+    return motion_transform(R, p).T @ f
+
+
+def inertia_to_parent(R: np.ndarray, p: np.ndarray, I: np.ndarray) -> np.ndarray:
+    """X^T I X: the child's 6 x 6 inertia in the parent's frame at the parent's origin
+    (``uvms.model.tree.add_inertia_to_parent``)."""
+    X = motion_transform(R, p)
+    return X.T @ I @ X
+
+
+def bias_wrench(I: np.ndarray, a: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    """I a + nu x* (I nu): the Newton-Euler wrench of a body of (rigid or added) inertia I at the
+    spatial acceleration a and velocity nu, one frame (``uvms.model.linalg.bias_wrench``)."""
+    return I @ a + kirchhoff(I, nu)
+
+
+def grasp_map(R: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """[[R, -R S(p)], [0, R]]: body velocity nu -> [world velocity of the body point p; world
+    angular velocity], R the body's rotation (``uvms.model.closed_chain.grasp_map``)."""
+    X = np.zeros((6, 6))
+    X[:3, :3] = R
+    X[:3, 3:] = -R @ skew(p)
+    X[3:, 3:] = R
+    return X
+
+
+def point_drift(R: np.ndarray, nu: np.ndarray, a: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """The classical acceleration (world axes) of the body point p and the angular acceleration,
+    for body velocity nu = [v; omega] and spatial acceleration a = [a_v; a_w] (body frame):
+    [R (a_v + a_w x p + omega x (v + omega x p)); R a_w] (``uvms.model.closed_chain.point_drift``)."""
+    v, w = nu[:3], nu[3:]
+    lin = a[:3] + np.cross(a[3:], p) + np.cross(w, v + np.cross(w, p))
+    return np.concatenate((R @ lin, R @ a[3:]))
 
 
 def strip_wrench(lh, nu: np.ndarray) -> np.ndarray:
@@ -197,8 +247,35 @@ def ee_kinematics(robot, q: np.ndarray):
     return M.translation.copy(), M.rotation.copy(), J.copy()
 
 
+def R_to_rpy(R: np.ndarray) -> np.ndarray:
+    """Roll, pitch, yaw (ZYX) of R, by Pinocchio."""
+    return pin.rpy.matrixToRpy(np.asarray(R))
+
+
 def base_rpy(q: np.ndarray) -> np.ndarray:
-    return pin.rpy.matrixToRpy(pin.Quaternion(q[3:7]).normalized().toRotationMatrix())
+    return R_to_rpy(pin.Quaternion(q[3:7]).normalized().toRotationMatrix())
+
+
+def body_kinematics(model, q: np.ndarray, v: np.ndarray) -> dict:
+    """Every body's kinematics by Pinocchio's ``forwardKinematics`` with zero accelerations, body i
+    being joint i + 1 (``uvms.model.kinematics.body_kinematics``): placements in the world
+    (``oMi``: R_world, p_world) and in the parent (``liMi``: R_parent, p_parent), velocities
+    J_i zeta (``data.v``: v_body) and Jdot_i zeta (``data.a``: a_bias), in the body frames."""
+    data = model.createData()
+    pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
+    joints = range(1, model.njoints)
+    return {"R_world": np.array([data.oMi[j].rotation for j in joints]),
+            "p_world": np.array([data.oMi[j].translation for j in joints]),
+            "R_parent": np.array([data.liMi[j].rotation for j in joints]),
+            "p_parent": np.array([data.liMi[j].translation for j in joints]),
+            "v_body": np.array([data.v[j].vector for j in joints]),
+            "a_bias": np.array([data.a[j].vector for j in joints])}
+
+
+def integrate(model, q: np.ndarray, v: np.ndarray, dt: float) -> np.ndarray:
+    """q (+) v dt on the configuration manifold: Pinocchio's ``integrate``
+    (``uvms.model.kinematics.integrate_configuration``)."""
+    return pin.integrate(model, q, np.asarray(v, dtype=float) * dt)
 
 
 # -- tasks ----------------------------------------------------------------------------------------

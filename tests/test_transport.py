@@ -59,7 +59,7 @@ def set_consistent_velocity(sim: Simulation, nu_o: np.ndarray) -> None:
     for i, name in enumerate(sim.grasps.names):
         r = sim.robots[name]
         X = np.zeros((6, 6))
-        grasp_map(okin.Rw[0], sim.grasps.p_g[i], X)
+        grasp_map(okin.R_world[0], sim.grasps.p_g[i], X)
         J = r.robot.kinematics(r.q).ee_J.copy()
         r.v[:] = np.linalg.lstsq(J, X @ nu_o, rcond=None)[0]
     for p in plants(sim):
@@ -104,9 +104,9 @@ def test_grasp_map_and_drifts_match_pinocchio(rng):
     for i, name in enumerate(sim.grasps.names):
         fid = om.getFrameId(sim.mission.object.grasps[name], pin.BODY)
         X, d = np.zeros((6, 6)), np.zeros(6)
-        grasp_map(okin.Rw[0], sim.grasps.p_g[i], X)
+        grasp_map(okin.R_world[0], sim.grasps.p_g[i], X)
         np.testing.assert_allclose(X @ nu_o, pin.getFrameVelocity(om, od, fid, LWA).vector, atol=1e-12)
-        point_drift(okin.Rw[0], okin.Vb[0], np.zeros(6), sim.grasps.p_g[i], d)
+        point_drift(okin.R_world[0], okin.v_body[0], np.zeros(6), sim.grasps.p_g[i], d)
         a = pin.getFrameClassicalAcceleration(om, od, fid, LWA).vector
         np.testing.assert_allclose(d, a, atol=1e-12)
         # the robot's end effector, moving with a random zeta (not only the consistent one)
@@ -117,7 +117,8 @@ def test_grasp_map_and_drifts_match_pinocchio(rng):
         model, data = r.robot.model, r.robot.model.createData()
         pin.forwardKinematics(model, data, r.q, r.v, np.zeros(r.robot.nv))
         pin.updateFramePlacements(model, data)
-        point_drift(kin.Rw[kin.ee_body], kin.Vb[kin.ee_body], kin.A0[kin.ee_body], kin.ee_p0, d)
+        b = kin.ee_body
+        point_drift(kin.R_world[b], kin.v_body[b], kin.a_bias[b], kin.ee_p_in_body, d)
         a = pin.getFrameClassicalAcceleration(model, data, r.robot.ee_frame, LWA).vector
         np.testing.assert_allclose(d, a, atol=1e-10 * max(1.0, np.abs(a).max()))
 
@@ -138,7 +139,7 @@ def test_constrained_accelerations_balance_every_body(rng):
     W_total = np.zeros(6)
     for i, name in enumerate(g.names):
         X = np.zeros((6, 6))
-        grasp_map(okin.Rw[0], g.p_g[i], X)
+        grasp_map(okin.R_world[0], g.p_g[i], X)
         W_total += X.T @ g.wrench[i]
         r = sim.robots[name]
         t = dynamics_terms(r.robot, r.q, r.v, vc)

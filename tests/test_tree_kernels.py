@@ -74,7 +74,8 @@ def _state(model, rng):
 
 def _tree_pass(model, q, v):
     """The compiled body kinematics on the tree of ``model`` at (q, v): the :class:`Kinematics`
-    (its Rw, pw, Rl, pl, Vb, A0) and Pinocchio's data with the joint Jacobians at q."""
+    (its R_world, p_world, R_parent, p_parent, v_body, a_bias) and Pinocchio's data with the joint
+    Jacobians at q."""
     tree = kinematic_tree(model)
     d = model.createData()
     pin.computeJointJacobians(model, d, q)
@@ -98,13 +99,15 @@ def test_body_kinematics_are_pinocchios(robot, rng):
             pin.forwardKinematics(model, d, q, v, np.zeros(model.nv))
             for i in range(model.njoints - 1):
                 j = i + 1
-                np.testing.assert_allclose(kin.Rw[i], d.oMi[j].rotation, atol=1e-13, err_msg=label)
-                np.testing.assert_allclose(kin.pw[i], d.oMi[j].translation, atol=1e-12, err_msg=label)
-                np.testing.assert_allclose(kin.Vb[i], d.v[j].vector, atol=1e-12, err_msg=label)
-                np.testing.assert_allclose(kin.A0[i], d.a[j].vector, atol=1e-11, err_msg=label)
+                np.testing.assert_allclose(kin.R_world[i], d.oMi[j].rotation, atol=1e-13, err_msg=label)
+                np.testing.assert_allclose(kin.p_world[i], d.oMi[j].translation, atol=1e-12, err_msg=label)
+                np.testing.assert_allclose(kin.v_body[i], d.v[j].vector, atol=1e-12, err_msg=label)
+                np.testing.assert_allclose(kin.a_bias[i], d.a[j].vector, atol=1e-11, err_msg=label)
                 if i > 0:
-                    np.testing.assert_allclose(kin.Rl[i], d.liMi[j].rotation, atol=1e-13, err_msg=label)
-                    np.testing.assert_allclose(kin.pl[i], d.liMi[j].translation, atol=1e-13, err_msg=label)
+                    np.testing.assert_allclose(kin.R_parent[i], d.liMi[j].rotation, atol=1e-13,
+                                               err_msg=label)
+                    np.testing.assert_allclose(kin.p_parent[i], d.liMi[j].translation, atol=1e-13,
+                                               err_msg=label)
 
 
 def test_composite_inertia_recursion_is_the_sum_of_congruences(robot, rng):

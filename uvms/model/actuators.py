@@ -108,9 +108,10 @@ class Actuators:
 def thrust_matrix(act, kin):  # pragma: no cover - compiled
     """The thruster columns of B(theta) at the placements of ``kin``: column k is J_body(k)^T w_k
     for the unit wrench w_k, by the backward pass of the Newton-Euler recursion from the
-    thruster's body (no Jacobian is formed)."""
+    thruster's body (no Jacobian is formed). Oracle: ``oracles.thrust_matrix`` (the world-frame
+    point Jacobian at each thruster, transposed onto its axis)."""
     tree, B, f = kin.tree, act.B, act.f
-    parent, iv, S, Rl, pl = tree.parent, tree.iv, tree.S, kin.Rl, kin.pl
+    parent, idx_v, S, R_parent, p_parent = tree.parent, tree.idx_v, tree.S, kin.R_parent, kin.p_parent
     nv = B.shape[0]
     for t in range(act.th_body.shape[0]):
         c = act.col0 + t
@@ -120,9 +121,9 @@ def thrust_matrix(act, kin):  # pragma: no cover - compiled
             f[a] = act.th_wrench[t, a]
         j = act.th_body[t]
         while j > 0:
-            B[iv[j], c] = (S[j, 0] * f[0] + S[j, 1] * f[1] + S[j, 2] * f[2]
-                           + S[j, 3] * f[3] + S[j, 4] * f[4] + S[j, 5] * f[5])
-            force_to_parent(Rl[j], pl[j], f, f)
+            B[idx_v[j], c] = (S[j, 0] * f[0] + S[j, 1] * f[1] + S[j, 2] * f[2]
+                              + S[j, 3] * f[3] + S[j, 4] * f[4] + S[j, 5] * f[5])
+            force_to_parent(R_parent[j], p_parent[j], f, f)
             j = parent[j]
         for a in range(6):
             B[a, c] = f[a]

@@ -109,8 +109,9 @@ class Grasps:
 @njit(cache=True, fastmath=False)
 def point_drift(R, V, A, p, out):  # pragma: no cover - compiled
     """The classical acceleration at zero zeta_dot, in world axes, of the point p (body frame) of
-    a body at rotation R with body velocity V = [v; omega] and Jdot zeta A (body frame), and its
-    angular acceleration: [R (A_v + A_w x p + omega x (v + omega x p)); R A_w]."""
+    a body at rotation R with body velocity V = [v; omega] and Jdot zeta A (body frame, its
+    ``a_bias``), and its angular acceleration: [R (A_v + A_w x p + omega x (v + omega x p));
+    R A_w]. Oracle: ``oracles.point_drift``."""
     wx, wy, wz = V[3], V[4], V[5]
     c0, c1, c2 = cross3(wx, wy, wz, p[0], p[1], p[2])
     u0, u1, u2 = V[0] + c0, V[1] + c1, V[2] + c2
@@ -125,7 +126,8 @@ def point_drift(R, V, A, p, out):  # pragma: no cover - compiled
 @njit(cache=True, fastmath=False)
 def grasp_map(R, p, X):  # pragma: no cover - compiled
     """X with X nu = [R (v + omega x p); R omega]: the world velocity of the point p (body frame)
-    and the angular velocity of a body at rotation R with body velocity nu."""
+    and the angular velocity of a body at rotation R with body velocity nu, X = [[R, -R S(p)],
+    [0, R]]. Oracle: ``oracles.grasp_map``."""
     for a in range(6):
         for c in range(6):
             X[a, c] = 0.0
@@ -143,7 +145,7 @@ def grasp_map(R, p, X):  # pragma: no cover - compiled
 def _violation(g, i, kin, e):  # pragma: no cover - compiled
     """e = [p_e - p_g; vee(skew(R_e R_gw^T))] of grasp i (world), and its norms logged."""
     okin = g.obj.kin
-    Ro, po, Rg, pg = okin.Rw[0], okin.pw[0], g.R_g[i], g.p_g[i]
+    Ro, po, Rg, pg = okin.R_world[0], okin.p_world[0], g.R_g[i], g.p_g[i]
     for a in range(3):
         e[a] = kin.ee_pos[a] - (po[a] + Ro[a, 0] * pg[0] + Ro[a, 1] * pg[1] + Ro[a, 2] * pg[2])
     # E = R_e (Ro Rg)^T; its skew part is sin(angle) times the axis
@@ -179,7 +181,7 @@ def _robot_block(g, i, plant, dt, Yt):  # pragma: no cover - compiled
             g.A[r0 + a, r0 + c] += s
     d, e = g.work[0], g.work[1]
     b = kin.ee_body
-    point_drift(kin.Rw[b], kin.Vb[b], kin.A0[b], kin.ee_p0, d)
+    point_drift(kin.R_world[b], kin.v_body[b], kin.a_bias[b], kin.ee_p_in_body, d)
     _violation(g, i, kin, e)
     Tc = g.T_c[0]
     for a in range(6):
@@ -201,7 +203,7 @@ def constrain(g, dt):  # pragma: no cover - compiled
     obj = g.obj
     acceleration(obj, g.tau0)
     okin = obj.kin
-    Ro, Vo = okin.Rw[0], okin.Vb[0]
+    Ro, Vo = okin.R_world[0], okin.v_body[0]
     k = g.p_g.shape[0]
     dobj, col, zero = g.work[0], g.work[2], g.work[3]  # work[3] stays zero
     for x in range(6 * k):
@@ -263,7 +265,7 @@ def _internal_forces(g):  # pragma: no cover - compiled
     object: G_i maps grasp i's wrench to the object origin, G^+ = G^T (G G^T)^-1) and the
     squeeze 0.5 (f_i - f_j) . e_ij of their forces for every pair i < j (the module doc)."""
     okin = g.obj.kin
-    Ro = okin.Rw[0]
+    Ro = okin.R_world[0]
     k = g.p_g.shape[0]
     r = g.lever
     GG, F = g.GG, g.F

@@ -102,7 +102,9 @@ def set_base_quat(q, w, x, y, z):  # pragma: no cover - compiled
 
 @njit(cache=True, fastmath=False)
 def qmul(a0, a1, a2, a3, b0, b1, b2, b3):  # pragma: no cover - compiled
-    """Hamilton product of scalar-first quaternions given as scalars."""
+    """Hamilton product a (x) b of scalar-first quaternions given as scalars
+    [a0 b0 - a_v . b_v; a0 b_v + b0 a_v + a_v x b_v] (Fossen eq. 2.84). Oracle:
+    ``oracles.qmul``."""
     return (a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
             a0 * b1 + b0 * a1 + a2 * b3 - a3 * b2,
             a0 * b2 + b0 * a2 + a3 * b1 - a1 * b3,
@@ -111,7 +113,8 @@ def qmul(a0, a1, a2, a3, b0, b1, b2, b3):  # pragma: no cover - compiled
 
 @njit(cache=True, fastmath=False)
 def quat_rotation(w, x, y, z):  # pragma: no cover - compiled
-    """R (row-major, 9 scalars) of the unit quaternion w + x i + y j + z k (Fossen eq. 2.72)."""
+    """R (row-major, 9 scalars) of the unit quaternion w + x i + y j + z k (Fossen eq. 2.72).
+    Oracle: ``oracles.quat_to_R`` (Pinocchio's ``Quaternion.toRotationMatrix``)."""
     return (1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w),
             2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w),
             2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y))
@@ -119,7 +122,8 @@ def quat_rotation(w, x, y, z):  # pragma: no cover - compiled
 
 @njit(cache=True, fastmath=False)
 def rotation_to_quat(R, out):  # pragma: no cover - compiled
-    """Scalar-first unit quaternion of R into ``out`` with eta >= 0 (Eigen's/Shepperd's method)."""
+    """Scalar-first unit quaternion of R into ``out`` with eta >= 0 (Eigen's/Shepperd's method).
+    Oracle: ``oracles.R_to_quat`` (Pinocchio's ``Quaternion(R)``)."""
     tr = R[0, 0] + R[1, 1] + R[2, 2]
     if tr > 0.0:
         t = np.sqrt(tr + 1.0)
@@ -152,7 +156,8 @@ def rotation_to_quat(R, out):  # pragma: no cover - compiled
 @njit(cache=True, fastmath=False)
 def rotation_to_rpy(R, out):  # pragma: no cover - compiled
     """Roll, pitch, yaw [rad] of R_nb = Rz(psi) Ry(theta) Rx(phi) into ``out`` (pitch in
-    [-pi/2, pi/2])."""
+    [-pi/2, pi/2]): theta = atan2(-r20, sqrt(r00^2 + r10^2)), phi = atan2(r21, r22),
+    psi = atan2(r10, r00). Oracle: ``oracles.R_to_rpy`` (``pin.rpy.matrixToRpy``)."""
     out[1] = np.arctan2(-R[2, 0], np.sqrt(R[0, 0] * R[0, 0] + R[1, 0] * R[1, 0]))
     out[0] = np.arctan2(R[2, 1], R[2, 2])
     out[2] = np.arctan2(R[1, 0], R[0, 0])

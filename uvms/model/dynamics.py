@@ -30,10 +30,10 @@ Every sum over the bodies runs in compiled code on the placements of
 (:func:`rigid_body_wrenches`) and hydrodynamic (:func:`uvms.model.hydrodynamics.hydro_terms`),
 summed into h by one backward pass of Newton-Euler (:func:`uvms.model.tree.generalized_forces`).
 These are the recursions of Pinocchio's ``crba`` and ``rnea``, run on the body inertias that
-Pinocchio's model holds; a step makes no call from compiled code back to Python, where one call
-of Pinocchio per robot cost as much as the whole added-mass and damping work (docs/performance.md,
-"The rigid-body terms"). ``tests/`` checks M_RB against ``pin.crba`` and C_RB zeta + g against
-``pin.nonLinearEffects``.
+Pinocchio's model holds, so that a step makes no call from compiled code back to Python
+(docs/performance.md, "The rigid-body terms"). ``tests/`` checks M_RB against ``pin.crba``, C_RB
+zeta + g against ``pin.nonLinearEffects`` and the whole of M and h against
+``oracles.dynamics_terms``.
 """
 
 from __future__ import annotations
@@ -121,9 +121,9 @@ def dynamics(plant):  # pragma: no cover - compiled
         for k in range(nv):
             M[i, k] = 0.0
         M[i, i] = arm[i]
-    kin, F, parts = plant.kin, plant.work.F, plant.parts[0]
+    kin, F, parts = plant.kin, plant.work.f_body, plant.parts[0]
     body_inertia = plant.I_body if parts & ADDED_MASS else plant.inertia
-    composite_inertia_matrix(kin.tree, kin, body_inertia, M, plant.work.Ic, plant.work.v12)
+    composite_inertia_matrix(kin.tree, kin, body_inertia, M, plant.work.I_composite, plant.work.scratch)
     hydro_terms(kin, plant.hydro, plant.work, plant.vc, plant.ac, parts)
     if parts & RIGID_BODY:
         rigid_body_wrenches(kin, plant.inertia, plant.gravity, F)
@@ -136,16 +136,20 @@ def rigid_body_wrenches(kin, inertia, gravity, F):  # pragma: no cover - compile
     Newton-Euler wrenches at zero joint accelerations (Featherstone's RNEA; per body what
     Pinocchio's ``nonLinearEffects`` sums), with a_i = Jdot_i zeta and nu_i = J_i zeta from
     ``kin`` (body frames). Gravity enters as an upward acceleration of the world, as in Pinocchio,
-    so its generalized force is g(xi) of eq. (2) on the left-hand side."""
-    Rw, A0, V = kin.Rw, kin.A0, kin.Vb
+    so its generalized force is g(xi) of eq. (2) on the left-hand side. Per body the oracle is
+    ``oracles.bias_wrench(I_i, a_i - [R_i^T g_n; 0], nu_i)``; summed by
+    :func:`uvms.model.tree.generalized_forces`, Pinocchio's ``nonLinearEffects``
+    (tests/test_tree_kernels.py)."""
+    R_world, a_bias, v_body = kin.R_world, kin.a_bias, kin.v_body
     gx, gy, gz = gravity[0], gravity[1], gravity[2]
-    for i in range(Rw.shape[0]):
-        R = Rw[i]
+    for i in range(R_world.shape[0]):
+        R = R_world[i]
         f0, f1, f2, f3, f4, f5 = bias_wrench(
-            inertia[i], A0[i, 0] - (R[0, 0] * gx + R[1, 0] * gy + R[2, 0] * gz),
-            A0[i, 1] - (R[0, 1] * gx + R[1, 1] * gy + R[2, 1] * gz),
-            A0[i, 2] - (R[0, 2] * gx + R[1, 2] * gy + R[2, 2] * gz), A0[i, 3], A0[i, 4], A0[i, 5],
-            V[i, 0], V[i, 1], V[i, 2], V[i, 3], V[i, 4], V[i, 5])
+            inertia[i], a_bias[i, 0] - (R[0, 0] * gx + R[1, 0] * gy + R[2, 0] * gz),
+            a_bias[i, 1] - (R[0, 1] * gx + R[1, 1] * gy + R[2, 1] * gz),
+            a_bias[i, 2] - (R[0, 2] * gx + R[1, 2] * gy + R[2, 2] * gz),
+            a_bias[i, 3], a_bias[i, 4], a_bias[i, 5],
+            v_body[i, 0], v_body[i, 1], v_body[i, 2], v_body[i, 3], v_body[i, 4], v_body[i, 5])
         F[i, 0] += f0
         F[i, 1] += f1
         F[i, 2] += f2

@@ -225,12 +225,12 @@ class Hydro:
 class HydroWork:
     """Scratch of :func:`hydro_terms` (a step allocates nothing)."""
 
-    Vr: np.ndarray  # (nb, 6) body velocities relative to the water
-    F: np.ndarray  # (nb, 6) body wrenches
-    Ic: np.ndarray  # (nb, 6, 6) composite inertias (of uvms.model.dynamics.dynamics)
-    Vh: np.ndarray  # (nl, 6) link velocities in the hydrodynamic frames
-    fh: np.ndarray  # (nl, 6) link wrenches there
-    v12: np.ndarray  # (12,)
+    v_rel: np.ndarray  # (nb, 6) body velocities relative to the water
+    f_body: np.ndarray  # (nb, 6) body wrenches
+    I_composite: np.ndarray  # (nb, 6, 6) composite inertias (of uvms.model.dynamics.dynamics)
+    v_hydro: np.ndarray  # (nl, 6) link velocities in the hydrodynamic frames
+    f_hydro: np.ndarray  # (nl, 6) link wrenches there
+    scratch: np.ndarray  # (12,)
 
     @classmethod
     def build(cls, hydro: Hydro) -> HydroWork:
@@ -241,88 +241,104 @@ class HydroWork:
 
 @njit(cache=True, fastmath=False)
 def hydro_terms(kin, hy, w, vc, ac, parts):  # pragma: no cover - compiled
-    """Write every body's hydrodynamic wrench f_cor,i + f_dmp,i - f_buo,i into ``w.F`` (see
+    """Write every body's hydrodynamic wrench f_cor,i + f_dmp,i - f_buo,i into ``w.f_body`` (see
     :mod:`uvms.model.dynamics`, whose backward pass makes them generalized forces, and whose
-    composite-rigid-body recursion adds M_A to M).
+    composite-rigid-body recursion adds M_A to M): the terms of eq. (2) beyond the rigid body,
+
+        f_cor,i = M_A,i (a_bias,i - a_c,i) + nu_r,i x* (M_A,i nu_r,i)  (Kirchhoff, added mass),
+        f_dmp,i = sum over its links l of X_l^T f_hydro,l  (:func:`_damping_wrenches`),
+        f_buo,i = the buoyancy rho g V_l up at each link's centre of buoyancy,
+
+    with nu_r,i = v_body,i - [R_i^T v_c; 0] and a_c,i = [R_i^T a_c - omega_i x R_i^T v_c; 0].
+    Oracle: ``oracles.dynamics_terms``, which forms the same terms link by link in each link's
+    hydrodynamic frame (tests/test_stages_against_oracles.py).
 
     ``parts`` selects the terms (:data:`ADDED_MASS`, :data:`DAMPING`, :data:`BUOYANCY`; the
     loop takes them all), on the placements of ``kin``; ``w`` is a :class:`HydroWork`; (vc, ac)
     the current's velocity and acceleration in NED.
     """
     tree = kin.tree
-    parent, Rw, A0, V = tree.parent, kin.Rw, kin.A0, kin.Vb
+    parent, R_world, a_bias, v_body = tree.parent, kin.R_world, kin.a_bias, kin.v_body
     MA, has_MA, h_body, X, up, cb = hy.MA, hy.has_MA, hy.body, hy.X, hy.up, hy.cb
-    Vr, F, Vh, fh = w.Vr, w.F, w.Vh, w.fh
+    v_rel, f_body, v_hydro, f_hydro = w.v_rel, w.f_body, w.v_hydro, w.f_hydro
     added, damped, buoyant = parts & ADDED_MASS, parts & DAMPING, parts & BUOYANCY
     nb = parent.shape[0]
     nl = h_body.shape[0]
     for i in range(nb):
-        R = Rw[i]
+        R = R_world[i]
         # current in the body frame and its rate: [R^T vdot_c - omega x R^T v_c; 0]
         cx = R[0, 0] * vc[0] + R[1, 0] * vc[1] + R[2, 0] * vc[2]
         cy = R[0, 1] * vc[0] + R[1, 1] * vc[1] + R[2, 1] * vc[2]
         cz = R[0, 2] * vc[0] + R[1, 2] * vc[1] + R[2, 2] * vc[2]
-        vx, vy, vz = V[i, 0] - cx, V[i, 1] - cy, V[i, 2] - cz
-        rx, ry, rz = V[i, 3], V[i, 4], V[i, 5]
-        Vr[i, 0], Vr[i, 1], Vr[i, 2], Vr[i, 3], Vr[i, 4], Vr[i, 5] = vx, vy, vz, rx, ry, rz
+        vx, vy, vz = v_body[i, 0] - cx, v_body[i, 1] - cy, v_body[i, 2] - cz
+        rx, ry, rz = v_body[i, 3], v_body[i, 4], v_body[i, 5]
+        v_rel[i, 0], v_rel[i, 1], v_rel[i, 2] = vx, vy, vz
+        v_rel[i, 3], v_rel[i, 4], v_rel[i, 5] = rx, ry, rz
         if not (added and has_MA[i]):
             for a in range(6):
-                F[i, a] = 0.0
+                f_body[i, a] = 0.0
             continue
         ox, oy, oz = cross3(rx, ry, rz, cx, cy, cz)
-        g0 = A0[i, 0] - (R[0, 0] * ac[0] + R[1, 0] * ac[1] + R[2, 0] * ac[2] - ox)
-        g1 = A0[i, 1] - (R[0, 1] * ac[0] + R[1, 1] * ac[1] + R[2, 1] * ac[2] - oy)
-        g2 = A0[i, 2] - (R[0, 2] * ac[0] + R[1, 2] * ac[1] + R[2, 2] * ac[2] - oz)
+        g0 = a_bias[i, 0] - (R[0, 0] * ac[0] + R[1, 0] * ac[1] + R[2, 0] * ac[2] - ox)
+        g1 = a_bias[i, 1] - (R[0, 1] * ac[0] + R[1, 1] * ac[1] + R[2, 1] * ac[2] - oy)
+        g2 = a_bias[i, 2] - (R[0, 2] * ac[0] + R[1, 2] * ac[1] + R[2, 2] * ac[2] - oz)
         # added mass: M_A (Jdot zeta - current acceleration) + the Kirchhoff bias of M_A nu_r
-        F[i, 0], F[i, 1], F[i, 2], F[i, 3], F[i, 4], F[i, 5] = bias_wrench(
-            MA[i], g0, g1, g2, A0[i, 3], A0[i, 4], A0[i, 5], vx, vy, vz, rx, ry, rz)
+        (f_body[i, 0], f_body[i, 1], f_body[i, 2], f_body[i, 3], f_body[i, 4],
+         f_body[i, 5]) = bias_wrench(
+            MA[i], g0, g1, g2, a_bias[i, 3], a_bias[i, 4], a_bias[i, 5], vx, vy, vz, rx, ry, rz)
     if damped:
-        _damping_wrenches(hy, Vr, Vh, fh)
+        _damping_wrenches(hy, v_rel, v_hydro, f_hydro)
     for l in range(nl):
         j = h_body[l]
         if damped:
             Xl = X[l]
-            f0, f1, f2, f3, f4, f5 = fh[l, 0], fh[l, 1], fh[l, 2], fh[l, 3], fh[l, 4], fh[l, 5]
+            f0, f1, f2 = f_hydro[l, 0], f_hydro[l, 1], f_hydro[l, 2]
+            f3, f4, f5 = f_hydro[l, 3], f_hydro[l, 4], f_hydro[l, 5]
             for a in range(6):
-                F[j, a] += (Xl[0, a] * f0 + Xl[1, a] * f1 + Xl[2, a] * f2 + Xl[3, a] * f3 + Xl[4, a] * f4
-                            + Xl[5, a] * f5)
+                f_body[j, a] += (Xl[0, a] * f0 + Xl[1, a] * f1 + Xl[2, a] * f2 + Xl[3, a] * f3
+                                 + Xl[4, a] * f4 + Xl[5, a] * f5)
         if buoyant:
             # buoyancy rho g V upward at the centre of buoyancy: minus its force on the body
-            R = Rw[j]
+            R = R_world[j]
             fx, fy, fz = R[2, 0] * up[l], R[2, 1] * up[l], R[2, 2] * up[l]
             mx, my, mz = cross3(cb[l, 0], cb[l, 1], cb[l, 2], fx, fy, fz)
-            F[j, 0] -= fx
-            F[j, 1] -= fy
-            F[j, 2] -= fz
-            F[j, 3] -= mx
-            F[j, 4] -= my
-            F[j, 5] -= mz
+            f_body[j, 0] -= fx
+            f_body[j, 1] -= fy
+            f_body[j, 2] -= fz
+            f_body[j, 3] -= mx
+            f_body[j, 4] -= my
+            f_body[j, 5] -= mz
 
 
 @njit(cache=True, fastmath=False)
-def _damping_wrenches(hy, Vr, Vh, fh):  # pragma: no cover - compiled
-    """Every link's damping wrench fh (resistance, LHS sense) in its hydrodynamic frame, from the
-    relative body velocities Vr: (D_L + |u_h| D_U) nu_h + d_q nu_h |nu_h| + cross-flow strips."""
+def _damping_wrenches(hy, v_rel, v_hydro, f_hydro):  # pragma: no cover - compiled
+    """Every link's damping wrench f_hydro (resistance, LHS sense) in its hydrodynamic frame, from
+    the relative body velocities v_rel: (D_L + |u_h| D_U) nu_h + d_q nu_h |nu_h| + cross-flow
+    strips, nu_h = X v_rel the link's velocity (``v_hydro``). Oracle: the damping term of
+    ``oracles.dynamics_terms`` (its strips: ``oracles.strip_wrench``)."""
     h_body, X, DL, DU, dq = hy.body, hy.X, hy.DL, hy.DU, hy.dq
     s_link, s_x, s_cy, s_cz = hy.s_link, hy.s_x, hy.s_cy, hy.s_cz
     for l in range(h_body.shape[0]):
         j = h_body[l]
         Xl, Dl, Du = X[l], DL[l], DU[l]
-        u0, u1, u2, u3, u4, u5 = matvec6(Xl, Vr[j, 0], Vr[j, 1], Vr[j, 2], Vr[j, 3], Vr[j, 4], Vr[j, 5])
-        Vh[l, 0], Vh[l, 1], Vh[l, 2], Vh[l, 3], Vh[l, 4], Vh[l, 5] = u0, u1, u2, u3, u4, u5
+        u0, u1, u2, u3, u4, u5 = matvec6(Xl, v_rel[j, 0], v_rel[j, 1], v_rel[j, 2], v_rel[j, 3],
+                                         v_rel[j, 4], v_rel[j, 5])
+        v_hydro[l, 0], v_hydro[l, 1], v_hydro[l, 2] = u0, u1, u2
+        v_hydro[l, 3], v_hydro[l, 4], v_hydro[l, 5] = u3, u4, u5
         s_u = abs(u0)
         for a in range(6):
-            fh[l, a] = (dq[l, a] * Vh[l, a] * abs(Vh[l, a])
-                        + (Dl[a, 0] + s_u * Du[a, 0]) * u0 + (Dl[a, 1] + s_u * Du[a, 1]) * u1
-                        + (Dl[a, 2] + s_u * Du[a, 2]) * u2 + (Dl[a, 3] + s_u * Du[a, 3]) * u3
-                        + (Dl[a, 4] + s_u * Du[a, 4]) * u4 + (Dl[a, 5] + s_u * Du[a, 5]) * u5)
+            f_hydro[l, a] = (dq[l, a] * v_hydro[l, a] * abs(v_hydro[l, a])
+                             + (Dl[a, 0] + s_u * Du[a, 0]) * u0 + (Dl[a, 1] + s_u * Du[a, 1]) * u1
+                             + (Dl[a, 2] + s_u * Du[a, 2]) * u2 + (Dl[a, 3] + s_u * Du[a, 3]) * u3
+                             + (Dl[a, 4] + s_u * Du[a, 4]) * u4 + (Dl[a, 5] + s_u * Du[a, 5]) * u5)
     # cross-flow strips; a link's strips are consecutive, so their sums are kept in scalars and
-    # written once per link (a read-modify-write of fh per strip would chain them through memory)
+    # written once per link (a read-modify-write of f_hydro per strip would chain them through
+    # memory)
     ns = s_link.shape[0]
     s = 0
     while s < ns:
         l = s_link[s]
-        v1, v2, v4, v5 = Vh[l, 1], Vh[l, 2], Vh[l, 4], Vh[l, 5]
+        v1, v2, v4, v5 = v_hydro[l, 1], v_hydro[l, 2], v_hydro[l, 4], v_hydro[l, 5]
         sy, sz, sm, sn = 0.0, 0.0, 0.0, 0.0
         while s < ns and s_link[s] == l:
             x = s_x[s]
@@ -335,7 +351,7 @@ def _damping_wrenches(hy, Vr, Vh, fh):  # pragma: no cover - compiled
             sm -= x * fz
             sn += x * fy
             s += 1
-        fh[l, 1] += sy
-        fh[l, 2] += sz
-        fh[l, 4] += sm
-        fh[l, 5] += sn
+        f_hydro[l, 1] += sy
+        f_hydro[l, 2] += sz
+        f_hydro[l, 4] += sm
+        f_hydro[l, 5] += sn

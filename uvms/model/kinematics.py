@@ -5,8 +5,8 @@ base attitude, and the configuration manifold's exponential map.
 :func:`update` computes the body placements, velocities and Jdot zeta (Pinocchio's forward
 recursion, in compiled code) and :func:`ee_jacobian` forms the end-effector Jacobian from those
 placements; no call leaves compiled code. The public functions of :class:`~uvms.model.robot.Robot`
-go through the same functions; ``tests/`` checks them against Pinocchio's ``forwardKinematics``
-and ``getFrameJacobian``.
+go through the same functions. Each kernel names the function of ``tests/oracles.py`` that
+computes the same thing readably with Pinocchio or numpy, which the tests check it against.
 """
 
 from __future__ import annotations
@@ -29,9 +29,15 @@ class Kinematics:
     Attributes:
         q, v: configuration (Pinocchio layout) and zeta = [v, omega, theta_dot] (the robot's
             state in a simulation: these arrays are its state).
-        Rw, pw: body placements in the world; Rl, pl: in the parent body.
-        A0: Jdot zeta of every body (body frame); Vb: body velocities J_i zeta (body frame).
-        ee_body, ee_R0, ee_p0: the end-effector frame's body and placement in it.
+        R_world, p_world: every body's placement in the world (Pinocchio's ``data.oMi``).
+        R_parent, p_parent: every body's placement in its parent body (``data.liMi``; body 0's
+            is unused).
+        v_body: every body's velocity J_i zeta, [linear; angular] in its frame (``data.v``).
+        a_bias: every body's acceleration at zeta_dot = 0, Jdot_i zeta, in its frame (``data.a``
+            of ``forwardKinematics`` with zero accelerations): the bias that the Newton-Euler
+            terms and the closed-chain drifts read.
+        ee_body, ee_R_in_body, ee_p_in_body: the end-effector frame's body and its placement in
+            that body.
         ee_pos: end-effector position in NED [m]; ee_R: R_ne; ee_quat: its scalar-first
             quaternion, sign kept continuous between updates (so eps_e is a smooth task value).
         ee_J: end-effector Jacobian, 6 x nv, [linear; angular] in world axes, mapping zeta.
@@ -41,30 +47,31 @@ class Kinematics:
     q: np.ndarray
     v: np.ndarray
     tree: Tree
-    Rw: np.ndarray
-    pw: np.ndarray
-    Rl: np.ndarray
-    pl: np.ndarray
-    A0: np.ndarray
-    Vb: np.ndarray
+    R_world: np.ndarray  # (nb, 3, 3)
+    p_world: np.ndarray  # (nb, 3)
+    R_parent: np.ndarray  # (nb, 3, 3)
+    p_parent: np.ndarray  # (nb, 3)
+    a_bias: np.ndarray  # (nb, 6)
+    v_body: np.ndarray  # (nb, 6)
     ee_body: int
-    ee_R0: np.ndarray
-    ee_p0: np.ndarray
+    ee_R_in_body: np.ndarray
+    ee_p_in_body: np.ndarray
     ee_pos: np.ndarray
     ee_R: np.ndarray
     ee_quat: np.ndarray
     ee_J: np.ndarray
     rpy: np.ndarray
-    q4: np.ndarray  # scratch
+    quat_scratch: np.ndarray  # (4,) scratch of update
 
     @classmethod
-    def build(cls, tree: Tree, ee_body: int, ee_R0: np.ndarray, ee_p0: np.ndarray,
+    def build(cls, tree: Tree, ee_body: int, ee_R_in_body: np.ndarray, ee_p_in_body: np.ndarray,
               q: np.ndarray, v: np.ndarray) -> Kinematics:
         """Buffers for a tree; ``q`` and ``v`` are kept (not copied)."""
         nb, nv = tree.n_bodies, v.size
         return cls(q, v, tree, np.zeros((nb, 3, 3)), np.zeros((nb, 3)), np.zeros((nb, 3, 3)),
                    np.zeros((nb, 3)), np.zeros((nb, 6)), np.zeros((nb, 6)), int(ee_body),
-                   np.ascontiguousarray(ee_R0, dtype=float), np.ascontiguousarray(ee_p0, dtype=float),
+                   np.ascontiguousarray(ee_R_in_body, dtype=float),
+                   np.ascontiguousarray(ee_p_in_body, dtype=float),
                    np.zeros(3), np.zeros((3, 3)), np.array([1.0, 0.0, 0.0, 0.0]), np.zeros((6, nv)),
                    np.zeros(3), np.zeros(4))
 
@@ -77,26 +84,40 @@ class Kinematics:
     @property
     def R_base(self) -> np.ndarray:
         """R_nb of the base."""
-        return self.Rw[0]
+        return self.R_world[0]
+
+    # the names docs/extending.md gives a Python task for the body placements (Python side only)
+    @property
+    def Rw(self) -> np.ndarray:
+        """:attr:`R_world`."""
+        return self.R_world
+
+    @property
+    def pw(self) -> np.ndarray:
+        """:attr:`p_world`."""
+        return self.p_world
 
 
 @njit(cache=True, fastmath=False)
 def update(kin):  # pragma: no cover - compiled
     """Everything at (kin.q, kin.v) but the end-effector Jacobian (:func:`ee_jacobian`, which
-    the stages that need it call): body placements, end-effector pose and attitude, base rpy."""
+    the stages that need it call): body placements (:func:`body_kinematics`), the end-effector
+    pose R_e = R_b R_in_body, p_e = p_b + R_b p_in_body (Pinocchio's frame placement
+    oMf = oMi[b] * placement; oracle: ``oracles.ee_kinematics``), its quaternion and the base's
+    roll, pitch, yaw (``oracles.R_to_quat``, ``oracles.base_rpy``)."""
     body_kinematics(kin, kin.q, kin.v)
     b = kin.ee_body
-    R, p = kin.Rw[b], kin.pw[b]
+    R, p = kin.R_world[b], kin.p_world[b]
     for i in range(3):
         s = p[i]
         for k in range(3):
-            s += R[i, k] * kin.ee_p0[k]
+            s += R[i, k] * kin.ee_p_in_body[k]
             t = 0.0
             for m in range(3):
-                t += R[i, m] * kin.ee_R0[m, k]
+                t += R[i, m] * kin.ee_R_in_body[m, k]
             kin.ee_R[i, k] = t
         kin.ee_pos[i] = s
-    qn = kin.q4
+    qn = kin.quat_scratch
     rotation_to_quat(kin.ee_R, qn)
     # q and -q are the same attitude: keep the sign continuous so eps_e is a smooth task value
     qe = kin.ee_quat
@@ -105,7 +126,7 @@ def update(kin):  # pragma: no cover - compiled
             qn[i] = -qn[i]
     for i in range(4):
         qe[i] = qn[i]
-    rotation_to_rpy(kin.Rw[0], kin.rpy)
+    rotation_to_rpy(kin.R_world[0], kin.rpy)
 
 
 @njit(cache=True, fastmath=False)
@@ -114,16 +135,19 @@ def ee_jacobian(kin):  # pragma: no cover - compiled
     placements of :func:`update`: column k of a dof that moves the end effector is the motion
     of its joint, [R_j s_lin + (R_j s_ang) x (p_ee - p_j); R_j s_ang] with s = S[j] in body j's
     frame at its origin p_j; the base's six columns take s = the unit vectors (zeta's v and
-    omega are in the base frame)."""
+    omega are in the base frame). Oracle: ``oracles.ee_kinematics`` (Pinocchio's
+    ``getFrameJacobian``)."""
     b = kin.ee_body
     t = kin.tree
-    S, iv, parent, Rw, pw, J, support = t.S, t.iv, t.parent, kin.Rw, kin.pw, kin.ee_J, t.support
+    S, idx_v, parent, support = t.S, t.idx_v, t.parent, t.support
+    R_world, p_world, J = kin.R_world, kin.p_world, kin.ee_J
     for k in range(J.shape[1]):
         if not support[b, k]:
             for a in range(6):
                 J[a, k] = 0.0
-    R = Rw[0]
-    dx, dy, dz = kin.ee_pos[0] - pw[0, 0], kin.ee_pos[1] - pw[0, 1], kin.ee_pos[2] - pw[0, 2]
+    R = R_world[0]
+    dx, dy, dz = (kin.ee_pos[0] - p_world[0, 0], kin.ee_pos[1] - p_world[0, 1],
+                  kin.ee_pos[2] - p_world[0, 2])
     for a in range(3):
         wx, wy, wz = R[0, a], R[1, a], R[2, a]
         J[0, a], J[1, a], J[2, a] = wx, wy, wz
@@ -132,8 +156,9 @@ def ee_jacobian(kin):  # pragma: no cover - compiled
         J[3, a + 3], J[4, a + 3], J[5, a + 3] = wx, wy, wz
     j = b
     while j > 0:  # the joints from the end-effector body to the base
-        R, s, k = Rw[j], S[j], iv[j]
-        dx, dy, dz = kin.ee_pos[0] - pw[j, 0], kin.ee_pos[1] - pw[j, 1], kin.ee_pos[2] - pw[j, 2]
+        R, s, k = R_world[j], S[j], idx_v[j]
+        dx, dy, dz = (kin.ee_pos[0] - p_world[j, 0], kin.ee_pos[1] - p_world[j, 1],
+                      kin.ee_pos[2] - p_world[j, 2])
         lx = R[0, 0] * s[0] + R[0, 1] * s[1] + R[0, 2] * s[2]
         ly = R[1, 0] * s[0] + R[1, 1] * s[1] + R[1, 2] * s[2]
         lz = R[2, 0] * s[0] + R[2, 1] * s[1] + R[2, 2] * s[2]
@@ -148,8 +173,9 @@ def ee_jacobian(kin):  # pragma: no cover - compiled
 
 @njit(cache=True, fastmath=False)
 def _motion_to_child(X, pa, i, l00, l01, l02, l10, l11, l12, l20, l21, l22, px, py, pz):  # pragma: no cover
-    """X[i] = the motion X[pa] of the parent expressed in body i, placed at (Rl, pl) in the parent:
-    [Rl^T (v + w x pl); Rl^T w]."""
+    """X[i] = the motion X[pa] = [v; w] of the parent expressed in body i, which sits at (R, p) in
+    the parent (R = the 9 scalars l.., row-major; p = (px, py, pz)): the motion transform
+    [R^T (v + w x p); R^T w] (Featherstone, ch. 2). Oracle: ``oracles.motion_to_child``."""
     vx, vy, vz = X[pa, 0], X[pa, 1], X[pa, 2]
     wx, wy, wz = X[pa, 3], X[pa, 4], X[pa, 5]
     cx, cy, cz = cross3(wx, wy, wz, px, py, pz)
@@ -164,36 +190,44 @@ def _motion_to_child(X, pa, i, l00, l01, l02, l10, l11, l12, l20, l21, l22, px, 
 
 @njit(cache=True, fastmath=False)
 def body_kinematics(kin, q, v):  # pragma: no cover - compiled
-    """Placements (Rw, pw), velocities (Vb = J_i zeta) and Jdot zeta (A0) of every body at (q, v),
-    in the body frames, by Pinocchio's recursion, into ``kin`` (its other fields untouched);
-    (Rl[i], pl[i]) is body i's placement in its parent (the tree recursions of
-    :mod:`uvms.model.tree` walk with it).
+    """Every body's placement in the world (R_world, p_world), velocity v_body = J_i zeta and
+    acceleration at zeta_dot = 0, a_bias = Jdot_i zeta (both in the body frame), at (q, v), by
+    Pinocchio's forward recursion, into ``kin`` (its other fields untouched); (R_parent[i],
+    p_parent[i]) is body i's placement in its parent, which the tree recursions of
+    :mod:`uvms.model.tree` walk with. Oracle: ``oracles.body_kinematics`` (Pinocchio's
+    ``forwardKinematics`` with zero accelerations: oMi, liMi, v, a).
 
-    Body 0 is the free-flyer base; body i > 0 hangs from ``parent[i]`` through the constant
-    placement (R0[i], p0[i]) and a one-DOF joint of ``kind`` 1 (revolute) or 2 (prismatic) with
-    motion subspace S[i] = [linear; angular] in its own frame. With zero joint accelerations
-    a_i = X_i a_parent + v_i x (S_i theta_dot_i) (Featherstone; Pinocchio's data.a), a_0 = 0.
-    The joint placement (Rl, pl) lives in scalars: a 3 x 3 temporary array would be a heap
-    allocation, which costs more than this whole body's arithmetic.
+    Body 0 is the free-flyer base (R_world[0] = R_nb of its quaternion, p_world[0] = p, v_body[0]
+    = [v; omega] of zeta, a_bias[0] = 0); body i > 0 hangs from ``parent[i]`` through the
+    constant placement (R_placement[i], p_placement[i]) and a one-DOF joint of ``kind`` 1
+    (revolute: R_parent = R_placement exp(S_ang theta), Rodrigues' formula) or 2 (prismatic:
+    p_parent = p_placement + R_placement S_lin theta), with motion subspace S[i] = [linear;
+    angular] in its own frame. Then v_i = X_i v_parent + S_i theta_dot_i and, with zero joint
+    accelerations, a_i = X_i a_parent + v_i x (S_i theta_dot_i) (Featherstone, ch. 5;
+    Pinocchio's data.a). The joint placement (R_parent, p_parent) lives in scalars: a 3 x 3
+    temporary array would be a heap allocation, which costs more than this whole body's
+    arithmetic.
     """
     t = kin.tree
-    parent, kind, S, R0, p0, iq, iv = t.parent, t.kind, t.S, t.R0, t.p0, t.iq, t.iv
-    Rw, pw, Rl, pl, A0, V = kin.Rw, kin.pw, kin.Rl, kin.pl, kin.A0, kin.Vb
+    parent, kind, S, idx_q, idx_v = t.parent, t.kind, t.S, t.idx_q, t.idx_v
+    R_placement, p_placement = t.R_placement, t.p_placement
+    R_world, p_world, R_parent, p_parent = kin.R_world, kin.p_world, kin.R_parent, kin.p_parent
+    a_bias, v_body = kin.a_bias, kin.v_body
     nb = parent.shape[0]
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = quat_rotation(*base_quat(q))
-    Rw[0, 0, 0], Rw[0, 0, 1], Rw[0, 0, 2] = r00, r01, r02
-    Rw[0, 1, 0], Rw[0, 1, 1], Rw[0, 1, 2] = r10, r11, r12
-    Rw[0, 2, 0], Rw[0, 2, 1], Rw[0, 2, 2] = r20, r21, r22
+    R_world[0, 0, 0], R_world[0, 0, 1], R_world[0, 0, 2] = r00, r01, r02
+    R_world[0, 1, 0], R_world[0, 1, 1], R_world[0, 1, 2] = r10, r11, r12
+    R_world[0, 2, 0], R_world[0, 2, 1], R_world[0, 2, 2] = r20, r21, r22
     for a in range(3):
-        pw[0, a] = q[a]
+        p_world[0, a] = q[a]
     for a in range(6):
-        V[0, a] = v[a]
-        A0[0, a] = 0.0
+        v_body[0, a] = v[a]
+        a_bias[0, a] = 0.0
     for i in range(1, nb):
-        th = q[iq[i]]
-        thd = v[iv[i]]
-        R = R0[i]
-        if kind[i] == 1:  # Rl = R0 Rj, Rj the rotation by th about the unit axis S[i, 3:]
+        th = q[idx_q[i]]
+        thd = v[idx_v[i]]
+        R = R_placement[i]
+        if kind[i] == 1:  # R_parent = R_placement Rj, Rj the rotation by th about the axis S[i, 3:]
             ux, uy, uz = S[i, 3], S[i, 4], S[i, 5]
             c, s = np.cos(th), np.sin(th)
             t = 1.0 - c
@@ -202,41 +236,41 @@ def body_kinematics(kin, q, v):  # pragma: no cover - compiled
             j20, j21, j22 = uz * ux * t - uy * s, uz * uy * t + ux * s, c + uz * uz * t
             l00, l01, l02, l10, l11, l12, l20, l21, l22 = mat3_mul(R, j00, j01, j02, j10, j11, j12,
                                                                    j20, j21, j22)
-            px, py, pz = p0[i, 0], p0[i, 1], p0[i, 2]
+            px, py, pz = p_placement[i, 0], p_placement[i, 1], p_placement[i, 2]
         else:  # translation th along S[i, :3]
             l00, l01, l02 = R[0, 0], R[0, 1], R[0, 2]
             l10, l11, l12 = R[1, 0], R[1, 1], R[1, 2]
             l20, l21, l22 = R[2, 0], R[2, 1], R[2, 2]
-            px = p0[i, 0] + th * (R[0, 0] * S[i, 0] + R[0, 1] * S[i, 1] + R[0, 2] * S[i, 2])
-            py = p0[i, 1] + th * (R[1, 0] * S[i, 0] + R[1, 1] * S[i, 1] + R[1, 2] * S[i, 2])
-            pz = p0[i, 2] + th * (R[2, 0] * S[i, 0] + R[2, 1] * S[i, 1] + R[2, 2] * S[i, 2])
-        Rl[i, 0, 0], Rl[i, 0, 1], Rl[i, 0, 2] = l00, l01, l02
-        Rl[i, 1, 0], Rl[i, 1, 1], Rl[i, 1, 2] = l10, l11, l12
-        Rl[i, 2, 0], Rl[i, 2, 1], Rl[i, 2, 2] = l20, l21, l22
-        pl[i, 0], pl[i, 1], pl[i, 2] = px, py, pz
+            px = p_placement[i, 0] + th * (R[0, 0] * S[i, 0] + R[0, 1] * S[i, 1] + R[0, 2] * S[i, 2])
+            py = p_placement[i, 1] + th * (R[1, 0] * S[i, 0] + R[1, 1] * S[i, 1] + R[1, 2] * S[i, 2])
+            pz = p_placement[i, 2] + th * (R[2, 0] * S[i, 0] + R[2, 1] * S[i, 1] + R[2, 2] * S[i, 2])
+        R_parent[i, 0, 0], R_parent[i, 0, 1], R_parent[i, 0, 2] = l00, l01, l02
+        R_parent[i, 1, 0], R_parent[i, 1, 1], R_parent[i, 1, 2] = l10, l11, l12
+        R_parent[i, 2, 0], R_parent[i, 2, 1], R_parent[i, 2, 2] = l20, l21, l22
+        p_parent[i, 0], p_parent[i, 1], p_parent[i, 2] = px, py, pz
         pa = parent[i]
         for a in range(3):
-            r0, r1, r2 = Rw[pa, a, 0], Rw[pa, a, 1], Rw[pa, a, 2]
-            Rw[i, a, 0] = r0 * l00 + r1 * l10 + r2 * l20
-            Rw[i, a, 1] = r0 * l01 + r1 * l11 + r2 * l21
-            Rw[i, a, 2] = r0 * l02 + r1 * l12 + r2 * l22
-            pw[i, a] = pw[pa, a] + r0 * px + r1 * py + r2 * pz
-        _motion_to_child(V, pa, i, l00, l01, l02, l10, l11, l12, l20, l21, l22, px, py, pz)
-        _motion_to_child(A0, pa, i, l00, l01, l02, l10, l11, l12, l20, l21, l22, px, py, pz)
-        # A0 += v_i x (S thd), with v_i the body's velocity including its own joint rate
+            r0, r1, r2 = R_world[pa, a, 0], R_world[pa, a, 1], R_world[pa, a, 2]
+            R_world[i, a, 0] = r0 * l00 + r1 * l10 + r2 * l20
+            R_world[i, a, 1] = r0 * l01 + r1 * l11 + r2 * l21
+            R_world[i, a, 2] = r0 * l02 + r1 * l12 + r2 * l22
+            p_world[i, a] = p_world[pa, a] + r0 * px + r1 * py + r2 * pz
+        _motion_to_child(v_body, pa, i, l00, l01, l02, l10, l11, l12, l20, l21, l22, px, py, pz)
+        _motion_to_child(a_bias, pa, i, l00, l01, l02, l10, l11, l12, l20, l21, l22, px, py, pz)
+        # a_bias += v_i x (S thd), with v_i the body's velocity including its own joint rate
         for a in range(6):
-            V[i, a] += S[i, a] * thd
+            v_body[i, a] += S[i, a] * thd
         s0, s1, s2 = S[i, 0] * thd, S[i, 1] * thd, S[i, 2] * thd
         s3, s4, s5 = S[i, 3] * thd, S[i, 4] * thd, S[i, 5] * thd
-        l0, l1, l2 = cross3(V[i, 3], V[i, 4], V[i, 5], s0, s1, s2)
-        m0, m1, m2 = cross3(V[i, 0], V[i, 1], V[i, 2], s3, s4, s5)
-        n0, n1, n2 = cross3(V[i, 3], V[i, 4], V[i, 5], s3, s4, s5)
-        A0[i, 0] += l0 + m0
-        A0[i, 1] += l1 + m1
-        A0[i, 2] += l2 + m2
-        A0[i, 3] += n0
-        A0[i, 4] += n1
-        A0[i, 5] += n2
+        l0, l1, l2 = cross3(v_body[i, 3], v_body[i, 4], v_body[i, 5], s0, s1, s2)
+        m0, m1, m2 = cross3(v_body[i, 0], v_body[i, 1], v_body[i, 2], s3, s4, s5)
+        n0, n1, n2 = cross3(v_body[i, 3], v_body[i, 4], v_body[i, 5], s3, s4, s5)
+        a_bias[i, 0] += l0 + m0
+        a_bias[i, 1] += l1 + m1
+        a_bias[i, 2] += l2 + m2
+        a_bias[i, 3] += n0
+        a_bias[i, 4] += n1
+        a_bias[i, 5] += n2
 
 
 
@@ -248,7 +282,8 @@ def integrate_configuration(q, v, dt, out):  # pragma: no cover - compiled
 
     With dq = v dt, the base moves by the SE(3) exponential of the body twist dq[:6],
     p <- p + R V(omega) v, quat <- quat (x) exp(omega/2) (renormalised; sign kept), and every joint
-    by theta <- theta + dtheta. ``out`` may be ``q``.
+    by theta <- theta + dtheta. ``out`` may be ``q``. Oracle: ``oracles.integrate``
+    (``pin.integrate``).
     """
     vx, vy, vz, wx, wy, wz = v[0] * dt, v[1] * dt, v[2] * dt, v[3] * dt, v[4] * dt, v[5] * dt
     th2 = wx * wx + wy * wy + wz * wz

@@ -6,7 +6,7 @@ entries, so a numpy call (or a temporary array, which is a heap allocation insid
 costs more than the arithmetic; sizes are arguments so that scratch buffers can be larger than
 the block in use (a view costs more than the arithmetic here). Every function is used by more
 than one stage (dynamics, task priority, allocation); numpy is the reference they are tested
-against (``tests/oracles.py``).
+against (``tests/oracles.py``, tests/test_tree_kernels.py).
 """
 
 from __future__ import annotations
@@ -18,13 +18,14 @@ from ..compiled import njit
 
 @njit(cache=True, fastmath=False)
 def cross3(a0, a1, a2, b0, b1, b2):  # pragma: no cover - compiled
-    """a x b of two 3-vectors given as scalars."""
+    """a x b of two 3-vectors given as scalars (numpy: ``np.cross(a, b)``)."""
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
 @njit(cache=True, fastmath=False)
 def matvec6(A, x0, x1, x2, x3, x4, x5):  # pragma: no cover - compiled
-    """A x for a 6 x 6 A and x given as scalars (each sum left to right, as a loop would add)."""
+    """A x for a 6 x 6 A and x given as scalars (each sum left to right, as a loop would add;
+    numpy: ``A @ x``)."""
     return (A[0, 0] * x0 + A[0, 1] * x1 + A[0, 2] * x2 + A[0, 3] * x3 + A[0, 4] * x4 + A[0, 5] * x5,
             A[1, 0] * x0 + A[1, 1] * x1 + A[1, 2] * x2 + A[1, 3] * x3 + A[1, 4] * x4 + A[1, 5] * x5,
             A[2, 0] * x0 + A[2, 1] * x1 + A[2, 2] * x2 + A[2, 3] * x3 + A[2, 4] * x4 + A[2, 5] * x5,
@@ -38,7 +39,8 @@ def bias_wrench(I, a0, a1, a2, a3, a4, a5, v0, v1, v2, v3, v4, v5):  # pragma: n
     """I a + v x* (I v): a body's Newton-Euler wrench [force; moment] for a symmetric 6 x 6
     inertia I (rigid or added) at the spatial acceleration a and velocity v = [lin; ang], all
     in one frame (Featherstone eq. 2.36-2.37; for added mass, Kirchhoff's equations with the
-    velocity relative to the water). v x* f = [omega x f_lin; v_lin x f_lin + omega x f_ang]."""
+    velocity relative to the water). v x* f = [omega x f_lin; v_lin x f_lin + omega x f_ang].
+    Oracle: ``oracles.bias_wrench`` (``I @ a + oracles.kirchhoff(I, v)``)."""
     t0, t1, t2, t3, t4, t5 = matvec6(I, a0, a1, a2, a3, a4, a5)
     h0, h1, h2, h3, h4, h5 = matvec6(I, v0, v1, v2, v3, v4, v5)
     c0, c1, c2 = cross3(v3, v4, v5, h0, h1, h2)
@@ -49,7 +51,8 @@ def bias_wrench(I, a0, a1, a2, a3, a4, a5, v0, v1, v2, v3, v4, v5):  # pragma: n
 
 @njit(cache=True, fastmath=False)
 def mat3_mul(R, b00, b01, b02, b10, b11, b12, b20, b21, b22):  # pragma: no cover - compiled
-    """R B for a 3 x 3 array R and B given as 9 scalars (row-major), returned as 9 scalars."""
+    """R B for a 3 x 3 array R and B given as 9 scalars (row-major), returned as 9 scalars
+    (numpy: ``R @ B``)."""
     return (R[0, 0] * b00 + R[0, 1] * b10 + R[0, 2] * b20,
             R[0, 0] * b01 + R[0, 1] * b11 + R[0, 2] * b21,
             R[0, 0] * b02 + R[0, 1] * b12 + R[0, 2] * b22,
@@ -63,7 +66,8 @@ def mat3_mul(R, b00, b01, b02, b10, b11, b12, b20, b21, b22):  # pragma: no cove
 
 @njit(cache=True, fastmath=False)
 def sandwich3(R, m00, m01, m02, m10, m11, m12, m20, m21, m22):  # pragma: no cover - compiled
-    """R M R^T of a 3 x 3 block given as 9 scalars (row-major), returned as 9 scalars."""
+    """R M R^T of a 3 x 3 block given as 9 scalars (row-major), returned as 9 scalars (numpy:
+    ``R @ M @ R.T``)."""
     t00 = m00 * R[0, 0] + m01 * R[0, 1] + m02 * R[0, 2]
     t01 = m00 * R[1, 0] + m01 * R[1, 1] + m02 * R[1, 2]
     t02 = m00 * R[2, 0] + m01 * R[2, 1] + m02 * R[2, 2]
@@ -151,9 +155,9 @@ def solve_spd_into(A, b, L, x):  # pragma: no cover - compiled
     closed chains, gets NaN rather than a wrong factor); x is NaN if A is singular (a zero
     pivot). The loop's divergence check reports either.
 
-    Why not numba's ``np.linalg.solve`` for that rare case: its LAPACK wrapper and the error
-    messages of its array copies cost a first run about 5 s of compiling (docs/performance.md,
-    "The first run")."""
+    Why not numba's ``np.linalg.solve`` for that rare case: numba compiles its LAPACK wrapper and
+    the error messages of its array copies anew in every process, which lengthens a first run
+    (docs/performance.md, "The first run")."""
     n = A.shape[0]
     if cholesky(A, L, n):
         cholesky_solve(L, b, x, n)

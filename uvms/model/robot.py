@@ -305,7 +305,7 @@ class Robot:
         p = self.plant
         p.kin.q[:] = self.check_configuration(q)
         body_kinematics(p.kin.ref, p.kin.q, p.kin.v)
-        return p.kin.Rw.copy(), p.kin.pw.copy()
+        return p.kin.R_world.copy(), p.kin.p_world.copy()
 
     def end_effector_pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """End-effector position in NED [m] and rotation R_ne."""

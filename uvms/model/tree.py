@@ -3,9 +3,12 @@
 The sums of eq. (2) (sum_i J_i^T (I_i + M_A,i) J_i of the rigid body and its added mass,
 sum_i J_i^T f_i of the rigid-body bias, hydrodynamic and thruster wrenches) run over the tree by
 the composite-rigid-body and Newton-Euler recursions, as in Pinocchio's ``crba`` and ``rnea``,
-O(bodies x depth) instead of O(bodies x dofs^2), and no body Jacobian is formed. Frames: ``Rl[i]``, ``pl[i]``
-place body i in its parent (:mod:`uvms.model.kinematics` computes them); body quantities
-(velocities, wrenches, inertias) are in the body's frame at its origin.
+O(bodies x depth) instead of O(bodies x dofs^2), and no body Jacobian is formed. Frames:
+``kin.R_parent[i]``, ``kin.p_parent[i]`` place body i in its parent (Pinocchio's ``liMi``;
+:func:`uvms.model.kinematics.body_kinematics` computes them); body quantities (velocities,
+wrenches, inertias) are in the body's frame at its origin. The spatial transforms between a body
+and its parent are unrolled in scalars (:func:`force_to_parent`, :func:`add_inertia_to_parent`);
+each names the function of ``tests/oracles.py`` that computes the same thing with numpy.
 """
 
 from __future__ import annotations
@@ -26,18 +29,20 @@ class Tree:
 
     Body i is Pinocchio's joint i + 1 (body 0 the free-flyer base). Per body: ``parent`` (body
     index; 0 for body 0 too), ``kind`` (1 revolute, 2 prismatic), ``S`` (motion subspace
-    [linear; angular] in the body frame), ``R0``, ``p0`` (joint placement in the parent) and
-    ``iq``, ``iv`` (index of its joint in q and in zeta); ``support[i, k]``: dof k moves body i.
+    [linear; angular] in the body frame), ``R_placement``, ``p_placement`` (the constant
+    placement of its joint in the parent, Pinocchio's ``jointPlacements``) and ``idx_q``,
+    ``idx_v`` (index of its joint in q and in zeta, Pinocchio's ``idx_q``, ``idx_v``);
+    ``support[i, k]``: dof k moves body i.
     Parents precede children, as in Pinocchio, which the backward passes rely on.
     """
 
     parent: np.ndarray  # (nb,) int64
     kind: np.ndarray  # (nb,) int64
     S: np.ndarray  # (nb, 6)
-    R0: np.ndarray  # (nb, 3, 3)
-    p0: np.ndarray  # (nb, 3)
-    iq: np.ndarray  # (nb,) int64
-    iv: np.ndarray  # (nb,) int64
+    R_placement: np.ndarray  # (nb, 3, 3)
+    p_placement: np.ndarray  # (nb, 3)
+    idx_q: np.ndarray  # (nb,) int64
+    idx_v: np.ndarray  # (nb,) int64
     support: np.ndarray  # (nb, nv) bool
 
     @property
@@ -49,8 +54,8 @@ def kinematic_tree(model: pin.Model) -> Tree:
     """The :class:`Tree` of a free-flyer model whose other joints have one degree of freedom."""
     nb = model.njoints - 1
     parent, kind = np.zeros(nb, dtype=np.int64), np.zeros(nb, dtype=np.int64)
-    S, R0, p0 = np.zeros((nb, 6)), np.zeros((nb, 3, 3)), np.zeros((nb, 3))
-    iq, iv = np.zeros(nb, dtype=np.int64), np.zeros(nb, dtype=np.int64)
+    S, R_placement, p_placement = np.zeros((nb, 6)), np.zeros((nb, 3, 3)), np.zeros((nb, 3))
+    idx_q, idx_v = np.zeros(nb, dtype=np.int64), np.zeros(nb, dtype=np.int64)
     support = np.zeros((nb, model.nv), dtype=np.bool_)
     d0 = model.createData()
     pin.computeJointJacobians(model, d0, pin.neutral(model))
@@ -66,17 +71,19 @@ def kinematic_tree(model: pin.Model) -> Tree:
         parent[i] = model.parents[j] - 1
         S[i] = pin.getJointJacobian(model, d0, j, pin.LOCAL)[:, jm.idx_v]
         kind[i] = 1 if np.linalg.norm(S[i, 3:]) > 0.5 else 2
-        R0[i] = model.jointPlacements[j].rotation
-        p0[i] = model.jointPlacements[j].translation
-        iq[i], iv[i] = jm.idx_q, jm.idx_v
-    return Tree(parent, kind, S, R0, p0, iq, iv, support)
+        R_placement[i] = model.jointPlacements[j].rotation
+        p_placement[i] = model.jointPlacements[j].translation
+        idx_q[i], idx_v[i] = jm.idx_q, jm.idx_v
+    return Tree(parent, kind, S, R_placement, p_placement, idx_q, idx_v, support)
 
 
 @njit(cache=True, fastmath=False)
 def force_to_parent(R, p, f, g):  # pragma: no cover - compiled
     """g = X^T f: the wrench f = [force; moment] on a body, in its frame at its origin, expressed
     in its parent's frame at the parent's origin; (R, p) is the body's placement in the parent
-    (X, the motion transform parent -> body, is [[R^T, -R^T S(p)], [0, R^T]]). g may be f."""
+    (X, the motion transform parent -> body, is [[R^T, -R^T S(p)], [0, R^T]]), so
+    g = [R f_lin; R f_ang + p x (R f_lin)]. g may be f. Oracle: ``oracles.force_to_parent``
+    (``motion_transform(R, p).T @ f``)."""
     f0, f1, f2, f3, f4, f5 = f[0], f[1], f[2], f[3], f[4], f[5]
     g0 = R[0, 0] * f0 + R[0, 1] * f1 + R[0, 2] * f2
     g1 = R[1, 0] * f0 + R[1, 1] * f1 + R[1, 2] * f2
@@ -91,7 +98,9 @@ def force_to_parent(R, p, f, g):  # pragma: no cover - compiled
 @njit(cache=True, fastmath=False)
 def add_inertia_to_parent(R, p, I, out):  # pragma: no cover - compiled
     """out += X^T I X: a body's symmetric 6 x 6 (added) inertia I, in its frame at its origin,
-    expressed in its parent's frame at the parent's origin ((R, p), X as in _force_to_parent).
+    expressed in its parent's frame at the parent's origin ((R, p) and X as in
+    :func:`force_to_parent`). Oracle: ``oracles.inertia_to_parent`` (``X.T @ I @ X`` with
+    ``X = motion_transform(R, p)``).
 
     With the rotated blocks [[A, B], [B^T, C]] = diag(R, R) I diag(R^T, R^T) and P = S(p):
     X^T I X = [[A, E^T], [E, P B + C - E P]], E = P A + B^T. All in scalars (no scratch array,
@@ -150,13 +159,14 @@ def generalized_forces(tree, kin, F, h):  # pragma: no cover - compiled
     """h += sum_i J_i^T F[i] for body wrenches F[i] (body frames, at the origins), by the backward
     pass of the recursive Newton-Euler algorithm: each body's wrench is projected on its joint
     axis and handed to its parent (placements of ``kin``). O(bodies) instead of O(bodies x
-    dofs); F is consumed."""
-    parent, iv, S, Rl, pl = tree.parent, tree.iv, tree.S, kin.Rl, kin.pl
+    dofs); F is consumed. Checked against sum_i J_i^T F[i] with Pinocchio's LOCAL joint
+    Jacobians (tests/test_tree_kernels.py)."""
+    parent, idx_v, S, R_parent, p_parent = tree.parent, tree.idx_v, tree.S, kin.R_parent, kin.p_parent
     for i in range(parent.shape[0] - 1, 0, -1):
         f = F[i]
-        h[iv[i]] += (S[i, 0] * f[0] + S[i, 1] * f[1] + S[i, 2] * f[2]
-                     + S[i, 3] * f[3] + S[i, 4] * f[4] + S[i, 5] * f[5])
-        force_to_parent(Rl[i], pl[i], f, f)
+        h[idx_v[i]] += (S[i, 0] * f[0] + S[i, 1] * f[1] + S[i, 2] * f[2]
+                        + S[i, 3] * f[3] + S[i, 4] * f[4] + S[i, 5] * f[5])
+        force_to_parent(R_parent[i], p_parent[i], f, f)
         pa = parent[i]
         for a in range(6):
             F[pa, a] += f[a]
@@ -165,7 +175,7 @@ def generalized_forces(tree, kin, F, h):  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False)
-def composite_inertia_matrix(tree, kin, I, M, Ic, f):  # pragma: no cover - compiled
+def composite_inertia_matrix(tree, kin, I, M, I_composite, f):  # pragma: no cover - compiled
     """M += sum_i J_i^T I_i J_i for symmetric 6 x 6 body inertias I_i (body frames, at the
     origins), by the composite-rigid-body algorithm (Featherstone, ch. 6; Pinocchio's ``crba``),
     which holds for any symmetric body inertia and so for rigid body plus added mass:
@@ -174,24 +184,26 @@ def composite_inertia_matrix(tree, kin, I, M, Ic, f):  # pragma: no cover - comp
         M[k(i), k(j)] = S_j^T X^T ... Ic_i S_i for j = i and each ancestor j of i,
 
     the free-flyer base taking the 6 x 6 block Ic_0. O(bodies x depth) instead of O(bodies x
-    dofs^2), and no body Jacobian is formed (placements of ``kin``). Scratch: Ic (nb x 6 x 6),
-    f (6).
+    dofs^2), and no body Jacobian is formed (placements of ``kin``). Scratch: I_composite (nb x
+    6 x 6, the Ic_i), f (6). Checked against sum_i J_i^T I_i J_i with Pinocchio's LOCAL joint
+    Jacobians and, on the rigid inertias, against Pinocchio's ``crba``
+    (tests/test_tree_kernels.py).
     """
-    parent, iv, S, Rl, pl = tree.parent, tree.iv, tree.S, kin.Rl, kin.pl
+    parent, idx_v, S, R_parent, p_parent = tree.parent, tree.idx_v, tree.S, kin.R_parent, kin.p_parent
     nb = parent.shape[0]
     for i in range(nb):
         for a in range(6):
             for b in range(6):
-                Ic[i, a, b] = I[i, a, b]
+                I_composite[i, a, b] = I[i, a, b]
     for i in range(nb - 1, 0, -1):
-        C, s, k = Ic[i], S[i], iv[i]
+        C, s, k = I_composite[i], S[i], idx_v[i]
         for a in range(6):
             f[a] = (C[a, 0] * s[0] + C[a, 1] * s[1] + C[a, 2] * s[2]
                     + C[a, 3] * s[3] + C[a, 4] * s[4] + C[a, 5] * s[5])
         M[k, k] += s[0] * f[0] + s[1] * f[1] + s[2] * f[2] + s[3] * f[3] + s[4] * f[4] + s[5] * f[5]
         j = i
         while True:
-            force_to_parent(Rl[j], pl[j], f, f)
+            force_to_parent(R_parent[j], p_parent[j], f, f)
             j = parent[j]
             if j == 0:
                 for a in range(6):
@@ -201,9 +213,9 @@ def composite_inertia_matrix(tree, kin, I, M, Ic, f):  # pragma: no cover - comp
             sj = S[j]
             val = (sj[0] * f[0] + sj[1] * f[1] + sj[2] * f[2]
                    + sj[3] * f[3] + sj[4] * f[4] + sj[5] * f[5])
-            M[iv[j], k] += val
-            M[k, iv[j]] += val
-        add_inertia_to_parent(Rl[i], pl[i], C, Ic[parent[i]])
+            M[idx_v[j], k] += val
+            M[k, idx_v[j]] += val
+        add_inertia_to_parent(R_parent[i], p_parent[i], C, I_composite[parent[i]])
     for a in range(6):
         for b in range(6):
-            M[a, b] += Ic[0, a, b]
+            M[a, b] += I_composite[0, a, b]
