@@ -13,6 +13,7 @@ v = zeta = [v_body, omega_body, theta_dot]; standalone quaternions scalar first 
 from __future__ import annotations
 
 import numpy as np
+import oracles
 import pinocchio as pin
 import pytest
 from conftest import (
@@ -38,6 +39,7 @@ from uvms.model.conventions import (
     rpy_to_quat,
     skew,
 )
+from uvms.model.kinematics import integrate_configuration
 
 
 # -- hand-made rotations (independent of uvms and of pin.rpy) -----------------------------------
@@ -114,6 +116,7 @@ def test_kinematics_are_pinocchios_frame_placement_jacobian_and_velocity(robot, 
         quat = R_to_quat(M.rotation)
         np.testing.assert_allclose(kin.ee_quat * np.sign(kin.ee_quat @ quat), quat, rtol=0, atol=1e-13)
         np.testing.assert_allclose(kin.R_base, data.oMi[1].rotation, rtol=0, atol=1e-14)
+        assert kin.Rw is kin.R_world and kin.pw is kin.p_world  # the names of docs/extending.md
         np.testing.assert_allclose(kin.rpy, pin.rpy.matrixToRpy(data.oMi[1].rotation), rtol=0, atol=1e-12)
         # the functions that return one quantity return the same
         p_ee, R_ee = robot.end_effector_pose(q)
@@ -340,6 +343,24 @@ def test_configuration_velocity_is_body_frame(eelume, rng):
     np.testing.assert_allclose(np.linalg.norm(q2[3:7]), 1.0, atol=1e-14)
 
 
+def test_integrate_configuration_is_pinocchios_integrate(robot, rng):
+    """The compiled exponential q (+) v dt (``integrate_configuration``) is the oracle's
+    ``integrate`` (Pinocchio's), for rotations per step below the Taylor branch's 1e-2 rad (dt
+    1e-4, 1e-3) and above it (0.5, 2), the quaternion up to its sign; ``out`` may be ``q``."""
+    for dt in (1e-4, 1e-3, 0.5, 2.0):
+        for _ in range(5):
+            q = random_configuration(robot, rng)
+            v = rng.normal(size=robot.nv)
+            want = oracles.integrate(robot.model, q, v, dt)
+            got = np.full_like(q, np.nan)
+            integrate_configuration(q, v, dt, got)
+            assert got[3:7] @ q[3:7] >= 0.0  # the sign kept
+            want[3:7] *= np.sign(want[3:7] @ got[3:7])
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-13 * max(1.0, np.abs(want).max()))
+            integrate_configuration(q, v, dt, q)
+            np.testing.assert_array_equal(q, got)
+
+
 # -- quaternion and Euler-angle conventions -----------------------------------------------------
 def test_quaternion_order_round_trip(rng):
     for _ in range(10):
@@ -385,6 +406,20 @@ def test_matrix_to_quat_of_large_rotations(axis, angle):
     np.testing.assert_allclose(q, expected, rtol=0, atol=1e-14)
     assert q[0] >= 0
     np.testing.assert_allclose(quat_to_matrix(q), R, rtol=0, atol=1e-14)
+
+
+def test_compiled_conventions_are_the_oracles(rng):
+    """The compiled conversions (through their public wrappers) against the oracles' forms by
+    Pinocchio, on random rotations: quat_rotation (``oracles.quat_to_R``), rotation_to_quat
+    (``oracles.R_to_quat``, eta >= 0), qmul (``oracles.qmul``), rotation_to_rpy
+    (``oracles.R_to_rpy``)."""
+    for _ in range(50):
+        a, b = random_unit_quaternion(rng), random_unit_quaternion(rng)
+        R = quat_to_matrix(a)
+        np.testing.assert_allclose(R, oracles.quat_to_R(a), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(matrix_to_quat(R), oracles.R_to_quat(R), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(quat_multiply(a, b), oracles.qmul(a, b), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(matrix_to_rpy(R), oracles.R_to_rpy(R), rtol=0, atol=1e-12)
 
 
 def test_quaternion_product_composes_rotations(rng):

@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import oracles
 import pinocchio as pin
 import pytest
 import yaml
@@ -121,6 +122,20 @@ def test_grasp_map_and_drifts_match_pinocchio(rng):
         point_drift(kin.R_world[b], kin.v_body[b], kin.a_bias[b], kin.ee_p_in_body, d)
         a = pin.getFrameClassicalAcceleration(model, data, r.robot.ee_frame, LWA).vector
         np.testing.assert_allclose(d, a, atol=1e-10 * max(1.0, np.abs(a).max()))
+
+
+def test_grasp_map_and_point_drift_are_the_oracles_formulas(rng):
+    """The unrolled kernels against their readable forms (``oracles.grasp_map``,
+    ``oracles.point_drift``) on random rotations, points, velocities and accelerations."""
+    for _ in range(20):
+        R, p = pin.exp3(rng.normal(size=3)), rng.normal(scale=2.0, size=3)
+        nu, a = rng.normal(size=(2, 6))
+        X, d = np.full((6, 6), np.nan), np.full(6, np.nan)
+        grasp_map(R, p, X)
+        np.testing.assert_allclose(X, oracles.grasp_map(R, p), rtol=0, atol=1e-14)
+        point_drift(R, nu, a, p, d)
+        want = oracles.point_drift(R, nu, a, p)
+        np.testing.assert_allclose(d, want, rtol=0, atol=1e-13 * max(1.0, np.abs(want).max()))
 
 
 def test_constrained_accelerations_balance_every_body(rng):

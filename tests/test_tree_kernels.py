@@ -2,7 +2,11 @@
 their definitions.
 
 * :func:`uvms.model.kinematics.body_kinematics` must give Pinocchio's placements (``oMi``,
-  ``liMi``), body velocities (``data.v``) and Jdot zeta (``data.a`` at zero joint accelerations).
+  ``liMi``), body velocities (``data.v``) and Jdot zeta (``data.a`` at zero joint accelerations):
+  ``oracles.body_kinematics``.
+* The spatial-algebra kernels unrolled in scalars (X nu, X^T f, X^T I X, I a + v x* I v and the
+  3 x 3 / 6 x 6 helpers) must be their readable forms in ``tests/oracles.py`` (or numpy) to
+  round-off, on random inputs.
 * :func:`~uvms.model.tree.composite_inertia_matrix`, :func:`~uvms.model.tree.generalized_forces`
   and :func:`uvms.model.actuators.thrust_matrix` walk the body tree instead of forming body
   Jacobians; they must equal sum_i J_i^T I_i J_i, sum_i J_i^T f_i and J_b^T w with Pinocchio's
@@ -31,9 +35,23 @@ from conftest import random_configuration
 from uvms.control.allocation import Allocation, AllocationRule, allocate_step
 from uvms.model.actuators import Actuators, thrust_matrix
 from uvms.model.dynamics import rigid_body_wrenches
-from uvms.model.kinematics import Kinematics, body_kinematics, ee_jacobian, update
-from uvms.model.linalg import gram_cholesky, smin_sq_lower_bound
-from uvms.model.tree import composite_inertia_matrix, generalized_forces, kinematic_tree
+from uvms.model.kinematics import Kinematics, _motion_to_child, body_kinematics, ee_jacobian, update
+from uvms.model.linalg import (
+    bias_wrench,
+    cross3,
+    gram_cholesky,
+    mat3_mul,
+    matvec6,
+    sandwich3,
+    smin_sq_lower_bound,
+)
+from uvms.model.tree import (
+    add_inertia_to_parent,
+    composite_inertia_matrix,
+    force_to_parent,
+    generalized_forces,
+    kinematic_tree,
+)
 
 
 def _branched_model(rng, depth_first: bool = False) -> pin.Model:
@@ -90,24 +108,58 @@ def _models(robot, rng):
 
 def test_body_kinematics_are_pinocchios(robot, rng):
     """Placements in the world (oMi) and in the parent (liMi), body velocities J_i zeta (data.v)
-    and Jdot_i zeta (data.a with zero joint accelerations), all in the body frames."""
+    and Jdot_i zeta (data.a with zero joint accelerations), all in the body frames: the oracle's
+    ``body_kinematics`` (Pinocchio's). Body 0's placement in its parent is not one uvms keeps."""
+    tol = {"R_world": 1e-13, "p_world": 1e-12, "v_body": 1e-12, "a_bias": 1e-11, "R_parent": 1e-13,
+           "p_parent": 1e-13}
     for label, model in _models(robot, rng):
         for _ in range(3):
             q, v = _state(model, rng)
             kin, _ = _tree_pass(model, q, v)
-            d = model.createData()
-            pin.forwardKinematics(model, d, q, v, np.zeros(model.nv))
-            for i in range(model.njoints - 1):
-                j = i + 1
-                np.testing.assert_allclose(kin.R_world[i], d.oMi[j].rotation, atol=1e-13, err_msg=label)
-                np.testing.assert_allclose(kin.p_world[i], d.oMi[j].translation, atol=1e-12, err_msg=label)
-                np.testing.assert_allclose(kin.v_body[i], d.v[j].vector, atol=1e-12, err_msg=label)
-                np.testing.assert_allclose(kin.a_bias[i], d.a[j].vector, atol=1e-11, err_msg=label)
-                if i > 0:
-                    np.testing.assert_allclose(kin.R_parent[i], d.liMi[j].rotation, atol=1e-13,
-                                               err_msg=label)
-                    np.testing.assert_allclose(kin.p_parent[i], d.liMi[j].translation, atol=1e-13,
-                                               err_msg=label)
+            want = oracles.body_kinematics(model, q, v)
+            for name, atol in tol.items():
+                first = 1 if name in ("R_parent", "p_parent") else 0
+                np.testing.assert_allclose(getattr(kin, name)[first:], want[name][first:], atol=atol,
+                                           err_msg=f"{label}: {name}")
+
+
+def test_spatial_kernels_are_the_oracles_formulas(rng):
+    """The kernels that unroll spatial algebra in scalars against their readable forms, on random
+    placements (R, p), motions, wrenches and symmetric inertias, to round-off: X nu
+    (``_motion_to_child``), X^T f (``force_to_parent``, in place too), out += X^T I X
+    (``add_inertia_to_parent``, exactly symmetric), I a + v x* I v (``bias_wrench``), and the
+    helpers a x b, A x, R B, R M R^T against numpy."""
+    for _ in range(20):
+        R, p = pin.exp3(rng.normal(size=3)), rng.normal(scale=2.0, size=3)
+        nu, f, a = rng.normal(size=(3, 6))
+        G = rng.normal(size=(6, 6))
+        inertia = G @ G.T
+
+        def close(got, want, what):
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-13 * max(1.0, np.abs(want).max()),
+                                       err_msg=what)
+
+        X = np.stack((nu, np.full(6, np.nan)))
+        _motion_to_child(X, 0, 1, *R.ravel(), *p)
+        close(X[1], oracles.motion_to_child(R, p, nu), "X nu")
+        g = np.full(6, np.nan)
+        force_to_parent(R, p, f, g)
+        close(g, oracles.force_to_parent(R, p, f), "X^T f")
+        g = f.copy()
+        force_to_parent(R, p, g, g)
+        close(g, oracles.force_to_parent(R, p, f), "X^T f in place")
+        out0 = rng.normal(size=(6, 6))
+        out0 = out0 + out0.T
+        out = out0.copy()
+        add_inertia_to_parent(R, p, inertia, out)
+        close(out, out0 + oracles.inertia_to_parent(R, p, inertia), "X^T I X")
+        np.testing.assert_array_equal(out, out.T)
+        close(np.array(bias_wrench(inertia, *a, *nu)), oracles.bias_wrench(inertia, a, nu), "I a + v x* I v")
+        close(np.array(cross3(*a[:3], *nu[:3])), np.cross(a[:3], nu[:3]), "a x b")
+        close(np.array(matvec6(inertia, *nu)), inertia @ nu, "A x")
+        B = rng.normal(size=(3, 3))
+        close(np.array(mat3_mul(R, *B.ravel())), (R @ B).ravel(), "R B")
+        close(np.array(sandwich3(R, *B.ravel())), (R @ B @ R.T).ravel(), "R M R^T")
 
 
 def test_composite_inertia_recursion_is_the_sum_of_congruences(robot, rng):
