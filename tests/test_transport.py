@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import oracles
 import pinocchio as pin
 import pytest
 import yaml
@@ -59,7 +60,7 @@ def set_consistent_velocity(sim: Simulation, nu_o: np.ndarray) -> None:
     for i, name in enumerate(sim.grasps.names):
         r = sim.robots[name]
         X = np.zeros((6, 6))
-        grasp_map(okin.Rw[0], sim.grasps.p_g[i], X)
+        grasp_map(okin.R_world[0], sim.grasps.p_g[i], X)
         J = r.robot.kinematics(r.q).ee_J.copy()
         r.v[:] = np.linalg.lstsq(J, X @ nu_o, rcond=None)[0]
     for p in plants(sim):
@@ -104,9 +105,9 @@ def test_grasp_map_and_drifts_match_pinocchio(rng):
     for i, name in enumerate(sim.grasps.names):
         fid = om.getFrameId(sim.mission.object.grasps[name], pin.BODY)
         X, d = np.zeros((6, 6)), np.zeros(6)
-        grasp_map(okin.Rw[0], sim.grasps.p_g[i], X)
+        grasp_map(okin.R_world[0], sim.grasps.p_g[i], X)
         np.testing.assert_allclose(X @ nu_o, pin.getFrameVelocity(om, od, fid, LWA).vector, atol=1e-12)
-        point_drift(okin.Rw[0], okin.Vb[0], np.zeros(6), sim.grasps.p_g[i], d)
+        point_drift(okin.R_world[0], okin.v_body[0], np.zeros(6), sim.grasps.p_g[i], d)
         a = pin.getFrameClassicalAcceleration(om, od, fid, LWA).vector
         np.testing.assert_allclose(d, a, atol=1e-12)
         # the robot's end effector, moving with a random zeta (not only the consistent one)
@@ -117,9 +118,24 @@ def test_grasp_map_and_drifts_match_pinocchio(rng):
         model, data = r.robot.model, r.robot.model.createData()
         pin.forwardKinematics(model, data, r.q, r.v, np.zeros(r.robot.nv))
         pin.updateFramePlacements(model, data)
-        point_drift(kin.Rw[kin.ee_body], kin.Vb[kin.ee_body], kin.A0[kin.ee_body], kin.ee_p0, d)
+        b = kin.ee_body
+        point_drift(kin.R_world[b], kin.v_body[b], kin.a_bias[b], kin.ee_p_in_body, d)
         a = pin.getFrameClassicalAcceleration(model, data, r.robot.ee_frame, LWA).vector
         np.testing.assert_allclose(d, a, atol=1e-10 * max(1.0, np.abs(a).max()))
+
+
+def test_grasp_map_and_point_drift_are_the_oracles_formulas(rng):
+    """The unrolled kernels against their readable forms (``oracles.grasp_map``,
+    ``oracles.point_drift``) on random rotations, points, velocities and accelerations."""
+    for _ in range(20):
+        R, p = pin.exp3(rng.normal(size=3)), rng.normal(scale=2.0, size=3)
+        nu, a = rng.normal(size=(2, 6))
+        X, d = np.full((6, 6), np.nan), np.full(6, np.nan)
+        grasp_map(R, p, X)
+        np.testing.assert_allclose(X, oracles.grasp_map(R, p), rtol=0, atol=1e-14)
+        point_drift(R, nu, a, p, d)
+        want = oracles.point_drift(R, nu, a, p)
+        np.testing.assert_allclose(d, want, rtol=0, atol=1e-13 * max(1.0, np.abs(want).max()))
 
 
 def test_constrained_accelerations_balance_every_body(rng):
@@ -138,7 +154,7 @@ def test_constrained_accelerations_balance_every_body(rng):
     W_total = np.zeros(6)
     for i, name in enumerate(g.names):
         X = np.zeros((6, 6))
-        grasp_map(okin.Rw[0], g.p_g[i], X)
+        grasp_map(okin.R_world[0], g.p_g[i], X)
         W_total += X.T @ g.wrench[i]
         r = sim.robots[name]
         t = dynamics_terms(r.robot, r.q, r.v, vc)
