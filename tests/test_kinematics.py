@@ -116,7 +116,6 @@ def test_kinematics_are_pinocchios_frame_placement_jacobian_and_velocity(robot, 
         quat = R_to_quat(M.rotation)
         np.testing.assert_allclose(kin.ee_quat * np.sign(kin.ee_quat @ quat), quat, rtol=0, atol=1e-13)
         np.testing.assert_allclose(kin.R_base, data.oMi[1].rotation, rtol=0, atol=1e-14)
-        assert kin.Rw is kin.R_world and kin.pw is kin.p_world  # the names of docs/extending.md
         np.testing.assert_allclose(kin.rpy, pin.rpy.matrixToRpy(data.oMi[1].rotation), rtol=0, atol=1e-12)
         # the functions that return one quantity return the same
         p_ee, R_ee = robot.end_effector_pose(q)

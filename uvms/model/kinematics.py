@@ -86,17 +86,6 @@ class Kinematics:
         """R_nb of the base."""
         return self.R_world[0]
 
-    # the names docs/extending.md gives a Python task for the body placements (Python side only)
-    @property
-    def Rw(self) -> np.ndarray:
-        """:attr:`R_world`."""
-        return self.R_world
-
-    @property
-    def pw(self) -> np.ndarray:
-        """:attr:`p_world`."""
-        return self.p_world
-
 
 @njit(cache=True, fastmath=False)
 def update(kin):  # pragma: no cover - compiled
