@@ -10,6 +10,7 @@ import atexit
 import contextlib
 import gc
 import importlib
+import math
 import os
 import signal
 import sys
@@ -25,14 +26,23 @@ def _info(args: argparse.Namespace) -> int:
 
     if (args.robot is None) == (args.mission is None):
         raise UvmsError("info: give a robot directory or --mission MISSION.yaml")
+    if args.dt is not None and not (math.isfinite(args.dt) and args.dt > 0):
+        raise UvmsError(f"info: --dt: expected a step > 0 s, found {args.dt:g}")
     if args.mission is not None:
         from .mission import load_mission
 
-        print(mission_report(load_mission(args.mission)))
+        if args.beta is not None:
+            raise UvmsError("info: --beta: with --mission each robot's controller section gives its gains")
+        mission = load_mission(args.mission)
+        if args.dt is not None:  # the mission's step replaced, as `uvms run --dt` does
+            print(f"dt = {args.dt:g} s (--dt; the mission's simulation.dt is {mission.dt:g} s)")
+            mission.dt = args.dt
+        print(mission_report(mission))
         return 0
-    if not (args.dt > 0 and args.beta > 0):
-        raise UvmsError(f"info: expected --dt and --beta > 0, found {args.dt:g} and {args.beta:g}")
-    print(summary_with_gains(load_robot(args.robot), args.dt, args.beta))
+    dt, beta = 1e-3 if args.dt is None else args.dt, 80.0 if args.beta is None else args.beta
+    if not (math.isfinite(beta) and beta > 0):
+        raise UvmsError(f"info: --beta: expected a gain > 0, found {beta:g}")
+    print(summary_with_gains(load_robot(args.robot), dt, beta))
     return 0
 
 
@@ -74,8 +84,11 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     info = sub.add_parser("info", help="print a robot's summary, or a mission's gain check")
     info.add_argument("robot", nargs="?", default=None, help="robot directory or robot.yaml")
     info.add_argument("--mission", default=None, help="check every robot's gains of this mission instead")
-    info.add_argument("--dt", type=float, default=1e-3, help="control step for the gains table [s]")
-    info.add_argument("--beta", type=float, default=80.0, help="AGSTA beta for the gains table (Table 1)")
+    info.add_argument("--dt", type=float, default=None,
+                      help="control step of the gains table [s] (default 0.001; with --mission, the "
+                           "mission's simulation.dt replaced)")
+    info.add_argument("--beta", type=float, default=None,
+                      help="AGSTA beta of a robot's gains table (default 80, Table 1; not with --mission)")
     info.set_defaults(func=_info)
     named = _command(argv or [])
     modules = [COMMAND_MODULES[named]] if named in COMMAND_MODULES \

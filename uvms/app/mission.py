@@ -199,6 +199,8 @@ class Mission:
     transient: float = 10.0
     health: HealthLimits = field(default_factory=lambda: HealthLimits())
     object: ObjectSetup | None = None
+    # what the load resolved between two settings that disagree, one line each (printed as warnings)
+    warnings: list[str] = field(default_factory=list)
 
 
 def _held_state(s: Section, robot: Robot,
@@ -494,8 +496,33 @@ def mission_from_data(data: dict, path: Path, checks: bool = True) -> Mission:
     resolved = {k: v for k, v in resolved.items() if not str(k).startswith("x-")}
     if carried is not None:
         resolved["object"] = dict(data["object"], path=str(carried.payload.description.yaml_path.parent))
+    described = [(f"robots.{n}", s.robot.description) for n, s in robots.items()]
+    if carried is not None:
+        described.append(("object", carried.payload.description))
+    warnings = [w for key, desc in described if (w := density_note(path, key, desc, rho))]
     return Mission(name, path, resolved, dt, duration, integrator, log_every, current, robots, schemes,
-                   plugins, int(seed), transient, health, carried)
+                   plugins, int(seed), transient, health, carried, warnings)
+
+
+def density_note(path: Path, key: str, desc, rho: float) -> str | None:
+    """A description whose robot.yaml states a water density other than the mission's: a line
+    naming both (the mission's wins: the robot is in the mission's water)."""
+    own = desc.environment.stated_water_density
+    if own is None or own == rho:
+        return None
+    return (f"{path}: {key}: {desc.yaml_path} states environment.water_density = {own:g} kg/m^3, the "
+            f"mission's environment.water_density is {rho:g} kg/m^3: the mission's is used (buoyancy, "
+            "added mass and damping)")
+
+
+def steps_note(mission: Mission) -> str | None:
+    """A duration that is not a whole number of steps: a line naming both and where the run ends
+    (at the nearest whole number of steps, as :class:`~uvms.sim.simulation.Simulation` runs it)."""
+    n = int(round(mission.duration / mission.dt))
+    if abs(n * mission.dt - mission.duration) <= 1e-9 * mission.duration:
+        return None
+    return (f"{mission.file}: simulation.duration = {mission.duration:g} s is not a whole number of steps "
+            f"of dt = {mission.dt:g} s: the run makes {n} steps and ends at t = {n * mission.dt:.6g} s")
 
 
 def _check_carried(top: Section, carried: ObjectSetup, robots: dict, integrator: str) -> None:

@@ -32,7 +32,7 @@ from ..sim.simulation import Simulation
 from . import first_compile
 from .health import health_lines
 from .info import gain_warnings
-from .mission import load_mission
+from .mission import load_mission, steps_note
 from .reports import scheme_report
 from .results import check_output, prepare_output, release_output, write_checkpoint, write_results
 
@@ -278,6 +278,9 @@ def _run_into(out: Path, mission, sim: Simulation, outputs: tuple[bool, bool, bo
             lg = s.log.data
             view.update(t, {n: lg[f"{n}.q"][i] for n in s.robots}, {k: lg[k][i] for k in keys if k in lg})
     if not quiet:
+        for line in [*mission.warnings, steps_note(mission)]:
+            if line:
+                print(f"uvms: warning: {line}", file=sys.stderr)
         late = [t for t in sim.event_times() if t > mission.duration + 1e-9]
         if late:
             times = ", ".join(f"{t:g}" for t in late)

@@ -34,6 +34,8 @@ class Environment:
 
     water_density: float = 1025.0  # [kg/m^3]
     gravity: float = 9.81  # [m/s^2]
+    # robot.yaml's own environment.water_density when it states one (a mission's may replace it)
+    stated_water_density: float | None = None
 
 
 @dataclass(frozen=True)
@@ -425,7 +427,8 @@ def read_description(path: str | Path, water_density: float | None = None,
     env_sec = top.section("environment", {})
     rho = env_sec.number("water_density", 1025.0, min=0.0, strict_min=True)
     env = Environment(rho if water_density is None else float(water_density),
-                      env_sec.number("gravity", 9.81, min=0.0))
+                      env_sec.number("gravity", 9.81, min=0.0),
+                      rho if "water_density" in env_sec.data else None)
     env_sec.finish()
 
     base_link = top.string("base_link")

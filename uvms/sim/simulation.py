@@ -87,7 +87,8 @@ class Simulation:
         self.mission = mission
         self.dt = mission.dt
         self.n_steps = int(round(mission.duration / mission.dt))
-        self.n_log = self.n_steps // mission.log_every + 1
+        # every log_every-th step, and the final state whether or not log_every divides the steps
+        self.n_log = self.n_steps // mission.log_every + 1 + (self.n_steps % mission.log_every != 0)
         self.log = Log(self.n_log)
         try:
             self._build(mission)
@@ -227,20 +228,21 @@ class Simulation:
         r.v[:] = v
         return finish_step(r.loop.ref, dt)
 
-    def _steps(self, k: int, k_end: int, mode: int) -> tuple[int, SimulationDiverged | None]:
+    def _steps(self, k: int, k_end: int, mode: int, log_every: int) -> tuple[int, SimulationDiverged | None]:
         """Steps k, ..., k_end - 1 (one unless nothing runs in Python): control (and, with Euler,
         the whole step) of every robot; the Python schemes' references, the compiled call, the
-        staged robots. Returns the next step and the divergence of the last one, if any."""
+        staged robots, logging every ``log_every``-th step. Returns the next step and the
+        divergence of the last one, if any."""
         compiled, ms, entry = self._mission
         dt, lg = self.dt, self.log
-        row = lg.n if k % self.mission.log_every == 0 else -1
+        row = lg.n if k % log_every == 0 else -1
         for s in self._python_schemes:
             s.references()
         failed = None
         if entry is not None:
             at = self._at
             at[0], at[1] = k, lg.n
-            code = entry(ms, dt, k_end, self.mission.log_every, mode, at)
+            code = entry(ms, dt, k_end, log_every, mode, at)
             k_next, lg.n = int(at[0]), int(at[1])
             if code >= 0:
                 failed = self._diverged(compiled[code // 16] if code // 16 < len(compiled) else None,
@@ -313,9 +315,11 @@ class Simulation:
                 else:  # up to the next event, the next progress report (every 1000 steps), the end
                     report = k if k % 1000 == 0 else k + 1000 - k % 1000
                     k_end = max(k + 1, min(report + 1, n_steps, k_event))
-                k_next, failed = self._steps(k, k_end, CONTROL_ONLY if last else mode)
+                # the final state is logged whatever log_every is (a step of its own: k_end = k + 1)
+                k_next, failed = self._steps(k, k_end, CONTROL_ONLY if last else mode,
+                                             1 if last else log_every)
                 t = (k_next - 1) * dt
-                if on_sample is not None and (k_next - 1) % log_every == 0:
+                if on_sample is not None and (last or (k_next - 1) % log_every == 0):
                     on_sample(t, self)
                 if failed is not None:
                     raise failed
