@@ -722,7 +722,7 @@ def reused(tmp_path_factory):
     return {}, tmp_path_factory.mktemp("reused")
 
 
-@pytest.mark.slow  # the docs' missions end to end: about 2.5 minutes for all the files
+@pytest.mark.slow  # the docs' missions end to end: 147 s of CPU for all the files, warm (reliability.md)
 @pytest.mark.parametrize("doc", _docs_with(commands))
 def test_the_commands_run(doc, tmp_path, reused):
     """Every command runs (in order, in one sandbox per file) or carries a reason in the doc."""
