@@ -74,22 +74,9 @@ DOC_IDS = [str(d.relative_to(ROOT)) for d in DOCS]
 LINKED = ("config", "robots", "objects", "examples")  # what the commands read, linked into a sandbox
 PATH_ROOTS = ("uvms", "tools", "config", "robots", "objects", "examples", "tests", "docs")
 
-# What is known to fail, per file: {file: {item: reason}}, an item as the failure lists it.
-# Another developer rewrites docs/extending.md, and docs/performance.md is being re-measured:
-# their failures are reported (issue 36), not fixed here.
-_GENERATED = ("docs/missions.md is written from uvms/ (uvms/app/reference.py, the schemas) by "
-              "tools/mission_reference.py: the marker of its synopsis belongs in that generator")
-KNOWN_DRIFT: dict[str, dict[str, str]] = {
-    "docs/missions.md": {
-        "command: uvms run MISSION.yaml": _GENERATED,
-        "command: uvms info ROBOT": _GENERATED,
-        "command: uvms campaign FILE": _GENERATED,
-    },
-    "docs/extending.md": {
-        "python: block 3": "the leader_follower excerpt (line 192) imports neither register_cooperation nor "
-                           "CooperationScheme, and its class ends in '...' where from_yaml belongs",
-    },
-}
+# What is known to fail, per file: {file: {item: reason}}, an item as the failure lists it
+# (empty: every doc runs in full).
+KNOWN_DRIFT: dict[str, dict[str, str]] = {}
 
 NOT_RUN = re.compile(r"<!--\s*not run:(.*?)-->", re.S)
 LINE_NOT_RUN = re.compile(r"\s#.*?\bnot run:(.*)$")

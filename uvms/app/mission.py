@@ -95,7 +95,7 @@ NOISE = Schema("Measurement noise", (
    "Logged as `<robot>.q_measured`, `<robot>.v_measured`.")
 
 FAULT = Schema("Actuator fault", (
-    Key("actuator", "string", "The actuator's name (`uvms info ROBOT` lists them: thrusters and "
+    Key("actuator", "string", "The actuator's name (`uvms info` of the robot lists them: thrusters and "
         "joints)."),
     Key("time", "number", "When the fault occurs, >= 0.", "s"),
     Key("fraction", "number", "The actuator's limit drops to this fraction of the nominal, in [0, 1] "

@@ -16,7 +16,7 @@ from ..schema import REQUIRED, Computed, Key, Schema, anchor, declared_schema
 from .campaign.spec import CAMPAIGN
 from .mission import MISSION
 
-CAMPAIGN_INTRO = """`uvms campaign FILE` runs a mission many times with dotted mission keys changed
+CAMPAIGN_INTRO = """`uvms campaign` runs a mission many times with dotted mission keys changed
 (`robots.phoenix.controller.beta`, `environment.current.speed`, `robots.eelume.tasks[0][0].gain`):
 any key of the tables above, by its path. docs/campaigns.md is the guide;
 `config/campaigns/paper_robustness.yaml` an example.
@@ -31,7 +31,7 @@ HEADER = """# Mission files: every key
      tests/test_mission_reference.py fails when this file and the code disagree. -->
 
 A mission is one YAML file: the robots, their task stacks and controllers, an optional
-cooperation scheme and the simulation settings. `uvms run MISSION.yaml` reads it; any key not
+cooperation scheme and the simulation settings. `uvms run` reads it; any key not
 listed here is refused with a one-line error naming the file and the key. Complete examples:
 `config/missions/paper.yaml` (the paper's two robots), `config/missions/eelume_alone.yaml` and
 `config/missions/box_rov_alone.yaml` (one robot with set-points), `config/missions/three_robots.yaml`
