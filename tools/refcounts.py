@@ -33,6 +33,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 N = 1 << 22  # ring buffer of return addresses per kind (a power of two)
+_KEEP: list = []  # the ring buffers, alive to the end of the process
 
 
 def _install_recorder():
@@ -72,6 +73,7 @@ def _install_recorder():
         return fn
 
     nrtdynmod._define_atomic_inc_dec = inc_dec
+    _KEEP.append(bufs)  # compiled code writes into them until the process ends, objects freed included
     return bufs
 
 
