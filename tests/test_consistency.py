@@ -75,3 +75,50 @@ def test_info_of_a_mission_takes_dt():
     assert "AGSTA gains for dt = 0.002 s" in rc.stdout and "dt = 0.001 s (docs" not in rc.stdout
     rc = run("info", "--mission", ROOT / "config/missions/paper.yaml", "--beta", "60")
     assert rc.returncode == 2 and rc.stderr.count("\n") == 1 and "--beta" in rc.stderr
+
+
+def test_a_grasp_outside_the_object_names_the_distance(tmp_path):
+    """transport.yaml's grasps lie on the pipe (0.8 m from its centre along its 2-m axis): no
+    line. The same pipe with Eelume's grasp frame moved 3 m further out: one line naming the
+    distance, 2.8 m beyond the pipe's end."""
+    import shutil
+
+    import yaml
+
+    from uvms.app.mission import load_mission
+
+    mission = ROOT / "config/missions/transport.yaml"
+    assert load_mission(mission).warnings == []
+    obj = tmp_path / "pipe"
+    shutil.copytree(ROOT / "objects/pipe", obj)
+    urdf = (obj / "pipe.urdf").read_text()
+    assert '<origin xyz="0.8 0 0" rpy="0 0 -1.5707963267948966"/>' in urdf
+    (obj / "pipe.urdf").write_text(urdf.replace('<origin xyz="0.8 0 0" rpy="0 0 -1.5707963267948966"/>',
+                                                '<origin xyz="3.8 0 0" rpy="0 0 -1.5707963267948966"/>'))
+    data = yaml.safe_load(mission.read_text())
+    for r in data["robots"].values():
+        r["path"] = str((mission.parent / r["path"]).resolve())
+    data["object"]["path"] = str(obj)
+    moved = tmp_path / "transport.yaml"
+    moved.write_text(yaml.safe_dump(data))
+    [line] = load_mission(moved).warnings
+    assert "object.grasps.eelume" in line and "'grasp_eelume'" in line and "2.8 m outside" in line
+
+
+@pytest.mark.parametrize(("kind", "size", "point", "distance"), [
+    ("box", (2.0, 1.0, 0.5), [0.5, 0.2, 0.1], 0.0),  # inside
+    ("box", (2.0, 1.0, 0.5), [4.0, 0.0, 0.0], 3.0),  # beyond a face
+    ("box", (2.0, 1.0, 0.5), [2.0, 1.5, 0.25], np.hypot(1.0, 1.0)),  # beyond an edge
+    ("sphere", (0.5,), [0.0, 3.0, 4.0], 4.5),
+    ("cylinder", (0.1, 2.0), [0.0, 0.0, 3.0], 2.0),  # beyond an end, along the axis (URDF z)
+    ("cylinder", (0.1, 2.0), [0.0, 1.1, 0.5], 1.0),  # beside it
+])
+def test_the_distance_outside_a_primitive(kind, size, point, distance):
+    """Primitive.distance in its own frame and in a link frame it is turned and moved in."""
+    from uvms.model.conventions import rpy_to_matrix
+    from uvms.model.description import Primitive
+
+    assert Primitive(kind, size, np.eye(3), np.zeros(3)).distance(np.array(point)) == pytest.approx(distance)
+    R, p = rpy_to_matrix(np.array([0.3, -0.2, 1.1])), np.array([1.0, -2.0, 0.5])
+    moved = Primitive(kind, size, R, p)
+    assert moved.distance(R @ np.array(point, dtype=float) + p) == pytest.approx(distance)

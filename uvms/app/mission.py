@@ -21,6 +21,7 @@ from ..control.weights import JointLimitWeight
 from ..exceptions import ConfigError, MissionError, StateError
 from ..model.actuators import Fault
 from ..model.conventions import matrix_to_quat, normalize_quat, quat_to_pin, rpy_to_quat
+from ..model.description import link_primitive
 from ..model.payload import load_payload
 from ..model.robot import Mismatch, Robot, load_robot
 from ..model.water import CurrentModel
@@ -500,6 +501,8 @@ def mission_from_data(data: dict, path: Path, checks: bool = True) -> Mission:
     if carried is not None:
         described.append(("object", carried.payload.description))
     warnings = [w for key, desc in described if (w := density_note(path, key, desc, rho))]
+    if carried is not None:
+        warnings += grasp_notes(path, carried)
     return Mission(name, path, resolved, dt, duration, integrator, log_every, current, robots, schemes,
                    plugins, int(seed), transient, health, carried, warnings)
 
@@ -513,6 +516,34 @@ def density_note(path: Path, key: str, desc, rho: float) -> str | None:
     return (f"{path}: {key}: {desc.yaml_path} states environment.water_density = {own:g} kg/m^3, the "
             f"mission's environment.water_density is {rho:g} kg/m^3: the mission's is used (buoyancy, "
             "added mass and damping)")
+
+
+GRASP_TOLERANCE = (0.05, 0.1)  # [m] and share of the object's largest dimension: a grasp this far out warns
+
+
+def grasp_notes(path: Path, carried: ObjectSetup) -> list[str]:
+    """A grasp frame outside the object's geometry (its links' URDF primitives) by more than
+    :data:`GRASP_TOLERANCE`: a line naming the distance and the object's size (a typo in the
+    frame's origin, most likely: the robot would hold the object at a point in the water)."""
+    payload = carried.payload
+    solids = []
+    for link in payload.links():
+        prim = link_primitive(payload.description.urdf, link)
+        if prim is not None:
+            solids.append((prim, *payload.frame(link)))
+    if not solids:
+        return []
+    size = max(prim.extent for prim, _, _ in solids)
+    limit = max(GRASP_TOLERANCE[0], GRASP_TOLERANCE[1] * size)
+    out = []
+    for robot, link in carried.grasps.items():
+        p = carried.frames[robot][1]
+        d = min(prim.distance(R.T @ (p - p_l)) for prim, R, p_l in solids)
+        if d > limit:
+            out.append(f"{path}: object.grasps.{robot}: the frame of link '{link}' is {d:.3g} m outside the "
+                       f"object's geometry (its largest dimension {size:.3g} m; more than {limit:.3g} m "
+                       "warns): the robot holds the object at a point in the water")
+    return out
 
 
 def steps_note(mission: Mission) -> str | None:

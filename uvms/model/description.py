@@ -55,6 +55,25 @@ class Primitive:
             return float(np.prod(self.size))
         return float(4.0 / 3.0 * np.pi * self.size[0] ** 3)
 
+    @property
+    def extent(self) -> float:
+        """Its largest dimension [m]."""
+        if self.kind == "cylinder":
+            return float(max(2.0 * self.size[0], self.size[1]))
+        if self.kind == "box":
+            return float(max(self.size))
+        return float(2.0 * self.size[0])
+
+    def distance(self, point: np.ndarray) -> float:
+        """How far ``point`` (in the link frame) lies outside the solid [m]; 0 inside."""
+        d = self.R.T @ (np.asarray(point, dtype=float) - self.p)
+        if self.kind == "cylinder":  # URDF cylinders run along their frame's z
+            radial = max(float(np.hypot(d[0], d[1])) - self.size[0], 0.0)
+            return float(np.hypot(radial, max(abs(d[2]) - 0.5 * self.size[1], 0.0)))
+        if self.kind == "box":
+            return float(np.linalg.norm(np.maximum(np.abs(d) - 0.5 * np.asarray(self.size), 0.0)))
+        return max(float(np.linalg.norm(d)) - self.size[0], 0.0)
+
 
 @dataclass(frozen=True)
 class LinkHydro:
