@@ -7,13 +7,21 @@ checked against, from single stages at random points to the whole closed loop
 hydrodynamics of each link in its own hydrodynamic frame (not the package's tree recursion over
 bodies), SVD-based task priority and allocation, AGSTA, PID, the reference models and the
 cooperation scheme. Nothing here imports uvms' compiled functions; the mission objects are read
-for their parameters only.
+for their parameters only. The hydrodynamic coefficients of every link are derived here from the
+robot's robot.yaml and URDF with the published formulas (:func:`hand_hydro`), not read from the
+description uvms built, so that a wrong derived coefficient is a wrong dynamics term.
 """
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
+import yaml
 
 # -- conventions ----------------------------------------------------------------------------------
 
@@ -98,6 +106,208 @@ def strip_wrench(lh, nu: np.ndarray) -> np.ndarray:
     return out
 
 
+# -- hydrodynamic coefficients, derived from robot.yaml and the URDF ------------------------------
+@dataclass(frozen=True)
+class HandLinkHydro:
+    """One link's hydrostatics and hydrodynamics in its hydrodynamic frame h, derived here (the
+    field names of uvms' ``LinkHydro``, so that either can be handed to :func:`strip_wrench`)."""
+
+    link: str
+    volume: float  # [m^3]
+    center_of_buoyancy: np.ndarray  # (3,) link frame [m]
+    R: np.ndarray  # axes of h in the link frame
+    p: np.ndarray  # origin of h in the link frame [m]
+    added_mass: np.ndarray  # (6, 6) M_A in h
+    linear_damping: np.ndarray  # (6, 6) D_L: tau = -D_L nu
+    speed_damping: np.ndarray  # (6, 6) D_U per m/s of surge speed: tau = -|u_r| D_U nu
+    quadratic_damping: np.ndarray  # (6,) d: tau_i = -d_i nu_i |nu_i| (axial drag in d[0])
+    strip_x: np.ndarray  # cross-flow strips: centres on x_h [m]
+    strip_cy: np.ndarray  # rho/2 Cd_y h dx [kg/m]
+    strip_cz: np.ndarray  # rho/2 Cd_z b dx [kg/m]
+
+
+@dataclass(frozen=True)
+class UrdfPrimitive:
+    """The first collision (else visual) cylinder, box or sphere of a link, read from the URDF."""
+
+    kind: str
+    size: tuple  # cylinder (radius, length), box (x, y, z), sphere (radius,)
+    R: np.ndarray  # its axes in the link frame
+    p: np.ndarray  # its centre in the link frame
+
+    @property
+    def volume(self) -> float:
+        if self.kind == "cylinder":
+            return np.pi * self.size[0] ** 2 * self.size[1]
+        if self.kind == "box":
+            return self.size[0] * self.size[1] * self.size[2]
+        return 4.0 / 3.0 * np.pi * self.size[0] ** 3
+
+
+def urdf_primitive(urdf_path: Path, link: str) -> UrdfPrimitive | None:
+    """The link's primitive by ElementTree (URDF rpy: R = Rz(yaw) Ry(pitch) Rx(roll))."""
+    node = next(n for n in ET.parse(urdf_path).getroot().iter("link") if n.get("name") == link)
+    for element in node.findall("collision") + node.findall("visual"):
+        geometry = element.find("geometry")
+        for kind, keys in (("cylinder", ("radius", "length")), ("box", ("size",)), ("sphere", ("radius",))):
+            g = geometry.find(kind) if geometry is not None else None
+            if g is None:
+                continue
+            size = tuple(float(x) for k in keys for x in g.get(k).split())
+            origin = element.find("origin")
+            xyz = [float(x) for x in (origin.get("xyz", "0 0 0") if origin is not None else "0 0 0").split()]
+            rpy = [float(x) for x in (origin.get("rpy", "0 0 0") if origin is not None else "0 0 0").split()]
+            return UrdfPrimitive(kind, size, pin.rpy.rpyToMatrix(*rpy), np.array(xyz))
+    return None
+
+
+def prime_scale(kind: str, row: int, col: int, rho: float, length: float) -> float:
+    """(rho/2) L^k of a prime derivative, k by dimensional analysis: (rho/2) L^k [kg m^(k-3)]
+    times the motion it multiplies (acceleration for added mass, U v for linear, v|v| for
+    quadratic: m^1 or m^0 per velocity factor, the reference speed U given apart) gives a force
+    [kg m s^-2] or a moment [kg m^2 s^-2]."""
+    out = 1 if row < 3 else 2  # length exponent of a force, of a moment
+    lin = 1 if col < 3 else 0  # of a linear, of an angular velocity (or acceleration)
+    motion = {"added_mass": lin, "linear": 1 + lin, "quadratic": 2 * lin}[kind]
+    return 0.5 * rho * length ** (out + 3 - motion)
+
+
+def sname_by_hand(block: dict, kind: str, rho: float, per_speed: bool = False) -> np.ndarray:
+    """The 6x6 matrix of derivatives of one kind, SNAME signs kept, dimensional: ``Xudot`` (added
+    mass), ``Yv`` (linear), ``Xuu`` or ``Xu|u|`` (quadratic), row the force, column the velocity."""
+    nd = block.get("nondimensional")
+    out = np.zeros((6, 6))
+    for name, value in block["sname"].items():
+        row, col, rest = "XYZKMN".index(name[0]), "uvwpqr".index(name[1]), name[2:]
+        found = "added_mass" if rest == "dot" else "linear" if rest == "" else "quadratic"
+        assert found == kind and rest in ("dot", "", name[1], f"|{name[1]}|"), name
+        scale = 1.0
+        if nd is not None:
+            scale = prime_scale(kind, row, col, rho, nd["length"])
+            if kind == "linear" and not per_speed:
+                scale *= nd["reference_speed"]
+        out[row, col] = value * scale
+    return out
+
+
+def lamb_k_factors(e: float) -> tuple[float, float, float]:
+    """Lamb's k1 (surge), k2 (sway, heave) and k' (pitch, yaw) of a prolate spheroid of
+    eccentricity e = sqrt(1 - (b/a)^2) (Lamb 1932, sec. 373; Fossen 2011, sec. 6.4); a sphere
+    (e = 0) has k1 = k2 = 1/2, k' = 0."""
+    if e == 0.0:
+        return 0.5, 0.5, 0.0
+    ln = np.log((1.0 + e) / (1.0 - e))
+    alpha0 = 2.0 * (1.0 - e**2) / e**3 * (0.5 * ln - e)
+    beta0 = 1.0 / e**2 - (1.0 - e**2) / (2.0 * e**3) * ln
+    k1, k2 = alpha0 / (2.0 - alpha0), beta0 / (2.0 - beta0)
+    kr = e**4 * (beta0 - alpha0) / ((2.0 - e**2) * (2.0 * e**2 - (2.0 - e**2) * (beta0 - alpha0)))
+    return k1, k2, kr
+
+
+def spheroid_added_mass(a: float, b: float, rho: float) -> np.ndarray:
+    """diag(k1 m, k2 m, k2 m, 0, k' I, k' I) about the centre, x along a: m = rho 4/3 pi a b^2 the
+    displaced mass, I = m (a^2 + b^2) / 5 its moment of inertia about a transverse axis."""
+    m = rho * 4.0 / 3.0 * np.pi * a * b * b
+    k1, k2, kr = lamb_k_factors(np.sqrt(1.0 - (b / a) ** 2))
+    inertia = m * (a * a + b * b) / 5.0
+    return np.diag([k1 * m, k2 * m, k2 * m, 0.0, kr * inertia, kr * inertia])
+
+
+def cylinder_added_mass(r: float, length: float, rho: float) -> np.ndarray:
+    """Strip theory about the centre, x along the axis: a section of a circular cylinder has the
+    2-D added mass rho pi r^2 in sway and heave, integrated over the length (and x^2 dx for pitch
+    and yaw); surge 10 % of the displaced mass, roll none."""
+    m = rho * np.pi * r * r * length
+    return np.diag([0.1 * m, m, m, 0.0, m * length**2 / 12.0, m * length**2 / 12.0])
+
+
+def _link_by_hand(name: str, sec: dict, prim: UrdfPrimitive | None, rho: float) -> HandLinkHydro:
+    cyl = prim if prim is not None and prim.kind == "cylinder" else None
+    if "origin" in sec:  # h in the link frame
+        o = sec["origin"]
+        rpy = np.radians(o["rpy_deg"]) if "rpy_deg" in o else np.array(o.get("rpy", [0.0, 0.0, 0.0]), float)
+        R, p = pin.rpy.rpyToMatrix(*rpy), np.array(o.get("xyz", [0.0, 0.0, 0.0]), float)
+    elif prim is None:
+        R, p = np.eye(3), np.zeros(3)
+    elif cyl is not None:  # x_h along the cylinder's axis (its z); y_h its y, z_h = x_h x y_h = -x
+        R, p = prim.R @ np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]), prim.p
+    else:
+        R, p = prim.R, prim.p
+    volume = sec.get("volume", 0.0)
+    volume = prim.volume if volume == "geometry" else float(volume)
+    cb = np.array(sec.get("center_of_buoyancy", prim.p if prim is not None else np.zeros(3)), float)
+
+    M_A = np.zeros((6, 6))
+    am = sec.get("added_mass")
+    if isinstance(am, str):
+        am = {am: {}}
+    if am is not None:
+        if "matrix" in am:
+            M_A = np.array(am["matrix"], float)
+        elif "sname" in am:
+            M_A = -sname_by_hand(am, "added_mass", rho)
+        elif "slender_cylinder" in am:
+            c = am["slender_cylinder"] or {}
+            M_A = cylinder_added_mass(c.get("radius", cyl.size[0] if cyl else None),
+                                      c.get("length", cyl.size[1] if cyl else None), rho)
+        else:
+            c = am["ellipsoid"] or {}
+            if "a" in c:
+                a, b = c["a"], c["b"]
+            else:  # a URDF cylinder: a = l/2, b = r; a sphere: a = b = r
+                a, b = (prim.size[1] / 2, prim.size[0]) if cyl else (prim.size[0], prim.size[0])
+            M_A = spheroid_added_mass(a, b, rho)
+
+    D_L, D_U, d = np.zeros((6, 6)), np.zeros((6, 6)), np.zeros(6)
+    sx = scy = scz = np.zeros(0)
+    dm = sec.get("damping") or {}
+    for key, per_speed in (("linear", False), ("speed_proportional", True)):
+        if key in dm:
+            blk = dm[key]
+            D = (np.array(blk["matrix"], float) if "matrix" in blk else np.diag(blk["diagonal"]).astype(float)
+                 if "diagonal" in blk else -sname_by_hand(blk, "linear", rho, per_speed))
+            if key == "linear":
+                D_L = D
+            else:
+                D_U = D
+    if "quadratic" in dm:
+        blk = dm["quadratic"]
+        d = np.array(blk["diagonal"], float) if "diagonal" in blk else -np.diag(
+            sname_by_hand(blk, "quadratic", rho)).copy()
+    if "axial" in dm:  # X = -(rho/2) Cd A u|u| on the frontal area (pi r^2 of the URDF cylinder)
+        ax = dm["axial"]
+        d = d.copy()
+        d[0] += 0.5 * rho * ax["cd"] * ax.get("area", np.pi * cyl.size[0] ** 2 if cyl else None)
+    if "cross_flow" in dm:
+        cf = dm["cross_flow"]
+        cd_y, cd_z = cf.get("cd_y", cf.get("cd")), cf.get("cd_z", cf.get("cd"))
+        if "x_range" in cf:
+            h, b, (x0, x1) = cf["height"], cf["breadth"], cf["x_range"]
+        else:  # a circular cylinder of diameter 2r over its length, centred on h's origin
+            h = b = 2.0 * cyl.size[0]
+            x0, x1 = -cyl.size[1] / 2, cyl.size[1] / 2
+        n = int(cf.get("strips", 20))
+        dx = (x1 - x0) / n
+        sx = x0 + dx * (np.arange(n) + 0.5)  # the strips' mid-points
+        scy, scz = np.full(n, rho / 2 * cd_y * h * dx), np.full(n, rho / 2 * cd_z * b * dx)
+    return HandLinkHydro(name, volume, cb, R, p, M_A, D_L, D_U, d, sx, scy, scz)
+
+
+@lru_cache(maxsize=64)
+def _hand_hydro(yaml_path: str, mtime_ns: int, rho: float) -> tuple[HandLinkHydro, ...]:
+    data = yaml.safe_load(Path(yaml_path).read_text())  # YAML anchors and merge keys resolved
+    urdf = Path(yaml_path).parent / data["urdf"]
+    return tuple(_link_by_hand(str(name), sec or {}, urdf_primitive(urdf, str(name)), rho)
+                 for name, sec in (data.get("links") or {}).items())
+
+
+def hand_hydro(robot) -> tuple[HandLinkHydro, ...]:
+    """Every link's coefficients from ``robot``'s robot.yaml and URDF, in the water ``robot.rho``
+    it is in (a mission's density replaces the file's)."""
+    path = Path(robot.description.yaml_path)
+    return _hand_hydro(str(path), path.stat().st_mtime_ns, float(robot.rho))
+
+
 def dynamics_terms(robot, q: np.ndarray, v: np.ndarray, vc=(0.0, 0.0, 0.0), ac=(0.0, 0.0, 0.0),
                    scale=None) -> dict:
     """M, M_RB, coriolis, damping, restoring of eq. (2), each link in its own hydrodynamic frame.
@@ -107,7 +317,7 @@ def dynamics_terms(robot, q: np.ndarray, v: np.ndarray, vc=(0.0, 0.0, 0.0), ac=(
     accelerations), nu_r = nu_h - [R_nh^T v_c; 0]; M += J_h^T M_A J_h,
     coriolis += J_h^T (M_A (a_h - a_c) + C_A(nu_r) nu_r), damping += J_h^T (D_L nu_r + d_q nu_r |nu_r|
     + strips), restoring -= J_cb^T [0, 0, -rho g V] (the world-frame point Jacobian at the centre
-    of buoyancy).
+    of buoyancy). Every coefficient, volume and frame h is :func:`hand_hydro`'s, none uvms'.
 
     ``scale`` (a :class:`uvms.model.robot.Mismatch`): every term scaled by its factor here, on
     the nominal terms; the rigid-body terms are linear in the inertial parameters (RNEA), so
@@ -130,7 +340,7 @@ def dynamics_terms(robot, q: np.ndarray, v: np.ndarray, vc=(0.0, 0.0, 0.0), ac=(
     pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))  # data.a: Jdot zeta of every joint
     M, cor, dmp, res = M_RB.copy(), nle - grav, np.zeros(model.nv), grav.copy()
     rho, g = robot.rho, robot.g
-    for lh in robot.description.links:
+    for lh in hand_hydro(robot):
         f = model.frames[model.getFrameId(lh.link, pin.BODY)]
         j, oMl = f.parentJoint, f.placement
         R_jh = oMl.rotation @ lh.R
