@@ -1,7 +1,7 @@
 """Shared fixtures of the physics tests.
 
-* ``phoenix``, ``eelume`` (and ``box_rov`` when robots/examples/box_rov_so100 exists): the shipped
-  robots, loaded once per session;
+* ``phoenix``, ``eelume``, ``box_rov`` (robots/examples/box_rov_so100): the shipped robots, loaded
+  once per session; a missing one is an error of every test that uses it, never a skip;
 * ``robot``: parametrized over all of them;
 * ``gravity_free(name, damping=...)``: the same robot re-described with ``environment: {gravity: 0}``
   (so no weight and no buoyancy) and, on request, without any damping: the conservative system of
@@ -32,24 +32,25 @@ BOX_ROV = ROBOTS / "examples" / "box_rov_so100"
 ROBOT_NAMES = ("phoenix", "eelume", "box_rov_so100")
 
 
+ROBOT_DIRS = {"phoenix": ROBOTS / "phoenix", "eelume": ROBOTS / "eelume", "box_rov_so100": BOX_ROV}
+
+
 def _robot_dir(name: str) -> Path:
-    if name == "box_rov_so100":
-        if not (BOX_ROV / "robot.yaml").is_file():
-            pytest.skip(f"{BOX_ROV.relative_to(ROOT)}/robot.yaml does not exist (yet): another "
-                        "developer is creating that example robot")
-        return BOX_ROV
-    return ROBOTS / name
+    """A shipped robot's directory; it must hold a robot.yaml (the robot ships with uvms)."""
+    path = ROBOT_DIRS[name]
+    assert (path / "robot.yaml").is_file(), f"shipped robot missing: {path.relative_to(ROOT)}/robot.yaml"
+    return path
 
 
 # -- the shipped robots -------------------------------------------------------------------------
 @pytest.fixture(scope="session")
 def phoenix() -> Robot:
-    return load_robot(ROBOTS / "phoenix")
+    return load_robot(_robot_dir("phoenix"))
 
 
 @pytest.fixture(scope="session")
 def eelume() -> Robot:
-    return load_robot(ROBOTS / "eelume")
+    return load_robot(_robot_dir("eelume"))
 
 
 @pytest.fixture(scope="session")
@@ -62,7 +63,7 @@ _FIXTURE = {"phoenix": "phoenix", "eelume": "eelume", "box_rov_so100": "box_rov"
 
 @pytest.fixture(params=ROBOT_NAMES)
 def robot(request) -> Robot:
-    """Every shipped robot in turn (the box ROV is skipped while it does not exist)."""
+    """Every shipped robot in turn."""
     return request.getfixturevalue(_FIXTURE[request.param])
 
 
