@@ -38,6 +38,7 @@ from uvms.model.conventions import (
     rpy_to_quat,
     skew,
 )
+from uvms.model.kinematics import integrate_configuration
 
 
 # -- hand-made rotations (independent of uvms and of pin.rpy) -----------------------------------
@@ -338,6 +339,65 @@ def test_configuration_velocity_is_body_frame(eelume, rng):
     q2 = pin.integrate(eelume.model, q, np.concatenate((np.zeros(3), w, np.zeros(eelume.n_joints))))
     np.testing.assert_allclose(eelume.base_rotation(q2), R @ pin.exp3(w), atol=1e-12)
     np.testing.assert_allclose(np.linalg.norm(q2[3:7]), 1.0, atol=1e-14)
+
+
+EPS = np.finfo(float).eps
+
+
+def assert_integrates_as_pinocchio(robot, q: np.ndarray, v: np.ndarray, dt: float) -> None:
+    """uvms' q (+) v dt (integrate_configuration, the loop's) against ``pin.integrate(q, v dt)``.
+
+    Round-off of both: the position to 8 eps (1 + |p| + |v dt| (1 + |omega dt|)) (the SE(3)
+    exponential's terms are of the step's size), the quaternion to 4 eps, the joints to 4 eps
+    |theta|. Pinocchio multiplies by exp(omega dt / 2) and keeps whatever sign results; uvms
+    keeps the hemisphere of q (documented: the sign is kept), the same rotation.
+    """
+    out = np.empty(robot.nq)
+    integrate_configuration(q, v, dt, out)
+    want = pin.integrate(robot.model, q, v * dt)
+    step = np.linalg.norm(v[:3]) * dt * (1.0 + np.linalg.norm(v[3:6]) * dt)
+    np.testing.assert_allclose(out[:3], want[:3], rtol=0,
+                               atol=8 * EPS * (1.0 + np.linalg.norm(q[:3]) + step))
+    sign = 1.0 if out[3:7] @ want[3:7] >= 0.0 else -1.0
+    np.testing.assert_allclose(out[3:7], sign * want[3:7], rtol=0, atol=4 * EPS)
+    assert out[3:7] @ q[3:7] >= 0.0  # the hemisphere of q
+    np.testing.assert_allclose(out[7:], want[7:], rtol=0, atol=4 * EPS * (1.0 + np.abs(want[7:]).max()))
+    in_place = q.copy()  # ``out`` may be ``q``: the Euler step integrates in place
+    integrate_configuration(in_place, v, dt, in_place)
+    np.testing.assert_array_equal(in_place, out)
+
+
+@pytest.mark.parametrize("dt", [1e-3, 2e-3, 0.05, 0.5, 3.0])
+def test_integrate_configuration_is_pinocchios(robot, rng, dt):
+    """The configuration step of the loop and of RK4's stages is Pinocchio's exponential map of
+    the free-flyer + joints model, at random configurations and velocities (1 m/s, 1 rad/s, 1
+    rad/s per axis): |omega dt| of 2e-3 (the series branch below 1e-2), 0.1, 1 and 5 rad
+    (beyond pi, where the hemisphere is chosen)."""
+    for _ in range(20):
+        q = random_configuration(robot, rng)
+        v = random_velocity(robot, rng, linear=1.0, angular=1.0, joints=1.0)
+        assert_integrates_as_pinocchio(robot, q, v, dt)
+
+
+def test_integrate_configuration_on_both_sides_of_its_series_branch(robot, rng):
+    """|omega dt| just below and just above 1e-2 (series / closed form of V(omega)), a pure
+    rotation, a pure translation (R v dt) and no motion at all: Pinocchio's step each time."""
+    q = random_configuration(robot, rng)
+    for _ in range(5):
+        v = random_velocity(robot, rng, linear=1.0, angular=1.0, joints=1.0)
+        w = np.linalg.norm(v[3:6])
+        for angle in (1e-2 * (1 - 1e-9), 1e-2 * (1 + 1e-9), 1e-6, 0.0):
+            assert_integrates_as_pinocchio(robot, q, v, angle / w if angle else 0.0)
+        rot = v.copy()
+        rot[:3] = 0.0
+        assert_integrates_as_pinocchio(robot, q, rot, 0.3)
+        lin = v.copy()
+        lin[3:6] = 0.0
+        assert_integrates_as_pinocchio(robot, q, lin, 0.3)
+        out = np.empty(robot.nq)
+        integrate_configuration(q, lin, 0.3, out)
+        np.testing.assert_allclose(out[:3], q[:3] + robot.base_rotation(q) @ lin[:3] * 0.3, rtol=0,
+                                   atol=1e-14)
 
 
 # -- quaternion and Euler-angle conventions -----------------------------------------------------
