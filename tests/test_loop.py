@@ -252,8 +252,12 @@ def test_three_robots_with_a_thruster_rov_and_a_wide_allocation(tmp_path):
 
     The ROV starts exactly on its references, where AGSTA's |sigma|^1/2 has an infinite slope:
     the oracle's end-effector position (Pinocchio's frame placement) differs from the package's
-    by round-off (1e-16 m), which the square root turns into 1e-8 at once. Measured over 0.5 s:
-    q 1.2e-6, u 5.8e-3 N; the tolerances are about 40 times that."""
+    by round-off (1e-16 m), which the square root turns into 1e-8 at once, and each input by
+    about its channel's gain k1 times that root. The thrusters serve the base channels (k1 = 10),
+    the joint torques the arm's (k1 = 0.002), so the two groups differ by orders of magnitude
+    and each has its own bound. Measured over 0.5 s: q 2.6e-6, thrusters 5.7e-4 N (of 0.72 N),
+    joint torques 1.9e-6 Nm (of 0.018 Nm); the input tolerances are about 40 times that, the
+    configuration's 19 times. (One 0.2-N bound for all columns passed any joint torque.)"""
     data = paper_data()
     data["robots"]["rov"] = {
         "path": str(ROOT / "robots/examples/box_rov_so100"),
@@ -271,8 +275,15 @@ def test_three_robots_with_a_thruster_rov_and_a_wide_allocation(tmp_path):
     assert res.status == "completed" and set(sim.robots) == {"phoenix", "eelume", "rov"}
     ref = OracleLoop(load_mission(path)).run(0.5)
     np.testing.assert_allclose(res.log["rov.q"], ref["rov.q"], rtol=0, atol=5e-5)
-    np.testing.assert_allclose(res.log["rov.u"], ref["rov.u"], rtol=0, atol=0.2)
-    assert np.abs(res.log["rov.u"][-1, :8]).max() > 0.1  # the thrusters are working
+    thrusters = slice(0, 8)  # u = [8 thrusters (N), 6 joint torques (Nm)]
+    joints = slice(8, 14)
+    rov = sim.robots["rov"].robot
+    assert rov.actuator_names[joints] == [f"joint {n}" for n in rov.joint_names]
+    np.testing.assert_allclose(res.log["rov.u"][:, thrusters], ref["rov.u"][:, thrusters], rtol=0, atol=0.025)
+    np.testing.assert_allclose(res.log["rov.u"][:, joints], ref["rov.u"][:, joints], rtol=0, atol=8e-5)
+    # the bounds are small against what they bound: the inputs are working
+    assert np.abs(res.log["rov.u"][-1, thrusters]).max() > 0.1
+    assert np.abs(res.log["rov.u"][:, joints]).max() > 100 * 8e-5
 
 
 def test_prepare_compiles_without_stepping():
