@@ -4,10 +4,12 @@ The oracle runs every stage independently in numpy/Pinocchio (SVD task priority 
 allocation, per-link hydrodynamics with frame Jacobians, pin.integrate, log3/exp3 reference
 models), so the two agree to round-off amplified by the closed loop. Measured over 2.5 s of the
 ``fast`` mission below (set-point steps of every reference within the run): Phoenix q 4e-8 m,
-v 1.8e-6 m/s, u 0.03 N of 3.1 kN (its base loop gain k1 beta = 4e4 N s/m amplifies round-off);
-Eelume q 3e-14, v 1.1e-13, u 2.2e-10 N; P, L 5e-8, 9e-8 m. The lone PID Eelume (2 s): q 9e-15,
-v 1.1e-14, u 2.1e-12. The tolerances are 25-35 times those figures (the end-effector positions,
-with the configurations' tolerance, 11 times for Phoenix). What they
+v 1.8e-6 m/s, base inputs 1.3e-3 N of 3.1 kN and joint torques 0.030 Nm of 57 Nm (at 7bf6fe7: q
+3.1e-8, v 2.0e-6, the joints' figure is the larger one, so its inputs are bounded per group);
+Eelume q 3e-14, v 1.1e-13, u 2.2e-10 N (at 7bf6fe7: 1.2e-14, 4.1e-14, 4.8e-11); P, L 5e-8, 9e-8 m.
+The lone PID Eelume (2 s): q 9e-15, v 1.1e-14, u 2.1e-12 (at 7bf6fe7: 8.9e-15, 1.1e-14,
+1.7e-12). The tolerances are 25-40 times those figures (the end-effector positions, with the
+configurations' tolerance, 11 times for Phoenix). What they
 catch, measured: Eelume's added mass scaled by 1.001 moves its configuration by 1.0e-3 m in the
 ``fast`` run, Phoenix's by 9.4e-6 m.
 """
@@ -30,8 +32,9 @@ from uvms.sim.simulation import Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "config/missions/paper.yaml"
-# per case and robot (q [m, rad], v [m/s, rad/s], u [N, Nm]): about 30 times the measured figures
-TOL = {"fast": {"phoenix": (1e-6, 5e-5, 1.0), "eelume": (1e-12, 3e-12, 6e-9)},
+# per case and robot (q [m, rad], v [m/s, rad/s], u [N, Nm]): about 30 times the measured figures;
+# u either one bound or (vehicle inputs: base wrench or thrusters, joint torques), for u and tau
+TOL = {"fast": {"phoenix": (1e-6, 5e-5, (0.05, 1.0)), "eelume": (1e-12, 3e-12, 6e-9)},
        "lone_pid": {"eelume": (3e-13, 3e-13, 6e-11)}}
 EELUME_PID = {"type": "pid",
               # M_ii(theta_0) omega^2, 2 M_ii omega, 0.1 omega K_p with omega = 1 rad/s (base), 2 (joints)
@@ -105,11 +108,21 @@ def run(path: Path, duration: float, **changes):
     return sim, sim.run()
 
 
+def compare_inputs(a: dict, b: dict, name: str, key: str, tu) -> None:
+    """u or tau of a robot: its last n columns are the joint torques (n from q), the others the
+    vehicle's inputs; ``tu`` one bound for all, or (vehicle, joints)."""
+    n = a[f"{name}.q"].shape[1] - 7
+    vehicle, joints = (tu, tu) if np.isscalar(tu) else tu
+    for cols, atol in ((slice(0, -n), vehicle), (slice(-n, None), joints)):
+        np.testing.assert_allclose(a[f"{name}.{key}"][:, cols], b[f"{name}.{key}"][:, cols], rtol=0,
+                                   atol=atol, err_msg=f"{name}.{key}")
+
+
 def compare(a: dict, b: dict, tol: dict) -> None:
     for name, (tq, tv, tu) in tol.items():
         np.testing.assert_allclose(a[f"{name}.q"], b[f"{name}.q"], rtol=0, atol=tq, err_msg=name)
         np.testing.assert_allclose(a[f"{name}.v"], b[f"{name}.v"], rtol=0, atol=tv, err_msg=name)
-        np.testing.assert_allclose(a[f"{name}.u"], b[f"{name}.u"], rtol=0, atol=tu, err_msg=name)
+        compare_inputs(a, b, name, "u", tu)
 
 
 @pytest.mark.parametrize("case", ["fast", "lone_pid"])
@@ -125,9 +138,10 @@ def test_the_loop_agrees_with_the_oracle_loop(tmp_path, case):
     tol = TOL[case]
     compare(res.log, ref, tol)
     for name, (tq, tv, tu) in tol.items():
-        for key, atol in (("ee_pos", tq), ("ee_pos_d", tq), ("zeta_d", tv), ("tau", tu)):
+        for key, atol in (("ee_pos", tq), ("ee_pos_d", tq), ("zeta_d", tv)):
             np.testing.assert_allclose(res.log[f"{name}.{key}"], ref[f"{name}.{key}"], rtol=0, atol=atol,
                                        err_msg=f"{name}.{key}")
+        compare_inputs(res.log, ref, name, "tau", tu)
     if case == "fast":
         np.testing.assert_allclose(res.log["P"], ref["P"], rtol=0, atol=5e-7)
         np.testing.assert_allclose(res.log["L"], ref["L"], rtol=0, atol=1e-6)
