@@ -304,6 +304,26 @@ def test_resume_runs_failed_runs_again(tmp_path, scheduler):
     assert len(read_journal(journal)) == 3 and len(read_table(out)) == 2
 
 
+def session_processes(sid: int) -> dict[int, str]:
+    """pid -> command line of every live process of session ``sid`` (zombies, which have exited
+    and wait for their parent to collect the status, are left out), read from /proc."""
+    out = {}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+            cmd = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace").strip()
+        except OSError:  # gone meanwhile
+            continue
+        # after the command name, which may hold spaces and parentheses: state ppid pgrp session
+        state, _, _, session = stat[stat.rindex(")") + 2:].split()[:4]
+        if int(session) == sid and state != "Z":
+            out[int(entry.name)] = cmd
+    return out
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").is_file(), reason="needs /proc to list a session's processes")
 def test_a_real_ctrl_c_stops_the_local_cluster_cleanly(tmp_path):
     """SIGINT to the whole process group, as a terminal's Ctrl-C: exit 130, no traceback from
     the worker processes, every finished row in the table, the processes gone."""
@@ -320,9 +340,22 @@ def test_a_real_ctrl_c_stops_the_local_cluster_cleanly(tmp_path):
     deadline = time.time() + 240
     while time.time() < deadline and not (journal.is_file() and journal.read_text().count("\n") >= 1):
         time.sleep(0.05)
+    # the CLI runs in a session of its own (start_new_session): every process it starts, the
+    # cluster's worker among them, is in that session unless it left it with setsid
+    running = session_processes(p.pid)
+    assert p.pid in running and len(running) >= 2, running  # the CLI and at least its worker
     os.killpg(p.pid, signal.SIGINT)
     _, err = p.communicate(timeout=120)
     assert p.returncode == 130, err
     assert "Traceback" not in err and "campaign interrupted" in err
     rows = read_table(out)
     assert 1 <= len(rows) < 40 and len(read_journal(journal)) == len(rows)
+    # the processes gone: none of the session's is alive once the CLI has exited (a moment for
+    # an orphan that is exiting, as the kernel hands it to init)
+    left = session_processes(p.pid)
+    for _ in range(50):
+        if not left:
+            break
+        time.sleep(0.1)
+        left = session_processes(p.pid)
+    assert not left, f"still running after the campaign: {left} (of {running})"
