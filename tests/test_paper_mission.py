@@ -7,6 +7,7 @@ entry point as ``uvms run``; every assertion reads the written results folder or
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -159,17 +160,36 @@ def test_sliding_surfaces_inside_alpha_most_of_the_time_and_no_chattering(paper_
         assert r["gain_warnings"] == []
 
 
-def test_the_inputs_chatter_no_more_than_with_the_earlier_eelume_layout(paper_run):
+@pytest.fixture(scope="module")
+def earlier_layout_run(tmp_path_factory):
+    """The paper mission flown with Eelume's thruster layout from before December 2026
+    (tools/eelume_layouts.py's ``base_link_pods``) and that layout's K_p = K_theta = 1, as
+    docs/paper-reproduction.md measured it, by this uvms."""
+    sys.path.insert(0, str(ROOT / "tools"))
+    import eelume_layouts
+
+    d = tmp_path_factory.mktemp("earlier_layout")
+    folder = eelume_layouts.write_layout(d / "eelume", eelume_layouts.LAYOUTS["base_link_pods"][1])
+    sets = {"robots.eelume.path": str(folder), "robots.eelume.controller.K_p": 1.0,
+            "robots.eelume.controller.K_theta": 1.0}
+    return run_mission(PAPER, d / "results", quiet=True, plots=False, sets=sets)[1]
+
+
+def test_the_inputs_chatter_no_more_than_with_the_earlier_eelume_layout(paper_run, earlier_layout_run):
     """The chattering figure (total variation per second of the logged inputs, relative to their
-    limits) no worse than the layout before December 2026 gave: 0.096 (Eelume) and 0.0020
-    (Phoenix), to the two digits docs/paper-reproduction.md states; Phoenix's joint figures depend
-    on which phases of its 4-step steady cycle the 100-Hz log samples (measured now: 0.085 and
-    0.00202)."""
+    limits) no worse than with the layout before December 2026, both flown here by the same code
+    and compared as computed. docs/paper-reproduction.md states them to two digits: 0.085 and
+    0.0020 now, 0.096 and 0.0020 before. Phoenix's joint figures depend on which phases of its
+    4-step steady cycle the 100-Hz log samples, which round-off shifts (measured with uvms/ as at
+    bf133af: now 0.0854 and 0.00198, before 0.0963 and 0.00228; at 0c2fc2a Phoenix's was 0.00202
+    now): the raw figures, not rounded ones, are compared, each with its earlier layout's."""
     _, summary, _ = paper_run
-    tv = {name: summary["robots"][name]["input_total_variation_per_s"]["max_relative_to_limit"]
-          for name in ("phoenix", "eelume")}
-    assert tv["eelume"] <= 0.096
-    assert round(tv["phoenix"], 4) <= 0.0020
+    assert summary["status"] == earlier_layout_run["status"] == "completed"
+    for name in ("phoenix", "eelume"):
+        now, before = (s["robots"][name]["input_total_variation_per_s"]["max_relative_to_limit"]
+                       for s in (summary, earlier_layout_run))
+        assert now <= before, (name, now, before)
+    assert summary["robots"]["eelume"]["input_total_variation_per_s"]["max_relative_to_limit"] <= 0.096
 
 
 @pytest.fixture(scope="module")
