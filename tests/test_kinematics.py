@@ -342,22 +342,63 @@ def test_configuration_velocity_is_body_frame(eelume, rng):
     np.testing.assert_allclose(np.linalg.norm(q2[3:7]), 1.0, atol=1e-14)
 
 
-def test_integrate_configuration_is_pinocchios_integrate(robot, rng):
-    """The compiled exponential q (+) v dt (``integrate_configuration``) is the oracle's
-    ``integrate`` (Pinocchio's), for rotations per step below the Taylor branch's 1e-2 rad (dt
-    1e-4, 1e-3) and above it (0.5, 2), the quaternion up to its sign; ``out`` may be ``q``."""
-    for dt in (1e-4, 1e-3, 0.5, 2.0):
-        for _ in range(5):
-            q = random_configuration(robot, rng)
-            v = rng.normal(size=robot.nv)
-            want = oracles.integrate(robot.model, q, v, dt)
-            got = np.full_like(q, np.nan)
-            integrate_configuration(q, v, dt, got)
-            assert got[3:7] @ q[3:7] >= 0.0  # the sign kept
-            want[3:7] *= np.sign(want[3:7] @ got[3:7])
-            np.testing.assert_allclose(got, want, rtol=0, atol=1e-13 * max(1.0, np.abs(want).max()))
-            integrate_configuration(q, v, dt, q)
-            np.testing.assert_array_equal(q, got)
+EPS = np.finfo(float).eps
+
+
+def assert_integrates_as_pinocchio(robot, q: np.ndarray, v: np.ndarray, dt: float) -> None:
+    """uvms' q (+) v dt (integrate_configuration, the loop's) against ``pin.integrate(q, v dt)``.
+
+    Round-off of both: the position to 8 eps (1 + |p| + |v dt| (1 + |omega dt|)) (the SE(3)
+    exponential's terms are of the step's size), the quaternion to 4 eps, the joints to 4 eps
+    |theta|. Pinocchio multiplies by exp(omega dt / 2) and keeps whatever sign results; uvms
+    keeps the hemisphere of q (documented: the sign is kept), the same rotation.
+    """
+    out = np.empty(robot.nq)
+    integrate_configuration(q, v, dt, out)
+    want = pin.integrate(robot.model, q, v * dt)
+    step = np.linalg.norm(v[:3]) * dt * (1.0 + np.linalg.norm(v[3:6]) * dt)
+    np.testing.assert_allclose(out[:3], want[:3], rtol=0,
+                               atol=8 * EPS * (1.0 + np.linalg.norm(q[:3]) + step))
+    sign = 1.0 if out[3:7] @ want[3:7] >= 0.0 else -1.0
+    np.testing.assert_allclose(out[3:7], sign * want[3:7], rtol=0, atol=4 * EPS)
+    assert out[3:7] @ q[3:7] >= 0.0  # the hemisphere of q
+    np.testing.assert_allclose(out[7:], want[7:], rtol=0, atol=4 * EPS * (1.0 + np.abs(want[7:]).max()))
+    in_place = q.copy()  # ``out`` may be ``q``: the Euler step integrates in place
+    integrate_configuration(in_place, v, dt, in_place)
+    np.testing.assert_array_equal(in_place, out)
+
+
+@pytest.mark.parametrize("dt", [1e-3, 2e-3, 0.05, 0.5, 3.0])
+def test_integrate_configuration_is_pinocchios(robot, rng, dt):
+    """The configuration step of the loop and of RK4's stages is Pinocchio's exponential map of
+    the free-flyer + joints model, at random configurations and velocities (1 m/s, 1 rad/s, 1
+    rad/s per axis): |omega dt| of 2e-3 (the series branch below 1e-2), 0.1, 1 and 5 rad
+    (beyond pi, where the hemisphere is chosen)."""
+    for _ in range(20):
+        q = random_configuration(robot, rng)
+        v = random_velocity(robot, rng, linear=1.0, angular=1.0, joints=1.0)
+        assert_integrates_as_pinocchio(robot, q, v, dt)
+
+
+def test_integrate_configuration_on_both_sides_of_its_series_branch(robot, rng):
+    """|omega dt| just below and just above 1e-2 (series / closed form of V(omega)), a pure
+    rotation, a pure translation (R v dt) and no motion at all: Pinocchio's step each time."""
+    q = random_configuration(robot, rng)
+    for _ in range(5):
+        v = random_velocity(robot, rng, linear=1.0, angular=1.0, joints=1.0)
+        w = np.linalg.norm(v[3:6])
+        for angle in (1e-2 * (1 - 1e-9), 1e-2 * (1 + 1e-9), 1e-6, 0.0):
+            assert_integrates_as_pinocchio(robot, q, v, angle / w if angle else 0.0)
+        rot = v.copy()
+        rot[:3] = 0.0
+        assert_integrates_as_pinocchio(robot, q, rot, 0.3)
+        lin = v.copy()
+        lin[3:6] = 0.0
+        assert_integrates_as_pinocchio(robot, q, lin, 0.3)
+        out = np.empty(robot.nq)
+        integrate_configuration(q, lin, 0.3, out)
+        np.testing.assert_allclose(out[:3], q[:3] + robot.base_rotation(q) @ lin[:3] * 0.3, rtol=0,
+                                   atol=1e-14)
 
 
 # -- quaternion and Euler-angle conventions -----------------------------------------------------

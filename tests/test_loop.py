@@ -4,10 +4,12 @@ The oracle runs every stage independently in numpy/Pinocchio (SVD task priority 
 allocation, per-link hydrodynamics with frame Jacobians, pin.integrate, log3/exp3 reference
 models), so the two agree to round-off amplified by the closed loop. Measured over 2.5 s of the
 ``fast`` mission below (set-point steps of every reference within the run): Phoenix q 4e-8 m,
-v 1.8e-6 m/s, u 0.03 N of 3.1 kN (its base loop gain k1 beta = 4e4 N s/m amplifies round-off);
-Eelume q 3e-14, v 1.1e-13, u 2.2e-10 N; P, L 5e-8, 9e-8 m. The lone PID Eelume (2 s): q 9e-15,
-v 1.1e-14, u 2.1e-12. The tolerances are 25-35 times those figures (the end-effector positions,
-with the configurations' tolerance, 11 times for Phoenix). What they
+v 1.8e-6 m/s, base inputs 1.3e-3 N of 3.1 kN and joint torques 0.030 Nm of 57 Nm (at 7bf6fe7: q
+3.1e-8, v 2.0e-6, the joints' figure is the larger one, so its inputs are bounded per group);
+Eelume q 3e-14, v 1.1e-13, u 2.2e-10 N (at 7bf6fe7: 1.2e-14, 4.1e-14, 4.8e-11); P, L 5e-8, 9e-8 m.
+The lone PID Eelume (2 s): q 9e-15, v 1.1e-14, u 2.1e-12 (at 7bf6fe7: 8.9e-15, 1.1e-14,
+1.7e-12). The tolerances are 25-40 times those figures (the end-effector positions, with the
+configurations' tolerance, 11 times for Phoenix). What they
 catch, measured: Eelume's added mass scaled by 1.001 moves its configuration by 1.0e-3 m in the
 ``fast`` run, Phoenix's by 9.4e-6 m.
 """
@@ -30,8 +32,9 @@ from uvms.sim.simulation import Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "config/missions/paper.yaml"
-# per case and robot (q [m, rad], v [m/s, rad/s], u [N, Nm]): about 30 times the measured figures
-TOL = {"fast": {"phoenix": (1e-6, 5e-5, 1.0), "eelume": (1e-12, 3e-12, 6e-9)},
+# per case and robot (q [m, rad], v [m/s, rad/s], u [N, Nm]): about 30 times the measured figures;
+# u either one bound or (vehicle inputs: base wrench or thrusters, joint torques), for u and tau
+TOL = {"fast": {"phoenix": (1e-6, 5e-5, (0.05, 1.0)), "eelume": (1e-12, 3e-12, 6e-9)},
        "lone_pid": {"eelume": (3e-13, 3e-13, 6e-11)}}
 EELUME_PID = {"type": "pid",
               # M_ii(theta_0) omega^2, 2 M_ii omega, 0.1 omega K_p with omega = 1 rad/s (base), 2 (joints)
@@ -105,11 +108,21 @@ def run(path: Path, duration: float, **changes):
     return sim, sim.run()
 
 
+def compare_inputs(a: dict, b: dict, name: str, key: str, tu) -> None:
+    """u or tau of a robot: its last n columns are the joint torques (n from q), the others the
+    vehicle's inputs; ``tu`` one bound for all, or (vehicle, joints)."""
+    n = a[f"{name}.q"].shape[1] - 7
+    vehicle, joints = (tu, tu) if np.isscalar(tu) else tu
+    for cols, atol in ((slice(0, -n), vehicle), (slice(-n, None), joints)):
+        np.testing.assert_allclose(a[f"{name}.{key}"][:, cols], b[f"{name}.{key}"][:, cols], rtol=0,
+                                   atol=atol, err_msg=f"{name}.{key}")
+
+
 def compare(a: dict, b: dict, tol: dict) -> None:
     for name, (tq, tv, tu) in tol.items():
         np.testing.assert_allclose(a[f"{name}.q"], b[f"{name}.q"], rtol=0, atol=tq, err_msg=name)
         np.testing.assert_allclose(a[f"{name}.v"], b[f"{name}.v"], rtol=0, atol=tv, err_msg=name)
-        np.testing.assert_allclose(a[f"{name}.u"], b[f"{name}.u"], rtol=0, atol=tu, err_msg=name)
+        compare_inputs(a, b, name, "u", tu)
 
 
 @pytest.mark.parametrize("case", ["fast", "lone_pid"])
@@ -125,9 +138,10 @@ def test_the_loop_agrees_with_the_oracle_loop(tmp_path, case):
     tol = TOL[case]
     compare(res.log, ref, tol)
     for name, (tq, tv, tu) in tol.items():
-        for key, atol in (("ee_pos", tq), ("ee_pos_d", tq), ("zeta_d", tv), ("tau", tu)):
+        for key, atol in (("ee_pos", tq), ("ee_pos_d", tq), ("zeta_d", tv)):
             np.testing.assert_allclose(res.log[f"{name}.{key}"], ref[f"{name}.{key}"], rtol=0, atol=atol,
                                        err_msg=f"{name}.{key}")
+        compare_inputs(res.log, ref, name, "tau", tu)
     if case == "fast":
         np.testing.assert_allclose(res.log["P"], ref["P"], rtol=0, atol=5e-7)
         np.testing.assert_allclose(res.log["L"], ref["L"], rtol=0, atol=1e-6)
@@ -252,8 +266,12 @@ def test_three_robots_with_a_thruster_rov_and_a_wide_allocation(tmp_path):
 
     The ROV starts exactly on its references, where AGSTA's |sigma|^1/2 has an infinite slope:
     the oracle's end-effector position (Pinocchio's frame placement) differs from the package's
-    by round-off (1e-16 m), which the square root turns into 1e-8 at once. Measured over 0.5 s:
-    q 1.2e-6, u 5.8e-3 N; the tolerances are about 40 times that."""
+    by round-off (1e-16 m), which the square root turns into 1e-8 at once, and each input by
+    about its channel's gain k1 times that root. The thrusters serve the base channels (k1 = 10),
+    the joint torques the arm's (k1 = 0.002), so the two groups differ by orders of magnitude
+    and each has its own bound. Measured over 0.5 s: q 2.6e-6, thrusters 5.7e-4 N (of 0.72 N),
+    joint torques 1.9e-6 Nm (of 0.018 Nm); the input tolerances are about 40 times that, the
+    configuration's 19 times. (One 0.2-N bound for all columns passed any joint torque.)"""
     data = paper_data()
     data["robots"]["rov"] = {
         "path": str(ROOT / "robots/examples/box_rov_so100"),
@@ -271,8 +289,15 @@ def test_three_robots_with_a_thruster_rov_and_a_wide_allocation(tmp_path):
     assert res.status == "completed" and set(sim.robots) == {"phoenix", "eelume", "rov"}
     ref = OracleLoop(load_mission(path)).run(0.5)
     np.testing.assert_allclose(res.log["rov.q"], ref["rov.q"], rtol=0, atol=5e-5)
-    np.testing.assert_allclose(res.log["rov.u"], ref["rov.u"], rtol=0, atol=0.2)
-    assert np.abs(res.log["rov.u"][-1, :8]).max() > 0.1  # the thrusters are working
+    thrusters = slice(0, 8)  # u = [8 thrusters (N), 6 joint torques (Nm)]
+    joints = slice(8, 14)
+    rov = sim.robots["rov"].robot
+    assert rov.actuator_names[joints] == [f"joint {n}" for n in rov.joint_names]
+    np.testing.assert_allclose(res.log["rov.u"][:, thrusters], ref["rov.u"][:, thrusters], rtol=0, atol=0.025)
+    np.testing.assert_allclose(res.log["rov.u"][:, joints], ref["rov.u"][:, joints], rtol=0, atol=8e-5)
+    # the bounds are small against what they bound: the inputs are working
+    assert np.abs(res.log["rov.u"][-1, thrusters]).max() > 0.1
+    assert np.abs(res.log["rov.u"][:, joints]).max() > 100 * 8e-5
 
 
 def test_prepare_compiles_without_stepping():

@@ -271,8 +271,8 @@ def integrate_configuration(q, v, dt, out):  # pragma: no cover - compiled
 
     With dq = v dt, the base moves by the SE(3) exponential of the body twist dq[:6],
     p <- p + R V(omega) v, quat <- quat (x) exp(omega/2) (renormalised; sign kept), and every joint
-    by theta <- theta + dtheta. ``out`` may be ``q``. Oracle: ``oracles.integrate``
-    (``pin.integrate``).
+    by theta <- theta + dtheta. ``out`` may be ``q``. Oracle: ``pin.integrate``
+    (tests/test_kinematics.py).
     """
     vx, vy, vz, wx, wy, wz = v[0] * dt, v[1] * dt, v[2] * dt, v[3] * dt, v[4] * dt, v[5] * dt
     th2 = wx * wx + wy * wy + wz * wz
