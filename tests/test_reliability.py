@@ -116,6 +116,100 @@ def test_the_python_api_checks_its_state(change, words):
         rb.forward_dynamics(q, v, tau)
 
 
+# every public function of Robot that takes a state: how to call it at (q, v, tau, current)
+STATE_FUNCTIONS = {
+    "check_configuration": lambda rb, q, v, tau, c: rb.check_configuration(q),
+    "kinematics": lambda rb, q, v, tau, c: rb.kinematics(q, v),
+    "body_placements": lambda rb, q, v, tau, c: rb.body_placements(q),
+    "end_effector_pose": lambda rb, q, v, tau, c: rb.end_effector_pose(q),
+    "end_effector_jacobian": lambda rb, q, v, tau, c: rb.end_effector_jacobian(q),
+    "base_rotation": lambda rb, q, v, tau, c: rb.base_rotation(q),
+    "base_rpy": lambda rb, q, v, tau, c: rb.base_rpy(q),
+    "terms": lambda rb, q, v, tau, c: rb.terms(q, v, c),
+    "mass_matrix": lambda rb, q, v, tau, c: rb.mass_matrix(q),
+    "rigid_body_mass_matrix": lambda rb, q, v, tau, c: rb.rigid_body_mass_matrix(q),
+    "coriolis": lambda rb, q, v, tau, c: rb.coriolis(q, v, c),
+    "damping": lambda rb, q, v, tau, c: rb.damping(q, v, c),
+    "restoring": lambda rb, q, v, tau, c: rb.restoring(q),
+    "forward_dynamics": lambda rb, q, v, tau, c: rb.forward_dynamics(q, v, tau, c),
+    "thrust_matrix": lambda rb, q, v, tau, c: rb.thrust_matrix(q),
+    "thrust_matrices": lambda rb, q, v, tau, c: rb.thrust_matrices([rb.neutral(), q]),
+    "new_plant": lambda rb, q, v, tau, c: rb.new_plant(q, v),
+    "new_kinematics": lambda rb, q, v, tau, c: rb.new_kinematics(q, v),
+    "configuration": lambda rb, q, v, tau, c: rb.configuration(q[:3], q[[6, 3, 4, 5]], q[7:]),
+}
+# (the change, the words of the StateError): NaN or inf in each part of the state, a wrong size
+NON_FINITE = [
+    ("q_position_nan", r"eelume: the configuration has non-finite entries \(base position\)"),
+    ("q_joint_nan", r"eelume: the configuration has non-finite entries \(joint 'joint2'\)"),
+    ("q_joint_inf", r"eelume: the configuration has non-finite entries \(joint 'joint4'\)"),
+    ("q_quaternion_nan", r"eelume: base quaternion: a zero or non-finite quaternion"),
+    ("q_quaternion_zero", r"eelume: base quaternion: a zero or non-finite quaternion"),
+    ("q_short", r"eelume: (expected a configuration of size 11|expected 4 joint values"
+                r"|configurations: expected numbers)"),
+    ("v_nan", r"eelume: velocity zeta has non-finite entries"),
+    ("tau_inf", r"eelume: generalized forces tau has non-finite entries"),
+    ("current_nan", r"eelume: current velocity has non-finite entries"),
+    ("current_function_nan", r"eelume: current velocity at t = 0.0 has non-finite entries"),
+]
+STATE_PARAMETERS = {"q", "qs", "v", "tau", "current", "position", "quaternion", "joints"}
+
+
+def _takes(name: str, change: str) -> bool:
+    """Whether the function ``name`` takes the part of the state ``change`` breaks."""
+    import inspect
+
+    from uvms.model.robot import Robot
+
+    params = set(inspect.signature(getattr(Robot, name)).parameters)
+    part = change.split("_")[0]
+    return bool(params & {"q", "qs", "position", "quaternion", "joints"}) if part == "q" else part in params
+
+
+def test_the_state_functions_are_every_public_function_that_takes_a_state():
+    """The table below is complete: a new public function of Robot with a state argument is in it."""
+    import inspect
+
+    from uvms.model.robot import Robot
+
+    takes_state = {name for name, fn in inspect.getmembers(Robot, inspect.isfunction)
+                   if not name.startswith("_") and set(inspect.signature(fn).parameters) & STATE_PARAMETERS}
+    assert takes_state == set(STATE_FUNCTIONS)
+
+
+@pytest.mark.parametrize("function, change, words", [
+    pytest.param(f, c, w, id=f"{f}-{c}")
+    for f in sorted(STATE_FUNCTIONS) for c, w in NON_FINITE if _takes(f, c)])
+def test_every_public_function_of_robot_checks_its_state(eelume, function, change, words):
+    """Each function of Robot that takes a state raises the StateError the docs promise, naming
+    the robot and the quantity, for a non-finite or mis-sized part of the state it takes (a NaN
+    in the base position or a joint gave numbers or NaN)."""
+    rb = eelume
+    q, v, tau, current = rb.neutral(), np.zeros(rb.nv), np.zeros(rb.nv), None
+    if change == "q_position_nan":
+        q[1] = np.nan
+    elif change == "q_joint_nan":
+        q[8] = np.nan
+    elif change == "q_joint_inf":
+        q[10] = np.inf
+    elif change == "q_quaternion_nan":
+        q[4] = np.nan
+    elif change == "q_quaternion_zero":
+        q[3:7] = 0.0
+    elif change == "q_short":
+        q = q[:-1]
+    elif change == "v_nan":
+        v[7] = np.nan
+    elif change == "tau_inf":
+        tau[0] = np.inf
+    elif change == "current_nan":
+        current = [0.0, np.nan, 0.0]
+    else:
+        current = lambda t: np.array([0.0, 0.0, np.nan])  # noqa: E731
+    with pytest.raises(StateError, match=words):
+        STATE_FUNCTIONS[function](rb, q, v, tau, current)
+
+
 @pytest.fixture(scope="module")
 def short_run(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("rel") / "run"

@@ -58,8 +58,30 @@ def native_stderr():
             held += [x.removeprefix("Error:").strip() for x in lines]
 
 
+def _numbers(x, what: str, size: int | None = None) -> np.ndarray:
+    """``x`` as a float array (the same array if it is one), of ``size`` numbers if given; else
+    a :class:`StateError` naming ``what``."""
+    try:
+        x = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):  # not numbers, or ragged
+        raise StateError(f"{what}: expected numbers, found {x!r}") from None
+    if size is not None and x.shape != (size,):
+        raise StateError(f"{what}: expected {size} numbers, found shape {x.shape}")
+    return x
+
+
+def _finite(x, size: int, what: str) -> np.ndarray:
+    """An array of ``size`` finite numbers, or a :class:`StateError` naming ``what``."""
+    x = _numbers(x, what, size)
+    if not np.all(np.isfinite(x)):
+        raise StateError(f"{what} has non-finite entries: {x.tolist()}")
+    return x
+
+
 class Current:
-    """Irrotational ocean current v_c(t) in NED [m/s]; constant or a function of time."""
+    """Irrotational ocean current v_c(t) in NED [m/s]; constant or a function of time. A current
+    of another size than 3, or non-finite (a function's value at t included), is a
+    :class:`StateError`."""
 
     def __init__(self, current: CurrentLike = None) -> None:
         self._f = None
@@ -67,15 +89,16 @@ class Current:
         if callable(current):
             self._f = current
         elif current is not None:
-            self._v = np.asarray(current, dtype=float).reshape(3)
+            self._v = _finite(current, 3, "current velocity")
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Velocity and acceleration at time t (central difference for a function)."""
         if self._f is None:
             return self._v, np.zeros(3)
         h = 1e-4
-        v = np.asarray(self._f(t), dtype=float)
-        a = (np.asarray(self._f(t + h)) - np.asarray(self._f(t - h))) / (2 * h)
+        v = _finite(self._f(t), 3, f"current velocity at t = {t}")
+        after, before = (_finite(self._f(s), 3, f"current velocity at t = {s}") for s in (t + h, t - h))
+        a = (after - before) / (2 * h)
         return v, a
 
 
@@ -205,6 +228,8 @@ class Robot:
         """
         q = self.neutral() if q is None else q
         v = np.zeros(self.nv) if v is None else v
+        self.check_configuration(q)
+        self._vector(v, "velocity zeta")
         model, hydro = self.model, self.hydro
         if mismatch is not None and not mismatch.nominal:
             model, hydro = mismatch.model(self.model), mismatch.hydro(self.hydro)
@@ -214,6 +239,8 @@ class Robot:
 
     def new_kinematics(self, q: np.ndarray, v: np.ndarray) -> Kinematics:
         """Kinematics buffers over the arrays (q, v) (kept, not copied)."""
+        self.check_configuration(q)
+        self._vector(v, "velocity zeta")
         frame = self.model.frames[self.ee_frame]
         return Kinematics.build(self.tree, frame.parentJoint - 1, frame.placement.rotation,
                                 frame.placement.translation, q, v)
@@ -223,7 +250,10 @@ class Robot:
         p = self.plant
         p.kin.q[:] = self.check_configuration(q)
         p.kin.v[:] = 0.0 if v is None else self._vector(v, "velocity zeta")
-        p.vc[:], p.ac[:] = _current(current)(t)
+        try:
+            p.vc[:], p.ac[:] = _current(current)(t)
+        except StateError as exc:
+            raise StateError(f"{self.name}: {exc}") from None
         update(p.kin.ref)
         return p
 
@@ -273,22 +303,30 @@ class Robot:
                       joints=None) -> np.ndarray:
         """q in Pinocchio layout from a position [m], a scalar-first quaternion and joint angles."""
         q = self.neutral()
-        q[:3] = position
-        q[3:7] = quat_to_pin(normalize_quat(np.asarray(quaternion, dtype=float),
+        q[:3] = _numbers(position, f"{self.name}: base position", 3)
+        q[3:7] = quat_to_pin(normalize_quat(_numbers(quaternion, f"{self.name}: base quaternion", 4),
                                             f"{self.name}: base quaternion"))
         if joints is not None:
-            joints = np.asarray(joints, dtype=float)
+            joints = _numbers(joints, f"{self.name}: joint values")
             if joints.shape != (self.n_joints,):
-                raise StateError(f"{self.name}: expected {self.n_joints} joint values, "
-                                 f"found {joints.size}")
+                raise StateError(f"{self.name}: expected {self.n_joints} joint values, found {joints.size}")
             q[7:] = joints
-        return q
+        return self.check_configuration(q)
 
     def check_configuration(self, q: np.ndarray) -> np.ndarray:
-        q = np.asarray(q, dtype=float)
+        """q as a float array (the same array if it is one); a :class:`StateError` naming the
+        robot and the entries if it has another size than nq, a non-finite entry (base position,
+        quaternion or a joint) or a zero quaternion."""
+        q = _numbers(q, f"{self.name}: configuration")
         if q.shape != (self.nq,):
             raise StateError(f"{self.name}: expected a configuration of size {self.nq}, found {q.shape}")
         normalize_quat(q[3:7], f"{self.name}: base quaternion")
+        bad = ~np.isfinite(q)
+        if bad.any():
+            names = ["base position"] * 3 + ["base quaternion"] * 4 + [f"joint '{n}'"
+                                                                       for n in self.joint_names]
+            raise StateError(f"{self.name}: the configuration has non-finite entries "
+                             f"({', '.join(dict.fromkeys(names[i] for i in np.flatnonzero(bad)))})")
         return q
 
     # -- kinematics ---------------------------------------------------------------------------
@@ -316,9 +354,9 @@ class Robot:
         """6 x nv Jacobian, rows [linear; angular] in world axes, mapping zeta."""
         return self.kinematics(q).ee_J.copy()
 
-    @staticmethod
-    def base_rotation(q: np.ndarray) -> np.ndarray:
+    def base_rotation(self, q: np.ndarray) -> np.ndarray:
         """R_nb of the base of configuration q."""
+        q = self.check_configuration(q)
         return quat_to_matrix(quat_from_pin(q[3:7]) / np.linalg.norm(q[3:7]))
 
     def base_rpy(self, q: np.ndarray) -> np.ndarray:
@@ -383,7 +421,7 @@ class Robot:
 
     def _vector(self, x, what: str) -> np.ndarray:
         """An array of nv finite numbers, or a StateError (no broadcasting of a short one)."""
-        x = np.asarray(x, dtype=float)
+        x = _numbers(x, f"{self.name}: {what}")
         if x.shape != (self.nv,):
             raise StateError(f"{self.name}: expected {what} of size {self.nv}, found shape {x.shape}")
         if not np.all(np.isfinite(x)):
@@ -415,13 +453,13 @@ class Robot:
         """B(theta) at each configuration of ``qs`` (k x nq, e.g. a logged motion): k x nv x
         n_actuators. The configurations are checked at once; what is left per configuration is
         the two compiled calls of the loop's own computation."""
-        qs = np.asarray(qs, dtype=float)
+        qs = _numbers(qs, f"{self.name}: configurations")
         if qs.ndim != 2 or qs.shape[1] != self.nq:
             raise StateError(f"{self.name}: expected configurations of size {self.nq}, found {qs.shape}")
         norms = np.linalg.norm(qs[:, 3:7], axis=1)
-        bad = ~(np.isfinite(norms) & (norms >= 1e-9))
+        bad = ~(np.isfinite(norms) & (norms >= 1e-9)) | ~np.all(np.isfinite(qs), axis=1)
         if bad.any():
-            normalize_quat(qs[np.argmax(bad), 3:7], f"{self.name}: base quaternion")  # raises
+            self.check_configuration(qs[np.argmax(bad)])  # raises, naming the entries
         p = self.plant
         out = np.empty((len(qs), *p.act.B.shape))
         for k, q in enumerate(qs):

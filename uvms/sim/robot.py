@@ -162,7 +162,7 @@ class ObjectSetup:
 
     def end_effector_pose(self, robot: str) -> tuple[np.ndarray, np.ndarray]:
         """Where robot's end effector is at t = 0: its grasp frame's (R, p) in NED."""
-        R_o = Robot.base_rotation(self.q0)
+        R_o = self.payload.base_rotation(self.q0)
         R_g, p_g = self.frames[robot]
         return R_o @ R_g, self.q0[:3] + R_o @ p_g
 
