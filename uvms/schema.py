@@ -52,6 +52,9 @@ class Key:
         default: :data:`REQUIRED`, a literal, or :class:`Computed`.
         size: For numbers and lists: how many ("3", "6 + n").
         choices: The values a string may take.
+        items: For a list: the type of each entry, one of :data:`TYPES` (``string`` for a list
+            of names, ``numbers`` for a list of vectors); a list with a ``schema`` holds
+            mappings, a list with a ``registry`` priority levels (lists).
         schema: The schema of a mapping value, or of each entry of a list.
         registry: For a mapping typed by its ``type`` key: ``task``, ``controller`` or
             ``cooperation`` (the schema comes from the registered class).
@@ -66,10 +69,23 @@ class Key:
     choices: tuple[str, ...] = ()
     schema: Schema | None = None
     registry: str = ""
+    items: str = ""
 
     def __post_init__(self) -> None:
         if self.type not in TYPES:
             raise ValueError(f"key '{self.name}': type '{self.type}' is not one of {TYPES}")
+        if self.items and (self.type != "list" or self.items not in TYPES):
+            raise ValueError(f"key '{self.name}': items '{self.items}' needs type list and one of {TYPES}")
+
+    @property
+    def entry(self) -> str:
+        """The type of each entry of a list key: ``items``, else ``mapping`` for a list with a
+        schema, ``list`` (priority levels) for one with a registry, else ``any``."""
+        if self.items:
+            return self.items
+        if self.schema is not None:
+            return "mapping"
+        return "list" if self.registry else "any"
 
     @property
     def angle(self) -> bool:

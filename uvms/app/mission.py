@@ -147,7 +147,7 @@ ROBOT = Schema("Robot", (
         Computed("at the origin, level, joints at 0, at rest"), schema=INITIAL),
     Key("tasks", "list", "The task-priority stack (eq. 10-13, 25): a list of priority levels, highest "
         "first, each a non-empty list of task entries (a mapping with a `type`, see the task types).",
-        registry="task"),
+        registry="task", items="list"),
     Key("weight", "mapping", "W of the weighted pseudoinverse (eq. 25).", "", Computed("none (W = I)"),
         schema=WEIGHT),
     Key("controller", "mapping", "The dynamic controller (a mapping with a `type`, see the controller "
@@ -164,7 +164,7 @@ MISSION = Schema("Mission", (
     Key("description", "any", "Free text.", "", ""),
     Key("plugins", "list", "Python files (relative to the mission file) or module names imported before "
         "the rest is read: they register task, controller and cooperation types (docs/extending.md).",
-        "", Computed("none")),
+        "", Computed("none"), items="string"),
     Key("simulation", "mapping", "Step, duration, integrator and logging.", schema=SIMULATION),
     Key("environment", "mapping", "The water.", "", Computed("the defaults of its keys"),
         schema=ENVIRONMENT),

@@ -62,6 +62,9 @@ def _type(k: Key) -> str:
         if k.type == "any":  # a short form or the mapping (e.g. a constant current or a Current)
             return f"list of {size}numbers, or {link}"
         return f"list of {link}" if k.type == "list" else link
+    if k.type == "list" and k.entry != "any":
+        return f"list of {size}" + {"string": "strings", "number": "numbers", "numbers": "lists of numbers",
+                                    "boolean": "booleans", "list": "lists"}.get(k.entry, f"{k.entry}s")
     if k.type == "numbers":
         return f"list of {size}numbers"
     if k.type == "number or numbers":

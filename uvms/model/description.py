@@ -19,12 +19,133 @@ import numpy as np
 
 from ..config import Section, closest, load_yaml
 from ..exceptions import RobotDescriptionError, UrdfError
+from ..schema import Computed, Key, Schema
 from . import hydrodynamics as hd
 from .conventions import rpy_to_matrix
 from .urdf import Urdf, parse_urdf
 
-ROBOT_KEYS = ("name", "urdf", "base_link", "end_effector", "environment", "links", "joints",
-              "thrusters", "base_actuation", "description")
+# -- the keys of robot.yaml (docs/vehicles.md, section 13): every reader below follows them ------
+_FORM = Computed("one form of this mapping")
+ENVIRONMENT = Schema("robot.yaml environment", (
+    Key("water_density", "number", "rho the robot is described for (a mission's replaces it); > 0.",
+        "kg/m^3", 1025.0),
+    Key("gravity", "number", "g along +z NED; >= 0.", "m/s^2", 9.81),
+))
+SNAME = Schema("SNAME derivatives", (
+    Key("<derivative>", "number", "An SNAME derivative (Xudot, Yv, Xuu, ...) and its value, SNAME signs."),
+))
+NONDIMENSIONAL = Schema("Non-dimensional SNAME derivatives", (
+    Key("length", "number", "L: the derivatives are prime terms scaled by (rho/2) L^k; > 0.", "m"),
+    Key("reference_speed", "number", "U_ref of linear prime terms; > 0.", "m/s",
+        Computed("required for linear damping")),
+))
+CYLINDER = Schema("Slender cylinder", (
+    Key("radius", "number", "The cylinder's radius; >= 0.", "m", Computed("the URDF cylinder's")),
+    Key("length", "number", "Its length along x_h; >= 0.", "m", Computed("the URDF cylinder's")),
+))
+ELLIPSOID = Schema("Prolate spheroid", (
+    Key("a", "number", "The semi-axis along x_h; >= b.", "m", Computed("from the URDF primitive")),
+    Key("b", "number", "The transverse semi-axis; >= 0.", "m", Computed("from the URDF primitive")),
+))
+ADDED_MASS = Schema("Added mass", (
+    Key("matrix", "matrix", "M_A itself, 6x6, symmetric positive semi-definite.", "", _FORM, size="6x6"),
+    Key("sname", "mapping", "Added-mass derivatives <F><v>dot; M_A = -[derivatives].", "", _FORM,
+        schema=SNAME),
+    Key("nondimensional", "mapping", "With `sname`: the derivatives are prime terms.", "",
+        Computed("dimensional"), schema=NONDIMENSIONAL),
+    Key("slender_cylinder", "mapping", "Strip theory of a cylinder along x_h.", "", _FORM, schema=CYLINDER),
+    Key("ellipsoid", "mapping", "A prolate spheroid along x_h.", "", _FORM, schema=ELLIPSOID),
+))
+LINEAR_DAMPING = Schema("Linear damping", (
+    Key("matrix", "matrix", "D_L (or D_U), 6x6; its symmetric part positive semi-definite.", "", _FORM,
+        size="6x6"),
+    Key("diagonal", "numbers", "Its diagonal; >= 0.", "", _FORM, size="6"),
+    Key("sname", "mapping", "Linear derivatives (Xu, Yv, Nr, ...); D = -[derivatives].", "", _FORM,
+        schema=SNAME),
+    Key("nondimensional", "mapping", "With `sname`: the derivatives are prime terms.", "",
+        Computed("dimensional"), schema=NONDIMENSIONAL),
+))
+QUADRATIC_DAMPING = Schema("Quadratic damping", (
+    Key("diagonal", "numbers", "d_i of tau_i = -d_i nu_i |nu_i|; >= 0.", "", _FORM, size="6"),
+    Key("sname", "mapping", "Self-quadratic derivatives (Xuu, ..., Nrr), <= 0.", "", _FORM, schema=SNAME),
+    Key("nondimensional", "mapping", "With `sname`: the derivatives are prime terms.", "",
+        Computed("dimensional"), schema=NONDIMENSIONAL),
+))
+AXIAL = Schema("Axial drag", (
+    Key("cd", "number", "The drag coefficient along x_h; >= 0."),
+    Key("area", "number", "The frontal area; >= 0.", "m^2", Computed("the URDF cylinder's end")),
+))
+CROSS_FLOW = Schema("Cross-flow drag", (
+    Key("cd", "number", "The drag coefficient of both transverse axes; >= 0.", "",
+        Computed("cd_y and cd_z given")),
+    Key("cd_y", "number", "The drag coefficient along y_h; >= 0.", "", Computed("cd")),
+    Key("cd_z", "number", "The drag coefficient along z_h; >= 0.", "", Computed("cd")),
+    Key("height", "number", "The section's height; >= 0.", "m", Computed("the URDF cylinder's diameter")),
+    Key("breadth", "number", "The section's breadth; >= 0.", "m", Computed("the URDF cylinder's diameter")),
+    Key("x_range", "numbers", "[x0, x1] along x_h, x0 < x1.", "m", Computed("the URDF cylinder's"),
+        size="2"),
+    Key("strips", "number", "The number of strips; >= 1.", "", 20),
+))
+DAMPING = Schema("Damping", (
+    Key("linear", "mapping", "D_L: tau = -D_L nu.", "", Computed("none"), schema=LINEAR_DAMPING),
+    Key("speed_proportional", "mapping", "D_U per m/s of surge speed: tau = -|u_r| D_U nu.", "",
+        Computed("none"), schema=LINEAR_DAMPING),
+    Key("quadratic", "mapping", "Quadratic damping.", "", Computed("none"), schema=QUADRATIC_DAMPING),
+    Key("axial", "mapping", "Axial drag.", "", Computed("none"), schema=AXIAL),
+    Key("cross_flow", "mapping", "Cross-flow drag by strips.", "", Computed("none"), schema=CROSS_FLOW),
+))
+ORIGIN = Schema("Hydrodynamic frame", (
+    Key("xyz", "numbers", "The origin of h in the link frame.", "m", [0.0, 0.0, 0.0], size="3"),
+    Key("rpy", "numbers", "Roll, pitch, yaw of h in the link frame.", "rad", [0.0, 0.0, 0.0], size="3"),
+))
+LINK = Schema("robot.yaml link", (
+    Key("volume", "any", "The displaced volume, >= 0, or `geometry` (the URDF primitive's).", "m^3", 0.0),
+    Key("center_of_buoyancy", "numbers", "Where rho g V acts, in the link frame.", "m",
+        Computed("the primitive's centre, else 0"), size="3"),
+    Key("origin", "mapping", "The hydrodynamic frame h in the link frame.", "",
+        Computed("the primitive's frame, else the link frame"), schema=ORIGIN),
+    Key("added_mass", "any", "One form (a mapping), or a form's name for its dimensions from the URDF.",
+        "", Computed("none (zero)"), schema=ADDED_MASS),
+    Key("damping", "mapping", "Damping terms; they add up.", "", Computed("none"), schema=DAMPING),
+))
+THRUSTER = Schema("Thruster", (
+    Key("name", "string", "Unique among the thrusters."),
+    Key("link", "string", "The URDF link it is fixed on."),
+    Key("position", "numbers", "Where it pushes, in the link frame.", "m", size="3"),
+    Key("axis", "numbers", "The direction it pushes along, in the link frame (normalised; non-zero).", "",
+        size="3"),
+    Key("max_force", "number", "Its limit; > 0.", "N"),
+))
+BASE_ACTUATION = Schema("Base actuation", (
+    Key("max_force", "numbers", "Limits of X, Y, Z; > 0.", "N", size="3"),
+    Key("max_moment", "numbers", "Limits of K, M, N; > 0.", "N m", size="3"),
+))
+JOINT = Schema("robot.yaml joint", (
+    Key("armature", "number", "The reflected rotor inertia of its actuator; >= 0.", "kg m^2", 0.0),
+))
+_COMMON = (
+    Key("name", "string", "The robot's name.", "", Computed("the directory's name")),
+    Key("description", "any", "Free text.", "", ""),
+    Key("urdf", "string", "The URDF, relative to robot.yaml's directory."),
+    Key("base_link", "string", "The URDF's root link, which carries the free-flyer joint."),
+)
+_BODY = (
+    Key("environment", "mapping", "The water and gravity it is described for.", "",
+        Computed("the defaults of its keys"), schema=ENVIRONMENT),
+    Key("links", "mapping", "Hydrostatics and hydrodynamics per URDF link.", "", Computed("none: dry"),
+        schema=Schema("robot.yaml links", (Key("<link name>", "mapping", "One link.", schema=LINK),))),
+)
+ROBOT_DESCRIPTION = Schema("robot.yaml", _COMMON + (
+    Key("end_effector", "string", "A URDF link."),
+) + _BODY + (
+    Key("thrusters", "list", "The thrusters.", "", [], schema=THRUSTER),
+    Key("base_actuation", "mapping", "Six direct base inputs.", "", Computed("none"), schema=BASE_ACTUATION),
+    Key("joints", "mapping", "Per movable URDF joint.", "", Computed("none"),
+        schema=Schema("robot.yaml joints", (Key("<joint name>", "mapping", "One joint.", schema=JOINT),))),
+), "A robot's robot.yaml (docs/vehicles.md, section 13).")
+OBJECT_DESCRIPTION = Schema("Object robot.yaml", _COMMON + (
+    Key("end_effector", "string", "A URDF link.", "", Computed("the base link")),
+) + _BODY, "A carried object's robot.yaml: a robot's without actuators (docs/transport.md).")
 _R_CYL = rpy_to_matrix(np.array([0.0, -np.pi / 2, 0.0]))  # URDF cylinder axis z -> hydro x
 
 
@@ -225,7 +346,7 @@ def _added_mass(sec: Section, prim: Primitive | None, rho: float) -> np.ndarray:
     value = sec.raw(key)
     if isinstance(value, str):  # "added_mass: slender_cylinder" -> dimensions from the URDF
         value = {value: {}}
-    am = Section(value, sec.file, sec.path(key), sec.error)
+    am = Section(value, sec.file, sec.path(key), sec.error, ADDED_MASS)
     forms = [k for k in ("matrix", "sname", "slender_cylinder", "ellipsoid") if k in am.data]
     if len(forms) != 1:
         raise sec.fail(key, "give exactly one of 'matrix', 'sname', 'slender_cylinder', "
@@ -377,9 +498,7 @@ def _link_hydro(sec: Section, link: str, urdf: Urdf, env: Environment) -> LinkHy
 def _thrusters(top: Section, urdf: Urdf) -> tuple[Thruster, ...]:
     out = []
     names = set()
-    entries = top.list("thrusters", [])
-    for i, entry in enumerate(entries):
-        sec = Section(entry, top.file, f"thrusters[{i}]", top.error)
+    for sec in top.items("thrusters", []):
         name = sec.string("name")
         if name in names:
             raise sec.fail("name", f"duplicate thruster name '{name}'")
@@ -416,7 +535,8 @@ def read_description(path: str | Path, water_density: float | None = None,
         RobotDescriptionError, UrdfError: with the file, key and expectation in one line.
     """
     yaml_path = resolve_robot_yaml(path)
-    top = Section(load_yaml(yaml_path, RobotDescriptionError), yaml_path, "", RobotDescriptionError)
+    top = Section(load_yaml(yaml_path, RobotDescriptionError), yaml_path, "", RobotDescriptionError,
+                  OBJECT_DESCRIPTION if payload else ROBOT_DESCRIPTION)
     name = top.string("name", yaml_path.parent.name)
     top.raw("description", "")
     urdf_path = (yaml_path.parent / top.string("urdf")).resolve()
@@ -453,7 +573,7 @@ def read_description(path: str | Path, water_density: float | None = None,
     links_sec.finish(extra_valid=links_sec.keys())
 
     armature = {}
-    if "joints" in top and not payload:
+    if not payload and "joints" in top:
         jsec = top.section("joints")
         movable = sorted(n for n, j in urdf.joint_map.items() if j.type != "fixed")
         for jname in jsec.keys():
@@ -467,7 +587,7 @@ def read_description(path: str | Path, water_density: float | None = None,
 
     thrusters = () if payload else _thrusters(top, urdf)
     base_act = None
-    if "base_actuation" in top and not payload:
+    if not payload and "base_actuation" in top:
         ba = top.section("base_actuation")
         base_act = np.concatenate((ba.vector("max_force", 3, min=0.0),
                                    ba.vector("max_moment", 3, min=0.0)))

@@ -106,7 +106,7 @@ def scheme_keys(robots: str) -> tuple[Key, ...]:
     return (
         Key("type", "string", "The cooperation scheme (this table's)."),
         Key("robots", "list", f"{robots} Each has an end_effector_configuration task without a "
-            "`position` of its own: the scheme gives its position reference (eq. 7-9)."),
+            "`position` of its own: the scheme gives its position reference (eq. 7-9).", items="string"),
         Key("reference_model", "mapping", "The reference model of the scheme's set-points "
             "(section 6.2).", schema=REFERENCE_MODEL),
     )

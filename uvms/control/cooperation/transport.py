@@ -177,7 +177,7 @@ class ObjectTransport(CooperationScheme):
         Key("type", "string", "The cooperation scheme (this table's)."),
         Key("robots", "list", "The robots that hold the object: exactly those of `object.grasps`. Each has "
             "an end_effector_configuration task without `position` or `orientation` of its own: the "
-            "scheme gives both from the grasp."),
+            "scheme gives both from the grasp.", items="string"),
         Key("gain_P", "number or numbers", "K_P, the feedback gain on the object's position error; >= 0.",
             "1/s", size="3"),
         Key("gain_O", "number or numbers", "K_O, the feedback gain on the object's attitude error (a "

@@ -145,7 +145,8 @@ class OperationPointVirtualLines(CooperationScheme):
         Key("gain_L", "any", "Feedback gain on the lines' errors (eq. 9): one number, 3 numbers, or one "
             "3-vector per line (N - 1); >= 0.", "1/s"),
         schedule_key("operation_point_virtual_lines", "Set-points of P and of the lines over time.",
-                     Key("lines", "list", "L_d of every line: N - 1 3-vectors in NED.", "m", Computed(KEPT))),
+                     Key("lines", "list", "L_d of every line: N - 1 3-vectors in NED.", "m", Computed(KEPT),
+                         items="numbers")),
     ), "N robots: a weighted operation point and N - 1 virtual lines; with N = 2 the paper's scheme.")
 
     def __init__(self, robots: list[str], graph: str, weights: np.ndarray, gains: np.ndarray,

@@ -80,7 +80,8 @@ class BaseAttitude(ReferenceTask):
     """
 
     schema = Schema("Task base_attitude", task_keys("base_attitude", "len(axes)") + (
-        Key("axes", "list", "Which of roll, pitch, yaw the task controls, distinct (eq. 19, 22).", ""),
+        Key("axes", "list", "Which of roll, pitch, yaw the task controls, distinct (eq. 19, 22).", "",
+            items="string"),
     ) + vector_reference_keys("base_attitude", "Roll, pitch, yaw (ZYX) of the base on `axes`",
                               "rad", "len(axes)", "0: level, heading north"),
         "x_b = S Theta_nb (eq. 19-24): the base's roll, pitch and yaw.")

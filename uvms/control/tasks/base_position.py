@@ -69,7 +69,7 @@ class BasePosition(ReferenceTask):
 
     schema = Schema("Task base_position", task_keys("base_position", "len(axes)") + (
         Key("axes", "list", "Which of north, east, down the task controls, distinct.", "",
-            list(AXES)),
+            list(AXES), items="string"),
     ) + vector_reference_keys("base_position", "The base origin's position in NED on `axes`", "m",
                               "len(axes)",
                               "hold the initial position (station keeping)"),

@@ -64,7 +64,7 @@ class JointPosture(ReferenceTask):
 
     schema = Schema("Task joint_posture", task_keys("joint_posture", "len(joints)") + (
         Key("joints", "list", "Names of the joints the task holds, distinct.", "",
-            Computed("every joint of the robot")),
+            Computed("every joint of the robot"), items="string"),
     ) + vector_reference_keys("joint_posture", "The angles of `joints`", "rad", "len(joints)",
                               "0 (the neutral posture)"),
         "x = theta of the chosen joints: a preferred posture (usually the lowest priority).")
