@@ -1,8 +1,10 @@
 """Reading YAML with errors that name the file, the key and what was expected.
 
 A :class:`Section` wraps one mapping of a YAML file together with its file and dotted key path.
-Readers take values out of it with typed getters; :meth:`Section.finish` rejects any key that was
-not taken, suggesting the closest valid one. Keys that hold angles (:data:`ANGLE_KEYS`) may be
+Readers take values out of it with typed getters, each of which refuses a value of another shape
+(a mapping where a list is expected, a list of mappings where numbers are, an entry of another
+type than its list key declares, null) in one line; :meth:`Section.finish` rejects any key that
+was not taken, suggesting the closest valid one. Keys that hold angles (:data:`ANGLE_KEYS`) may be
 given in degrees with the suffix ``_deg`` (``rpy_deg``, ``joints_deg``); they are converted to
 radians. On any other key the suffix is an unknown key. A section that follows a schema
 (:mod:`uvms.schema`) takes ``_deg`` on the keys the schema declares in rad instead.
@@ -130,6 +132,51 @@ def closest(name: str, valid: Iterable[str]) -> str:
     return f" (did you mean '{match[0]}'?)" if match else ""
 
 
+def shown(value: Any) -> str:
+    """A YAML value as a message shows it: null, true/false, otherwise Python's repr."""
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return repr(value)
+
+
+def kind(value: Any) -> str:
+    """The YAML shape of a value, with its article: a mapping, a list, a string, null, ..."""
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, (int, float)):
+        return "a number"
+    return {dict: "a mapping", list: "a list", str: "a string"}.get(type(value), type(value).__name__)
+
+
+def found(value: Any) -> str:
+    """What a message says was found: its shape and the value (``a list ([1, 2])``, ``null``)."""
+    return "null" if value is None else f"{kind(value)} ({shown(value)})"
+
+
+def is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+# the shape of each entry of a list, by the entry type its key declares (uvms.schema.Key.entry)
+_ENTRIES = {
+    "string": ("a string", lambda v: isinstance(v, str)),
+    "number": ("a number", is_number),
+    "numbers": ("a list of numbers", lambda v: isinstance(v, list) and all(is_number(x) for x in v)),
+    "number or numbers": ("a number or a list of numbers",
+                          lambda v: is_number(v) or isinstance(v, list) and all(is_number(x) for x in v)),
+    "boolean": ("true or false", lambda v: isinstance(v, bool)),
+    "mapping": ("a mapping", lambda v: isinstance(v, dict)),
+    "list": ("a list", lambda v: isinstance(v, list)),
+    "matrix": ("a matrix (a list of lists of numbers)",
+               lambda v: isinstance(v, list) and all(isinstance(r, list) and all(is_number(x) for x in r)
+                                                       for r in v)),
+}
+
+
 class Section:
     """One YAML mapping with its provenance, read through validating getters."""
 
@@ -139,10 +186,9 @@ class Section:
         self.key = key
         self.error = error
         self.schema = schema
-        if data is None:
-            data = {}
         if not isinstance(data, dict):
-            raise error(file, key, f"expected a mapping, found {type(data).__name__}")
+            raise error(file, key, f"expected a mapping, found {found(data)}" + (
+                " (an empty key: give its keys, or leave it out)" if data is None else ""))
         self.data = data
         self._taken: set[str] = set()
         self._asked: set[str] = set()  # every key a reader looked for: the valid keys here
@@ -242,7 +288,7 @@ class Section:
     def string(self, name: str, default: Any = _MISSING, choices: Iterable[str] | None = None) -> str:
         value, _, used = self._raw(name, default, "string")
         if not isinstance(value, str):
-            raise self.fail(used, f"expected a string, found {value!r}")
+            raise self.fail(used, f"expected a string, found {shown(value)}")
         if choices is not None:
             choices = list(choices)
             if value not in choices:
@@ -252,14 +298,14 @@ class Section:
     def boolean(self, name: str, default: Any = _MISSING) -> bool:
         value, _, used = self._raw(name, default, "boolean")
         if not isinstance(value, bool):
-            raise self.fail(used, f"expected true or false, found {value!r}")
+            raise self.fail(used, f"expected true or false, found {shown(value)}")
         return value
 
     def number(self, name: str, default: Any = _MISSING, *, min: float | None = None,
                max: float | None = None, strict_min: bool = False) -> float:
         value, factor, used = self._raw(name, default, "number")
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.fail(used, f"expected a number, found {value!r}")
+        if not is_number(value):
+            raise self.fail(used, f"expected a number, found {shown(value)}")
         value = float(value)
         if not np.isfinite(value):
             raise self.fail(used, f"expected a finite number, found {value}")
@@ -278,9 +324,12 @@ class Section:
 
     def matrix(self, name: str, shape: tuple[int, int], default: Any = _MISSING) -> np.ndarray:
         value, factor, used = self._raw(name, default, "matrix")
+        if not _ENTRIES["matrix"][1](value):  # (numpy would read strings and booleans as numbers)
+            raise self.fail(used, f"expected a {shape[0]}x{shape[1]} matrix: a list of {shape[0]} lists "
+                            f"of {shape[1]} numbers, found {shown(value)}")
         try:
             arr = np.array(value, dtype=float)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError):  # rows of different lengths
             raise self.fail(used, f"expected a {shape[0]}x{shape[1]} matrix of numbers") from None
         if arr.shape != shape:
             raise self.fail(used, f"expected a {shape[0]}x{shape[1]} matrix, found shape {arr.shape}")
@@ -289,9 +338,17 @@ class Section:
         return arr * factor
 
     def list(self, name: str, default: Any = _MISSING) -> list:
+        """A list whose every entry has the type its key declares (:attr:`uvms.schema.Key.entry`:
+        names are strings, a schema's entries mappings); without a schema, any entries."""
         value, _, used = self._raw(name, default, "list")
         if not isinstance(value, list):
-            raise self.fail(used, f"expected a list, found {type(value).__name__}")
+            raise self.fail(used, f"expected a list, found {found(value)}")
+        key = self.schema.find(name) if self.schema is not None else None
+        if key is not None and key.entry in _ENTRIES:
+            what, ok = _ENTRIES[key.entry]
+            for i, entry in enumerate(value):
+                if not ok(entry):
+                    raise self.fail(f"{used}[{i}]", f"expected {what}, found {found(entry)}")
         return value
 
     def finish(self, extra_valid: Iterable[str] = ()) -> None:
@@ -313,15 +370,15 @@ class Section:
 def as_vector(value: Any, fail, key: str, length: int | None = None, *, min: float | None = None,
               broadcast: bool = False) -> np.ndarray:
     """Validate a list of finite numbers (shared by :class:`Section` and list entries)."""
-    if broadcast and isinstance(value, (int, float)) and not isinstance(value, bool):
+    if broadcast and is_number(value):
         if length is None:
             raise fail(key, "a single number needs a known length")
         value = [value] * length
-    if not isinstance(value, (list, tuple)) or not all(
-        isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
-    ):
+    if not isinstance(value, (list, tuple)) or not all(is_number(v) for v in value):
         what = f"a list of {length} numbers" if length else "a list of numbers"
-        raise fail(key, f"expected {what}, found {value!r}")
+        if broadcast:
+            what = f"a number or {what}"
+        raise fail(key, f"expected {what}, found {shown(value)}")
     arr = np.array(value, dtype=float)
     if length is not None and arr.size != length:
         raise fail(key, f"expected {length} numbers, found {arr.size}")

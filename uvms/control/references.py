@@ -639,7 +639,9 @@ def read_quaternion(s: Section, what: str, initial: np.ndarray) -> np.ndarray:
     """An attitude from exactly one of ``rpy`` / ``rpy_deg`` / ``quaternion`` / ``initial``."""
     forms = [k for k in ("rpy", "quaternion", "initial") if k in s]
     if len(forms) != 1:
-        raise s.fail("", f"give exactly one of 'rpy_deg', 'rpy', 'quaternion' or 'initial' for {what}")
+        given = " and ".join(f"'{k if k in s.data else k + '_deg'}'" for k in forms) if forms else "none"
+        raise s.fail("", f"give exactly one of 'rpy_deg', 'rpy', 'quaternion' or 'initial' for {what} "
+                     f"(given: {given})")
     if forms[0] == "initial":
         _initial(s, ())
         return np.array(initial, dtype=float)

@@ -21,7 +21,7 @@ from typing import ClassVar
 import numpy as np
 
 from ...compiled import generic
-from ...config import Section, closest, registered, registrar
+from ...config import Section, closest, found, registered, registrar
 from ...schema import Computed, Key, Schema
 from ..references import (
     REFERENCE_MODEL,
@@ -146,7 +146,11 @@ def read_rho_reference(sec: Section, read_lines, compose) -> VectorReference:
 
 def check_robots(sec: Section, names: list, tasks: dict, minimum: int = 2) -> list[str]:
     """The scheme's ``robots``: distinct, defined, each with a cooperative task (the
-    end-effector task) that has no position reference of its own."""
+    end-effector task) that has no position reference of its own. A plugin's scheme without a
+    schema gets its ``robots`` unchecked by the getter: the names are checked here too."""
+    for i, r in enumerate(names):
+        if not isinstance(r, str):
+            raise sec.fail(f"robots[{i}]", f"expected a robot name (a string), found {found(r)}")
     if len(names) < minimum or len(set(map(str, names))) != len(names):
         raise sec.fail("robots", f"expected at least {minimum} different robot names, found {names}")
     for r in names:
