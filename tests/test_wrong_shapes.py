@@ -1,5 +1,6 @@
 """Every declared key of every schema, given a value of the wrong shape, is one line naming the file
-and the key (issue 34, class 1).
+and the key (issue 34, class 1); a key takes ``_deg`` only where its schema declares it in rad
+(class 4).
 
 The sweep walks each shipped file (config/missions, config/campaigns, robots/*/robot.yaml,
 objects/*/robot.yaml) along its schemas, as the readers follow them, and picks for every key of
@@ -20,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 import yaml
 from conftest import ROOT
@@ -28,7 +30,7 @@ from uvms.app.campaign.spec import CAMPAIGN, load_campaign
 from uvms.app.mission import MISSION, mission_from_data
 from uvms.app.reference import REGISTRIES, built_in
 from uvms.config import load_yaml, unshared
-from uvms.exceptions import ConfigError
+from uvms.exceptions import ConfigError, MissionError
 from uvms.model.description import OBJECT_DESCRIPTION, ROBOT_DESCRIPTION, read_description
 from uvms.schema import Key, Schema, declared_schema
 
@@ -309,6 +311,71 @@ def test_the_sweep_covers_every_key_of_every_schema():
     assert not untyped, f"list keys without a declared entry type: {untyped}"
     assert not missing, f"keys no shipped file lets the sweep reach: {missing}"
     assert swept == len(chosen) - sum(1 for k, v in WRONG_ANY.items() if v is None and k in chosen)
+
+
+# -- class 4: `<key>_deg` only where the schema declares the key in rad -------------------------
+def deg_cases() -> list:
+    cases = []
+    for (_, key_name), (place, name) in sorted(chosen_places().items(), key=lambda kv: kv[0]):
+        if key_name.startswith("<") or key_name.endswith("*"):
+            continue  # a name of the file's choosing (a robot called `a_deg`), or any key
+        key = place.schema.find(name)
+        if key.angle and name not in place.data:
+            continue  # nothing to give in degrees
+        where = f"{place.label}:{dotted((*place.path, name))}_deg"
+        cases.append(pytest.param(place, name, key.angle, id=where))
+    return cases
+
+
+DEG_CASES = deg_cases()
+
+
+@pytest.mark.parametrize("place, name, angle", DEG_CASES)
+def test_deg_is_taken_only_where_the_schema_declares_rad(tmp_path, place, name, angle):
+    """Every declared key as `<key>_deg`: a key in rad, renamed so with its value in degrees,
+    loads; any other, given as `<key>_deg` beside the file's keys (the value the key has, or 1),
+    is refused as an unknown key, `<key>_deg` named (it is neither read as the key nor ignored)."""
+    def add(node: dict) -> None:
+        if angle:
+            node[f"{name}_deg"] = np.degrees(node.pop(name)).tolist()
+        else:
+            node[f"{name}_deg"] = node.get(name, 1.0)
+
+    data = changed(place, add)
+    if angle:
+        load(place, data, tmp_path)
+        return
+    exc = refused(place, data, tmp_path)
+    assert exc.key == f"{dotted((*place.path, name))}_deg", str(exc)
+    assert "\n" not in str(exc) and exc.file == str(target(place, tmp_path)), str(exc)
+
+
+def test_robot_yaml_joints_deg_is_not_joints(tmp_path):
+    """The issue's case, in a real process: robot.yaml's `joints` (armatures, not angles) given as
+    `joints_deg` is an unknown key of robot.yaml (it was read as `joints`)."""
+    robot = tmp_path / "eelume"
+    robot.mkdir()
+    text = (ROOT / "robots/eelume/robot.yaml").read_text()
+    assert "\njoints:\n" in text
+    (robot / "robot.yaml").write_text(text.replace("\njoints:\n", "\njoints_deg:\n"))
+    (robot / "eelume.urdf").write_bytes((ROOT / "robots/eelume/eelume.urdf").read_bytes())
+    rc = subprocess.run([*UVMS, "info", str(robot)], capture_output=True, text=True, timeout=300)
+    lines = rc.stderr.strip().splitlines()
+    assert rc.returncode == 2 and len(lines) == 1, rc.stderr
+    assert lines[0].startswith(f"uvms: error: {robot / 'robot.yaml'}: joints_deg: unknown key"), lines[0]
+
+
+def test_a_section_without_a_schema_takes_no_deg():
+    """A plugin without a schema (examples/plugins/leader_follower.py reads `target`, a position
+    [m]) does not get `target_deg` as `target` in radians: `target` is missing, and the line says
+    why."""
+    path = ROOT / "examples/plugin_cooperation.yaml"
+    data = load_yaml(path)
+    data["cooperation"]["target_deg"] = data["cooperation"].pop("target")
+    with pytest.raises(MissionError) as info:
+        mission_from_data(data, path)
+    assert str(info.value) == (f"{path}: cooperation.target: required key is missing ('target_deg' does not "
+                               "stand for it: only a key declared in rad takes _deg)")
 
 
 # -- the command line: real processes -----------------------------------------------------------

@@ -2,12 +2,12 @@
 
 A :class:`Section` wraps one mapping of a YAML file together with its file and dotted key path.
 Readers take values out of it with typed getters, each of which refuses a value of another shape
-(a mapping where a list is expected, a list of mappings where numbers are, an entry of another
-type than its list key declares, null) in one line; :meth:`Section.finish` rejects any key that
-was not taken, suggesting the closest valid one. Keys that hold angles (:data:`ANGLE_KEYS`) may be
-given in degrees with the suffix ``_deg`` (``rpy_deg``, ``joints_deg``); they are converted to
-radians. On any other key the suffix is an unknown key. A section that follows a schema
-(:mod:`uvms.schema`) takes ``_deg`` on the keys the schema declares in rad instead.
+(a mapping where a list is expected, a list of mappings where numbers are, null) in one line;
+:meth:`Section.finish` rejects any key that was not taken, suggesting the closest valid one. A
+section that follows a schema (:mod:`uvms.schema`) takes a key only as declared: of its type, a
+list's entries of the declared type, and in degrees with the suffix ``_deg`` (``rpy_deg``) only
+where the schema declares the key in rad (converted to radians). A section without a schema (a
+plugin's) takes no ``_deg``: on any key the suffix is an unknown key.
 """
 
 from __future__ import annotations
@@ -25,7 +25,6 @@ from .exceptions import ConfigError
 from .schema import GETTERS, REQUIRED, Computed, Schema, SchemaDrift, declared_schema, same_default
 
 _MISSING = REQUIRED
-ANGLE_KEYS = frozenset({"rpy", "joints", "target", "angle", "angles"})
 
 
 _BOOL, _FLOAT = "tag:yaml.org,2002:bool", "tag:yaml.org,2002:float"
@@ -236,10 +235,10 @@ class Section:
         return key.schema if key is not None else None
 
     def _is_angle(self, name: str) -> bool:
-        """Whether ``name`` also takes ``<name>_deg``: a key the schema declares in rad, or
-        without a schema one of :data:`ANGLE_KEYS`."""
+        """Whether ``name`` also takes ``<name>_deg``: only a key the schema declares in rad (a
+        section without a schema takes no ``_deg``)."""
         if self.schema is None:
-            return name in ANGLE_KEYS
+            return False
         key = self.schema.find(name)
         return key is not None and key.angle
 
@@ -268,7 +267,9 @@ class Section:
             self._taken.add(name)
             return self.data[name], 1.0, name
         if default is _MISSING:
-            raise self.fail(name, "required key is missing")
+            hint = (f" ('{name}_deg' does not stand for it: only a key declared in rad takes _deg)"
+                    if f"{name}_deg" in self.data else "")
+            raise self.fail(name, f"required key is missing{hint}")
         return default, 1.0, name
 
     def raw(self, name: str, default: Any = _MISSING) -> Any:
