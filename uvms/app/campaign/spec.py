@@ -82,7 +82,7 @@ CAMPAIGN = Schema("Campaign", (
     Key("criteria", "mapping", "Figure of the runs' table (e.g. `phoenix.ee_position_error.max`) -> a "
         "Criterion; the report gives the pass rates.", "", Computed("none"),
         schema=Schema("Criteria", (Key("<figure>", "mapping", "One criterion.", schema=CRITERION),))),
-), "The top level of a campaign file (`uvms campaign FILE`).")
+), "The top level of a campaign file (the file `uvms campaign` reads).")
 
 
 @dataclass(frozen=True)
