@@ -267,14 +267,12 @@ def test_ellipsoid_limits():
     np.testing.assert_allclose(lamb_k_factors(np.sqrt(1.0 - (b / a) ** 2)), [k1, k2, kr], rtol=1e-12)
 
 
-@pytest.mark.xfail(strict=True, reason="uvms.model.hydrodynamics.ellipsoid_added_mass: closed forms used "
-                   "down to (a - b)/a = 1e-9, where they cancel (alpha0's error ~ 3 eps/e^3 relative)")
 @pytest.mark.parametrize("excess", [1e-7, 1e-8, 2e-9])
 def test_nearly_spherical_ellipsoid_added_mass(excess):
     """a = (1 + excess) b, a hair from a sphere: the added mass is the sphere's to O(e^2) =
-    O(2 excess), the rotational entries O(excess^2) >= 0. uvms takes the closed forms down to
-    excess = 1e-9 and gets k1 = 0.50003626 at 1e-8 and 0.5018 at 1.01e-9 (the quadrature:
-    0.5 - 6e-9, 0.5 - 6e-10), and negative rotational entries (-4e-17 m b^2 at 1e-8)."""
+    O(2 excess), the rotational entries O(excess^2) >= 0. The closed forms cancel there (uvms
+    took them down to excess = 1e-9 and got k1 = 0.50003626 at 1e-8, 0.5018 at 1.01e-9, and
+    negative rotational entries); the series in e^2 holds to round-off."""
     b = 0.03
     a = b * (1.0 + excess)
     got, want = np.diag(ellipsoid_added_mass(a, b, RHO)), np.diag(spheroid_from_integrals(a, b))

@@ -106,20 +106,37 @@ def ellipsoid_added_mass(a: float, b: float, rho: float) -> np.ndarray:
     """Added mass of a prolate spheroid (semi-axes a >= b = c, x along a), Lamb's k-factors.
 
     Fossen (2011) eq. 6.109-6.112; a sphere (a == b) gets 0.5 of its displaced mass in
-    translation and none in rotation.
+    translation and none in rotation, and a spheroid close to one (eccentricity below
+    :data:`SERIES_ECCENTRICITY`) Lamb's alpha0 and beta0 as their series in e^2.
     """
     m = 4.0 / 3.0 * np.pi * rho * a * b * b
-    if abs(a - b) < 1e-9 * a:
+    if a == b:
         return np.diag([0.5 * m] * 3 + [0.0] * 3)
     e = np.sqrt(1.0 - (b / a) ** 2)
-    log = np.log((1.0 + e) / (1.0 - e))
-    alpha0 = 2.0 * (1.0 - e * e) / e**3 * (0.5 * log - e)
-    beta0 = 1.0 / e**2 - (1.0 - e * e) / (2.0 * e**3) * log
+    if e < SERIES_ECCENTRICITY:
+        e = np.sqrt((a - b) * (a + b)) / a  # 1 - (b/a)^2 loses e^2's digits near a sphere
+        # alpha0 = 2/3 - 4 e^2 S, beta0 = 2/3 + 2 e^2 S, S = sum_n>=1 e^(2n-2) / ((2n+1)(2n+3)):
+        # the closed forms below cancel to a relative error of about 1e-16 / e^5 near a sphere
+        S, term, n = 0.0, 1.0, 1
+        while term > 1e-18 * S or n == 1:
+            term = e ** (2 * n - 2) / ((2 * n + 1) * (2 * n + 3))
+            S += term
+            n += 1
+        alpha0, beta0 = 2.0 / 3.0 - 4.0 * e * e * S, 2.0 / 3.0 + 2.0 * e * e * S
+        # nr below with b^2 - a^2 = -a^2 e^2, b^2 + a^2 = a^2 (2 - e^2), beta0 - alpha0 = 6 e^2 S
+        nr = 0.2 * a * a * e**4 * 6.0 * S / (2.0 - 6.0 * S * (2.0 - e * e)) * m
+    else:
+        log = np.log((1.0 + e) / (1.0 - e))
+        alpha0 = 2.0 * (1.0 - e * e) / e**3 * (0.5 * log - e)
+        beta0 = 1.0 / e**2 - (1.0 - e * e) / (2.0 * e**3) * log
+        nr = 0.2 * (b * b - a * a) ** 2 * (alpha0 - beta0) / (
+            2.0 * (b * b - a * a) + (b * b + a * a) * (beta0 - alpha0)) * m
     xu = alpha0 / (2.0 - alpha0) * m
     yv = beta0 / (2.0 - beta0) * m
-    nr = 0.2 * (b * b - a * a) ** 2 * (alpha0 - beta0) / (
-        2.0 * (b * b - a * a) + (b * b + a * a) * (beta0 - alpha0)) * m
     return np.diag([xu, yv, yv, 0.0, nr, nr])
+
+
+SERIES_ECCENTRICITY = 0.5  # below: Lamb's alpha0, beta0 as series in e^2 (their closed forms cancel)
 
 
 def motion_transform(R: np.ndarray, p: np.ndarray) -> np.ndarray:
