@@ -295,8 +295,8 @@ def test_a_summary_is_never_beside_a_folder_plot_and_view_refuse(tmp_path, monke
     seen: list[tuple[str, set[str]]] = []
     write = results.atomic_write
 
-    def recording(path, fn):
-        write(path, fn)
+    def recording(path, fn, *rest):
+        write(path, fn, *rest)
         seen.append((Path(path).name, {x.name for x in out.iterdir() if not x.name.startswith(".")}))
 
     monkeypatch.setattr(results, "atomic_write", recording)

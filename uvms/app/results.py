@@ -6,8 +6,10 @@ write never leaves a truncated file where a good one stood.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import re
 import tempfile
 import zipfile
 import zlib
@@ -31,8 +33,9 @@ TRANSIENT = 10.0  # [s] the default of simulation.transient (the paper's "after 
 
 
 def check_output(out: Path, force: bool) -> None:
-    """Refuse a results folder that cannot be written: not a folder, in use by another run, or
-    (without ``force``) holding files. Writes nothing: the command checks it before the
+    """Refuse a results folder that cannot be written: not a folder, in use by another run,
+    holding files without ``force``, or with ``force`` holding files but no run (no log.npz or
+    summary.json: a folder of the user's). Writes nothing: the command checks it before the
     mission's load, which may compile for half a minute."""
     out = Path(out)
     if out.exists() and not out.is_dir():
@@ -43,9 +46,14 @@ def check_output(out: Path, force: bool) -> None:
         if pid is not None:
             raise OutputExistsError(f"{out}: in use by another uvms run (process {pid}); wait for it, or "
                                     "choose another --out")
-    if out.is_dir() and any(p.name != LOCK for p in out.iterdir()) and not force:
+    held = [p for p in out.iterdir() if p.name != LOCK] if out.is_dir() else []
+    if held and not force:
         raise OutputExistsError(f"{out}: output folder exists; use --force to overwrite it "
                                 "(or --out to write elsewhere)")
+    if held and not any(p.name in ("log.npz", "summary.json") or _leftover(p.name) for p in held):
+        # --force replaces a run, not a folder of the user's (`--out . --force`)
+        raise OutputExistsError(f"{out}: exists and is not a uvms results folder (no log.npz or "
+                                "summary.json); --force replaces a run only: choose another --out")
 
 
 def prepare_output(out: Path, force: bool) -> Path:
@@ -68,6 +76,8 @@ def prepare_output(out: Path, force: bool) -> Path:
         raise OutputExistsError(f"{out}: in use by another uvms run; choose another --out") from None
     except OSError as exc:
         raise OutputExistsError(f"{out}: cannot write the results folder ({exc.strerror})") from None
+    if force and any(p.name != LOCK for p in out.iterdir()):
+        _REPLACING.add(out.resolve())  # removed at this run's first write (write_results)
     return out
 
 
@@ -94,12 +104,68 @@ def _lock_owner(lock: Path) -> int | None:
 def release_output(out: Path) -> None:
     """Remove the run's lock of a results folder (at the end of the run, whatever its end)."""
     lock = Path(out) / LOCK
+    _REPLACING.discard(Path(out).resolve())
     if lock.is_file() and _lock_owner(lock) is None:
         lock.unlink(missing_ok=True)
 
 
-def atomic_write(path: Path, write) -> None:
-    """Call ``write(tmp_path)`` then rename onto ``path``."""
+# What uvms writes into a results folder: a run (log, mission, summary; figures), `uvms view`
+# (mission.html), `uvms export` with its default --out (csv/, mission.mcap) and `uvms compare
+# --out` into it (comparison.md, .png). `uvms run --force` removes these of the earlier run, and
+# nothing else: a file of the user's beside them stays.
+RUN_FILES = ("log.npz", "mission.yaml", "summary.json")
+DERIVED_FILES = ("mission.html", "mission.mcap", "comparison.md", "comparison.png")
+FIGURE = re.compile(r"fig\d+_\w+\.png")  # every uvms figure, this version's (plots.FIGURES) and older
+CSV_FOLDER = "csv"  # `uvms export --format csv`: <robot>.csv and mission.csv
+# results folders whose earlier run this process's run replaces (prepare_output with --force)
+_REPLACING: set[Path] = set()
+
+
+def _ours(name: str) -> bool:
+    return name in RUN_FILES or name in DERIVED_FILES or bool(FIGURE.fullmatch(name))
+
+
+def _leftover(name: str) -> bool:
+    """A temporary file of an interrupted write of one of uvms's files (``.log.npz.x1y2.npz``,
+    ``.mission.html.tmp``, ``.mission.mcap.part``)."""
+    if not name.startswith("."):
+        return False
+    rest = name[1:]
+    return any(rest.startswith(f"{n}.") for n in (*RUN_FILES, *DERIVED_FILES)) or \
+        bool(re.match(r"fig\d+_\w+\.png\.", rest))
+
+
+def earlier_outputs(out: Path, keep: Path | None = None) -> list[Path]:
+    """The files of an earlier run that ``uvms run --force`` removes from ``out``: summary.json
+    first (what marks a folder as results), then what was derived from the run (figures,
+    mission.html, mission.mcap, comparison.*, the *.csv files of csv/), mission.yaml and the
+    temporary files of interrupted writes (not ``keep``: the new log's); log.npz is not listed
+    (the new log replaces it)."""
+    out = Path(out)
+    if not out.is_dir():
+        return []
+    keep = Path(keep).absolute() if keep is not None else None
+    found = [p for p in out.iterdir() if p.is_file() and p.name != "log.npz" and p.absolute() != keep
+             and (_ours(p.name) or _leftover(p.name))]
+    csv = out / CSV_FOLDER
+    if csv.is_dir():
+        found += sorted(csv.glob("*.csv"))
+    first = {"summary.json": 0, "mission.yaml": 2}
+    return sorted(found, key=lambda p: (first.get(p.name, 1) if p.parent == out else 1, p.name))
+
+
+def remove_earlier_outputs(out: Path, keep: Path | None = None) -> None:
+    """Remove what :func:`earlier_outputs` lists, and csv/ if that leaves it empty."""
+    out = Path(out)
+    for p in earlier_outputs(out, keep):
+        p.unlink(missing_ok=True)
+    with contextlib.suppress(OSError):
+        (out / CSV_FOLDER).rmdir()  # only if empty: a file of the user's in it stays
+
+
+def atomic_write(path: Path, write, before_replace=None) -> None:
+    """Call ``write(tmp_path)`` then rename onto ``path``; ``before_replace(tmp_path)``, if
+    given, is called once the file is written whole, just before the rename."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
     os.close(fd)
@@ -108,6 +174,8 @@ def atomic_write(path: Path, write) -> None:
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; results are ordinary files
+        if before_replace is not None:
+            before_replace(Path(tmp))
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
@@ -239,8 +307,11 @@ def write_results(out: Path, result: SimulationResult, sim: Simulation) -> dict:
     Each file is written whole or not at all (:func:`atomic_write`), the log first (what a run
     is for) and the summary last (what says the folder is results). A write that fails (a full
     disk) raises :class:`~uvms.exceptions.ResultsWriteError` naming the file, the reason and the
-    files already written; a file it would have replaced (a checkpoint's, or an earlier run's
-    with ``--force``) is left as it was.
+    files already written; a file it would have replaced (a checkpoint's) is left as it was.
+
+    The first write of a run with ``--force`` over an earlier run (:func:`prepare_output`)
+    removes that run's files (:func:`earlier_outputs`) once the new log is written whole, just
+    before it takes the old one's place: a failure before then leaves the earlier run whole.
     """
     out = Path(out)
     log = dict(result.log)
@@ -259,13 +330,24 @@ def write_results(out: Path, result: SimulationResult, sim: Simulation) -> dict:
              ("mission.yaml", lambda p: p.write_text(
                  yaml.safe_dump(sim.mission.data, sort_keys=False, default_flow_style=None))),
              ("summary.json", lambda p: p.write_text(json.dumps(summary, indent=2))))
+    # with --force over an earlier run, its files go once the new log is written whole (a full
+    # disk before then leaves the earlier run as it was), before the log takes its place: the
+    # folder never holds files of two runs
+    replacing = out.resolve() in _REPLACING
+    removed: list[bool] = []
+
+    def replace_earlier(tmp: Path) -> None:
+        remove_earlier_outputs(out, keep=tmp)
+        _REPLACING.discard(out.resolve())
+        removed.append(True)
+
     written: list[str] = []
     for name, write in files:
         try:
-            atomic_write(out / name, write)
+            atomic_write(out / name, write, replace_earlier if replacing and name == "log.npz" else None)
         except OSError as exc:
             kept = ", ".join(written) if written else "nothing"
-            old = " (the file there before is unchanged)" if (out / name).exists() else ""
+            old = " (the file there before is unchanged)" if (out / name).exists() and not removed else ""
             raise ResultsWriteError(f"{out / name}: could not be written ({exc.strerror or exc}){old}; "
                                     f"written before it: {kept}") from None
         written.append(name)

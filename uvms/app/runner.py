@@ -416,7 +416,12 @@ def register_cli(sub) -> None:
                      help="set a dotted mission key, e.g. robots.phoenix.controller.beta=60 (repeatable)")
     run.add_argument("--no-plots", action="store_true", help="do not draw the figures")
     run.add_argument("--strict", action="store_true", help="exit with status 1 if the health verdict warns")
-    run.add_argument("--force", action="store_true", help="overwrite an existing results folder")
+    run.add_argument("--force", action="store_true",
+                     help="replace the earlier run in an existing results folder: once this run's log is "
+                     "written whole, the files uvms wrote there are removed (log.npz, summary.json, "
+                     "mission.yaml, the figures fig<N>_*.png, mission.html, mission.mcap, comparison.md and "
+                     ".png, csv/*.csv); files of yours stay; a folder without a run (no log.npz or "
+                     "summary.json) is refused")
     run.add_argument("--html", action="store_true", help="also write a 3-D recording mission.html")
     run.add_argument("--live", action="store_true", help="stream the run to a local meshcat viewer")
     run.add_argument("--checkpoint-every", type=float, default=CHECKPOINT_EVERY, metavar="SECONDS",
