@@ -187,6 +187,59 @@ def test_resume_runs_only_the_new_runs(tmp_path, scheduler):
     assert rc.returncode == 2 and "--resume" in rc.stderr  # neither --resume nor --force
 
 
+def closed_port() -> str:
+    """The address of a port on 127.0.0.1 that nothing listens on."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    return f"tcp://127.0.0.1:{port}"
+
+
+def one_line(rc: subprocess.CompletedProcess, words: str) -> str:
+    lines = rc.stderr.strip().splitlines()
+    assert rc.returncode == 2 and len(lines) == 1 and "Traceback" not in rc.stderr, rc.stderr
+    assert lines[0].startswith("uvms: error: ") and words in lines[0], lines[0]
+    return lines[0]
+
+
+def test_an_unreachable_scheduler_writes_nothing(tmp_path):
+    """The scheduler is reached before anything is written: a campaign refused there leaves no
+    folder (campaign.json, campaign.yaml, runs.yaml), so that the retry needs no --force."""
+    path = write(tmp_path, {"overrides": SHORT, "grid": {"robots.eelume.controller.beta": [60]}})
+    out = tmp_path / "out"
+    one_line(run_cli("campaign", path, "--out", out, "--scheduler", closed_port()),
+             "campaign: cannot reach the Dask scheduler at tcp://127.0.0.1:")
+    assert not out.exists()
+
+
+def test_resume_refuses_another_campaigns_folder(tmp_path, scheduler):
+    """--resume with another campaign's file: one line naming the folder's campaign.json and
+    both campaigns, its spec and tables unchanged; --force over it with the scheduler out of
+    reach removes nothing; the campaign that made it goes on."""
+    spec = {"overrides": SHORT, "grid": {"robots.eelume.controller.beta": [60, 80]}}
+    out = tmp_path / "out"
+    assert run_cli("campaign", write(tmp_path, spec, "first"), "--out", out, "--scheduler",
+                   scheduler).returncode == 0
+
+    def files():
+        return {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+
+    before = files()
+    other = write(tmp_path, {"overrides": SHORT, "grid": {"robots.eelume.controller.beta": [100]}}, "second")
+    line = one_line(run_cli("campaign", other, "--out", out, "--resume", "--scheduler", scheduler),
+                    "belongs to campaign 'first', not to 'second'")
+    assert line.startswith(f"uvms: error: {out / 'campaign.json'}: name: ")
+    assert files() == before
+    one_line(run_cli("campaign", other, "--out", out, "--force", "--scheduler", closed_port()),
+             "cannot reach the Dask scheduler")
+    assert files() == before
+    rc = run_cli("campaign", write(tmp_path, spec, "first"), "--out", out, "--resume",
+                 "--scheduler", scheduler)
+    assert rc.returncode == 0 and "(2 from before, --resume)" in rc.stdout, rc.stderr
+
+
 def test_a_diverging_and_an_invalid_run_do_not_stop_the_campaign(tmp_path, scheduler):
     spec = {"overrides": SHORT,
             "grid": {"robots.eelume.initial.velocity": [[0.0] * 10, [0, 0, 0, 150.0, 0, 0, 0, 0, 0, 0]],

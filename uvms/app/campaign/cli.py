@@ -28,9 +28,10 @@ def _campaign(args: argparse.Namespace) -> int:
         raise UvmsError(f"campaign: expected --workers >= 1, found {args.workers}")
     check_first_run(camp)
     out = args.out if args.out is not None else Path("results") / "campaigns" / camp.name
-    print(f"campaign '{camp.name}': {len(camp.runs)} runs of {camp.mission}", file=sys.stderr)
     res = run_campaign(camp, out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
-                       force=args.force, keep_logs=args.keep_logs, progress=Progress(len(camp.runs)))
+                       force=args.force, keep_logs=args.keep_logs, progress=Progress(len(camp.runs)),
+                       started=lambda: print(f"campaign '{camp.name}': {len(camp.runs)} runs of "
+                                             f"{camp.mission}", file=sys.stderr))
     files = res.files + write_report(res.folder)
     for fig in missing_criteria(res.rows, camp.criteria):
         print(f"uvms: warning: criterion '{fig}' names no figure of the table (a typo? runs.csv lists "
@@ -64,8 +65,12 @@ def register_cli(sub) -> None:
     c.add_argument("--scheduler", default=None,
                    help="address of a running Dask scheduler, e.g. tcp://10.0.0.1:8786 (default: "
                         "$DASK_SCHEDULER_ADDRESS, else an embedded local cluster)")
-    c.add_argument("--resume", action="store_true", help="skip the runs already in the folder's table")
-    c.add_argument("--force", action="store_true", help="empty an existing campaign folder first")
+    c.add_argument("--resume", action="store_true",
+                   help="skip the runs already in the folder's table (the folder of a campaign of the same "
+                   "name; another campaign's is refused)")
+    c.add_argument("--force", action="store_true",
+                   help="empty an existing campaign folder of what a campaign writes (once the scheduler is "
+                   "reached); a folder that is not a campaign's is refused")
     c.add_argument("--keep-logs", action="store_true", help="keep each run's results folder (runs/<id>)")
     c.set_defaults(func=_cmd_campaign)
     r = sub.add_parser("campaign-report", help="redraw a campaign folder's report")

@@ -57,36 +57,56 @@ OWN_FILES = ("runs.jsonl", "runs.parquet", "runs.csv", "runs.yaml", "campaign.ya
 FINAL = ("completed", "diverged", "invalid")
 
 
-def prepare_folder(out: Path, resume: bool, force: bool) -> list[dict]:
-    """The campaign folder, and the rows it has already (with ``resume``).
+def check_folder(out: Path, camp: Campaign, resume: bool, force: bool) -> list[dict]:
+    """Refuse a campaign folder this campaign cannot use, and return the rows it has already
+    (with ``resume``); writes nothing (:func:`prepare_folder` does, once the runs can start).
 
-    ``force`` empties a campaign folder of what a campaign writes (and refuses a folder that is
-    not one: ``--out . --force`` must not delete a working directory)."""
+    ``force`` replaces a campaign folder, and refuses a folder that is not one (``--out .
+    --force`` must not delete a working directory); ``resume`` goes on with the campaign that
+    made the folder, known by its name (``campaign.json``), and refuses another's."""
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise OutputExistsError(f"{out}: exists and is not a folder")
     if resume and force:
         raise UvmsError("campaign: give --resume or --force, not both")
     journal = out / JOURNAL
-    if out.is_dir() and any(out.iterdir()):
-        ours = journal.is_file() or (out / "campaign.json").is_file()
-        if not ours:
-            raise OutputExistsError(f"{out}: exists and is not a campaign folder; choose another --out")
-        if resume:
-            rows = read_journal(journal)
-            # rewrite it from the rows that parsed: a line cut short by a killed process goes
-            atomic_write(journal, lambda p: p.write_text("".join(json.dumps(r) + "\n" for r in rows)))
-            return rows
+    if not (out.is_dir() and any(out.iterdir())):
+        return []
+    ours = journal.is_file() or (out / "campaign.json").is_file()
+    if not ours:
+        raise OutputExistsError(f"{out}: exists and is not a campaign folder; choose another --out")
+    if not resume:
         if not force:
             raise OutputExistsError(f"{out}: campaign folder exists; use --resume to go on with it or "
                                     "--force to start again")
+        return []
+    spec = out / "campaign.json"
+    try:
+        name = json.loads(spec.read_text()).get("name")
+    except (OSError, UnicodeDecodeError, ValueError, AttributeError):
+        raise OutputExistsError(f"{spec}: name: unreadable, so the campaign this folder belongs to is "
+                                "unknown; --force starts it again") from None
+    if name != camp.name:
+        raise OutputExistsError(f"{spec}: name: the folder belongs to campaign '{name}', not to "
+                                f"'{camp.name}' of {camp.file}; --resume goes on with the campaign that made "
+                                "it: choose another --out (or --force to replace it)")
+    return read_journal(journal)
+
+
+def prepare_folder(out: Path, resume: bool, force: bool, rows: list[dict]) -> None:
+    """Make the campaign folder that :func:`check_folder` accepted: with ``force`` empty it of
+    what a campaign writes; with ``resume`` rewrite its journal from the ``rows`` that parsed (a
+    line cut short by a killed process goes)."""
+    out = Path(out)
+    if resume and (out / JOURNAL).is_file():
+        atomic_write(out / JOURNAL, lambda p: p.write_text("".join(json.dumps(r) + "\n" for r in rows)))
+    if force and out.is_dir():
         for p in out.iterdir():
             if p.name in OWN_FILES or p.name.startswith("report_") and p.suffix == ".png":
                 p.unlink()
             elif p.name == "runs" and p.is_dir():
                 shutil.rmtree(p)
     out.mkdir(parents=True, exist_ok=True)
-    return []
 
 
 def current_rows(camp: Campaign, rows: list[dict]) -> list[dict]:
@@ -147,31 +167,42 @@ class Progress:
 
 def run_campaign(camp: Campaign, out: Path, *, workers: int | None = None, scheduler: str | None = None,
                  resume: bool = False, force: bool = False, keep_logs: bool = False,
-                 progress: Callable[[dict], None] | None = None) -> CampaignResult:
+                 progress: Callable[[dict], None] | None = None,
+                 started: Callable[[], None] | None = None) -> CampaignResult:
     """Run every run of ``camp`` not yet in ``out``'s table; returns the table's rows. Ctrl-C
-    (KeyboardInterrupt) at any moment after the folder is prepared keeps every finished row."""
+    (KeyboardInterrupt) at any moment after the folder is prepared keeps every finished row.
+    ``started()`` is called once the folder is accepted and the scheduler reached, before
+    anything is written."""
     out = Path(out).resolve()  # workers write --keep-logs folders: not relative to their cwd
-    rows = prepare_folder(out, resume, force)
+    rows = check_folder(out, camp, resume, force)
     done = {r["run"] for r in current_rows(camp, rows) if r.get("status") in FINAL}
     todo = [r for r in camp.runs if r.id not in done]
-    atomic_write(out / "campaign.yaml", lambda p: p.write_text(camp.file.read_text()))
-    write_spec(out, camp)
     journal = out / JOURNAL
     interrupted = False
-    if todo:
-        if progress is not None and hasattr(progress, "total"):
-            progress.total = len(todo)
-        client = cluster = None
-        try:
+    if progress is not None and hasattr(progress, "total"):
+        progress.total = len(todo)
+    client = cluster = None
+    try:
+        # the scheduler reached (or the local cluster started) before anything is written: a
+        # campaign refused there leaves the folder as it was, and the retry needs no --force
+        if todo:
             client, cluster = _client(workers, scheduler)
-            interrupted = _collect(client, camp, todo, out if keep_logs else None, journal, rows, progress)
-        except KeyboardInterrupt:
-            interrupted = True
-        finally:
-            if client is not None:
-                client.close()
-            if cluster is not None:
-                cluster.close()
+        if started is not None:
+            started()
+        prepare_folder(out, resume, force, rows)
+        atomic_write(out / "campaign.yaml", lambda p: p.write_text(camp.file.read_text()))
+        write_spec(out, camp)
+        if todo:
+            try:
+                keep = out if keep_logs else None
+                interrupted = _collect(client, camp, todo, keep, journal, rows, progress)
+            except KeyboardInterrupt:
+                interrupted = True
+    finally:
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
     table = current_rows(camp, rows)
     files = write_tables(out, table, camp.varied)
     return CampaignResult(out, table, len(camp.runs), len(done), interrupted, [journal, *files])

@@ -70,15 +70,18 @@ def append_row(journal: Path, row: dict) -> None:
 
 
 def read_journal(journal: Path) -> list[dict]:
-    """The rows of ``runs.jsonl``; a last line cut short by a killed process is dropped."""
+    """The rows of ``runs.jsonl``; a last line cut short by a killed process is dropped, and so
+    is any line that is not a row (a mapping with the run's id)."""
     if not journal.is_file():
         return []
     rows = []
-    for line in journal.read_text().splitlines():
+    for line in journal.read_text(errors="replace").splitlines():
         try:
-            rows.append(json.loads(line))
+            row = json.loads(line)
         except json.JSONDecodeError:
             continue
+        if isinstance(row, dict) and isinstance(row.get("run"), str):
+            rows.append(row)
     return rows
 
 
