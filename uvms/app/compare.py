@@ -19,15 +19,15 @@ from pathlib import Path
 
 import numpy as np
 
-from ..exceptions import ConfigError, OutputExistsError
+from ..exceptions import ConfigError, OutputExistsError, UvmsError
 from ..model.actuators import joint_mask
-from .results import TRANSIENT, atomic_write, read_log, read_summary
+from .results import TRANSIENT, atomic_write, read_results
 
 
 def _load(folder: Path) -> tuple[str, dict, dict]:
     folder = Path(folder)
-    summary = read_summary(folder)
-    return folder.name, read_log(folder), summary
+    log, summary = read_results(folder)
+    return folder.name, log, summary
 
 
 def _row(name: str, log: dict, info: dict, transient: float) -> dict:
@@ -71,9 +71,14 @@ def _diff(x, ref) -> str:
     return f"{d:+.3g}{rel}"
 
 
+def shared_robots(runs: list[tuple[str, dict, dict]]) -> list[str]:
+    """The robots every run has, in the first run's order."""
+    return [r for r in runs[0][2]["robots"] if all(r in s["robots"] for _, _, s in runs)]
+
+
 def table(runs: list[tuple[str, dict, dict]]) -> str:
     """Markdown: one block per robot the runs share, one column per run."""
-    robots = [r for r in runs[0][2]["robots"] if all(r in s["robots"] for _, _, s in runs)]
+    robots = shared_robots(runs)
     transients = sorted({s.get("transient", TRANSIENT) for _, _, s in runs})
     lines = [f"Figures after the initial transient (t > {' / '.join(f'{x:g}' for x in transients)} s) "
              "unless marked 'whole run'."]
@@ -97,7 +102,7 @@ def figure(runs: list[tuple[str, dict, dict]], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    robots = [r for r in runs[0][2]["robots"] if all(r in s["robots"] for _, _, s in runs)]
+    robots = shared_robots(runs)
     fig, axes = plt.subplots(len(robots), 3, figsize=(14, 3.2 * len(robots)), squeeze=False)
     for i, name in enumerate(robots):
         for label, log, s in runs:
@@ -134,7 +139,10 @@ def compare(folders: list[Path], out: Path) -> str:
     labels = [r[0] for r in runs]
     if len(set(labels)) != len(labels):  # two folders of the same name: their parents tell them apart
         runs = [(f"{Path(f).parent.name}/{r[0]}", r[1], r[2]) for f, r in zip(folders, runs, strict=True)]
-    out = Path(out)
+    if not shared_robots(runs):  # the comparison is per robot: nothing to compare, nothing written
+        names = "; ".join(f"{f}: {', '.join(r[2]['robots'])}" for f, r in zip(folders, runs, strict=True))
+        raise UvmsError(f"compare: the results folders have no robot in common ({names}); the comparison "
+                        "is per robot")
     if out.exists() and not out.is_dir():
         raise OutputExistsError(f"{out}: exists and is not a folder (the comparison goes into a folder)")
     try:

@@ -34,7 +34,7 @@ import pinocchio as pin
 
 from ..exceptions import OutputExistsError, UvmsError
 from ..model.conventions import matrix_to_quat, quat_from_pin
-from .results import atomic_write, mission_robots, read_log, read_summary
+from .results import atomic_write, log_member, mission_robots, read_results
 
 XYZ = ("x", "y", "z")
 QUAT = ("eta", "eps1", "eps2", "eps3")
@@ -127,7 +127,7 @@ def _write_csv(path: Path, t: np.ndarray, columns: list[tuple[str, np.ndarray, l
 
 def export_csv(folder: Path, out: Path) -> list[Path]:
     """``<robot>.csv`` per robot and ``mission.csv`` into ``out``; returns the files."""
-    log, summary = read_log(folder), read_summary(folder)
+    log, summary = read_results(folder)
     t = log["t"]
     out.mkdir(parents=True, exist_ok=True)
     files = []
@@ -243,9 +243,11 @@ def export_mcap(folder: Path, path: Path, force: bool = False) -> Path:
     from foxglove.channels import FrameTransformsChannel, SceneUpdateChannel
     from foxglove.messages import FrameTransform, FrameTransforms, SceneUpdate, Vector3
 
-    log, summary = read_log(folder), read_summary(folder)
+    log, summary = read_results(folder)
     robots = mission_robots(folder)
     t = log["t"]
+    for name, rb in robots.items():  # the mission's robots, as the log has them
+        log_member(log, Path(folder) / "log.npz", f"{name}.q", (rb.nq,), len(t))
     if path.exists() and not force:
         raise OutputExistsError(f"{path}: exists; use --force to replace it")
     ctx = foxglove.Context()

@@ -25,7 +25,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..model.actuators import joint_mask
-from .results import TRANSIENT, atomic_write, read_log, read_summary  # noqa: E402
+from .results import TRANSIENT, atomic_write, read_results  # noqa: E402
 
 FIGURES = ("fig1_operation_point_virtual_line.png", "fig2_end_effector_orientation.png",
            "fig3_base_attitude.png", "fig4_joint_angles.png", "fig5_controller_signals.png",
@@ -346,8 +346,7 @@ def fig_transport(log, summary, path: Path) -> bool:
 def make_figures(folder: Path) -> list[Path]:
     """Draw the figures this mission has into ``folder`` from its log.npz and summary.json."""
     folder = Path(folder)
-    log = read_log(folder)
-    summary = read_summary(folder)
+    log, summary = read_results(folder)
     funcs = (fig_cooperation, fig_orientation, fig_base_attitude, fig_joints, fig_controller, fig_actuators,
              fig_tracking, fig_errors, fig_base, fig_adaptive, fig_transport)
     paths = []

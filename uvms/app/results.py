@@ -366,25 +366,182 @@ def write_checkpoint(out: Path, sim: Simulation, t: float, wall: float) -> None:
     write_results(out, SimulationResult(sim.log.trimmed(), CHECKPOINT, message, wall, t), sim)
 
 
+# -- reading a results folder ---------------------------------------------------------------------
+# Every reader (plot, view, export, compare) takes a folder through these checks, so that a
+# damaged or inconsistent one (a member cut short or of another width, of text, a summary key
+# missing or of the wrong type) is one line naming the file and the key, never a traceback from
+# deep inside matplotlib, numpy or Pinocchio.
+
 # what numpy and zipfile raise on a log.npz cut short, overwritten or with a damaged entry
 CORRUPT = (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error)
+NUMBERS = "biuf"  # the dtype kinds of a log member: bool, int, unsigned, float
+
+
+def log_member(log, path: Path, key: str, tail: tuple = (), n: int | None = None) -> np.ndarray:
+    """Member ``key`` of a log (a mapping of arrays, of :func:`log_headers`, or an open npz
+    file), checked: present, of numbers, of shape ``(n, *tail)`` (any number of rows with ``n``
+    None)."""
+    if key not in (log.files if hasattr(log, "files") else log):
+        raise ConfigError(path, key, "missing array in the simulation log")
+    a = log[key]
+    a = a if hasattr(a, "dtype") else np.asarray(a)
+    if a.dtype.kind not in NUMBERS:
+        raise ConfigError(path, key, f"expected an array of numbers, found {a.dtype}")
+    if a.ndim == 0 or a.shape[1:] != tuple(tail) or (n is not None and a.shape[0] != n):
+        want = ("N" if n is None else str(n),) + tuple(str(x) for x in tail)
+        one = "," if len(want) == 1 else ""
+        raise ConfigError(path, key, f"expected shape ({', '.join(want)}{one}), one row per sample of t, "
+                          f"found {a.shape}")
+    return a
+
+
+def check_log(path: Path, log: dict) -> int:
+    """A log as `uvms run` writes it: ``t`` of one or more samples, and every other member
+    (``status`` aside) an array of numbers with a row per sample. Returns the samples."""
+    n = log_member(log, path, "t").shape[0]
+    if n == 0:
+        raise ConfigError(path, "t", "expected at least one sample (the log is empty)")
+    for key in log:
+        if key not in ("t", "status"):
+            log_member(log, path, key, log[key].shape[1:], n)
+    return n
+
+
+class _Header:
+    """The shape and dtype of a log member, read from its header alone."""
+
+    def __init__(self, shape: tuple, dtype: np.dtype) -> None:
+        self.shape, self.dtype, self.ndim = tuple(shape), dtype, len(shape)
+
+
+def log_headers(path: Path) -> dict[str, _Header]:
+    """The members of a log.npz, their shapes and dtypes, without reading their data (what
+    :func:`check_log` needs, for a reader that reads a few members only)."""
+    out = {}
+    with zipfile.ZipFile(path) as z:
+        for name in z.namelist():
+            if name.endswith(".npy"):
+                with z.open(name) as f:
+                    version = np.lib.format.read_magic(f)
+                    read = np.lib.format.read_array_header_1_0 if version == (1, 0) else \
+                        np.lib.format.read_array_header_2_0
+                    shape, _, dtype = read(f)
+                out[name[:-4]] = _Header(shape, dtype)
+    return out
 
 
 def read_log(folder: Path) -> dict[str, np.ndarray]:
-    """log.npz of a results folder, with a one-line error when it is missing or unreadable."""
+    """log.npz of a results folder, with a one-line error when it is missing, unreadable or not
+    a log (:func:`check_log`)."""
     path = Path(folder) / "log.npz"
     if not path.is_file():
         raise ConfigError(folder, "", "no log.npz in this folder (is it a uvms results folder?)")
     try:
         with np.load(path) as f:
-            return {k: f[k] for k in f.files}
+            log = {k: f[k] for k in f.files}
     except CORRUPT as exc:
         raise ConfigError(path, "", f"unreadable log ({type(exc).__name__}: {exc}); run the mission "
                           "again") from None
+    check_log(path, log)
+    return log
+
+
+def _number(x, none: bool = False) -> bool:
+    return (x is None and none) or (isinstance(x, (int, float)) and not isinstance(x, bool))
+
+
+def _strings(x) -> bool:
+    return isinstance(x, list) and all(isinstance(v, str) for v in x)
+
+
+class _Summary:
+    """The checks of one summary.json: each names the dotted key and what was expected."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def expect(self, ok: bool, key: str, what: str) -> None:
+        if not ok:
+            raise ConfigError(self.path, key, f"expected {what} (the summary `uvms run` writes)")
+
+    def mapping(self, d: dict, key: str, name: str, optional: bool = False) -> dict | None:
+        value = d.get(name)
+        self.expect(isinstance(value, dict) or (optional and value is None), f"{key}.{name}" if key else name,
+                    "a mapping")
+        return value
+
+    def robot(self, name: str, info) -> None:
+        key = f"robots.{name}"
+        self.expect(isinstance(info, dict), key, "a mapping of the robot's figures")
+        self.expect(_strings(info.get("actuator_names")), f"{key}.actuator_names", "a list of names")
+        dofs = info.get("dof_names")
+        self.expect(_strings(dofs) and len(dofs) >= 6, f"{key}.dof_names", "a list of 6 or more names")
+        joints = self.mapping(info, key, "joint_limits_deg")
+        self.expect(len(joints) == len(dofs) - 6, f"{key}.joint_limits_deg",
+                    f"a [lower, upper] per joint: {len(dofs) - 6} by dof_names")
+        for j, lim in joints.items():
+            self.expect(isinstance(lim, list) and len(lim) == 2 and all(map(_number, lim)),
+                        f"{key}.joint_limits_deg.{j}", "[lower, upper] in degrees")
+        limits = self.mapping(info, key, "actuator_limits")
+        for a in info["actuator_names"]:
+            self.expect(_number(limits.get(a)), f"{key}.actuator_limits.{a}", "the actuator's limit")
+        fig = self.mapping(info, key, "controller_figure", optional=True)
+        if fig is not None:
+            k = f"{key}.controller_figure"
+            self.expect(isinstance(fig.get("signal"), str), f"{k}.signal", "a log key of the robot")
+            self.expect(fig.get("adaptive") is None or isinstance(fig["adaptive"], str), f"{k}.adaptive",
+                        "a log key of the robot")
+            bands = fig.get("bands")
+            self.expect(bands is None or (isinstance(bands, list) and len(bands) == len(dofs)
+                                          and all(map(_number, bands))), f"{k}.bands", "a number per DOF")
+            units = fig.get("units")
+            self.expect(units is None or (_strings(units) and len(units) == 2), f"{k}.units",
+                        "[base units, joint units]")
+            for text in ("label", "band_label"):
+                self.expect(isinstance(fig.get(text, ""), str), f"{k}.{text}", "text")
+        tv = self.mapping(info, key, "input_total_variation_per_s")
+        self.expect(_number(tv.get("max_relative_to_limit"), none=True),
+                    f"{key}.input_total_variation_per_s.max_relative_to_limit", "a number or null")
+        self.expect(_number(info.get("saturated_fraction")), f"{key}.saturated_fraction", "a number")
+        for err in ("ee_position_error", "ee_orientation_error_deg"):
+            stats = self.mapping(info, key, err, optional=True)
+            for stat in ("max", "rms") if stats is not None else ():
+                self.expect(_number(stats.get(stat), none=True), f"{key}.{err}.{stat}", "a number or null")
+        self.expect(isinstance(info.get("controller", ""), str), f"{key}.controller", "the controller's type")
+
+    def cooperation(self, summary: dict) -> None:
+        coop = summary.get("cooperation", [])
+        self.expect(isinstance(coop, list) and all(isinstance(c, dict) for c in coop), "cooperation",
+                    "a list of mappings, one per cooperation scheme")
+        for i, c in enumerate(coop):
+            key = f"cooperation[{i}]"
+            fig = self.mapping(c, key, "figure", optional=True)
+            if fig is not None:
+                pairs = fig.get("pairs")
+                self.expect(isinstance(pairs, list) and all(_strings(p) and len(p) == 2 for p in pairs),
+                            f"{key}.figure.pairs", "a list of [key, desired key]")
+                self.expect(isinstance(fig.get("title", ""), str), f"{key}.figure.title", "text")
+            markers = self.mapping(c, key, "markers", optional=True)
+            if markers is not None:
+                points = markers.get("points", [])
+                self.expect(isinstance(points, list) and all(_strings(p) and len(p) == 2 for p in points),
+                            f"{key}.markers.points", "a list of [key, desired key]")
+                lines = markers.get("lines", [])
+                self.expect(isinstance(lines, list) and all(map(_marker_line, lines)), f"{key}.markers.lines",
+                            "a list of {key, key_d, at, at_d} or {key, key_d, between: [robot, robot]}")
+
+
+def _marker_line(line) -> bool:
+    if not (isinstance(line, dict) and all(isinstance(line.get(k), str) for k in ("key", "key_d"))):
+        return False
+    if "between" in line:
+        return _strings(line["between"]) and len(line["between"]) == 2
+    return isinstance(line.get("at"), str) and isinstance(line.get("at_d"), str)
 
 
 def read_summary(folder: Path) -> dict:
-    """summary.json of a results folder, with a one-line error when it is missing or unreadable."""
+    """summary.json of a results folder, with a one-line error when it is missing, unreadable, or
+    not the summary `uvms run` writes (a key the readers use missing or of the wrong type)."""
     path = Path(folder) / "summary.json"
     if not path.is_file():
         raise ConfigError(folder, "", "no summary.json in this folder (is it a uvms results folder?)")
@@ -394,7 +551,85 @@ def read_summary(folder: Path) -> dict:
         raise ConfigError(path, "", f"unreadable summary ({exc}); `uvms run` writes it") from None
     if not isinstance(summary, dict) or not isinstance(summary.get("robots"), dict):
         raise ConfigError(path, "robots", "expected the summary `uvms run` writes")
+    check = _Summary(path)
+    check.expect(bool(summary["robots"]), "robots", "a mapping of one or more robots")
+    for name, info in summary["robots"].items():
+        check.robot(name, info)
+    check.expect(_number(summary.get("transient", TRANSIENT)), "transient", "a time in seconds")
+    check.cooperation(summary)
     return summary
+
+
+def summary_markers(folder: Path) -> list[dict] | None:
+    """The cooperation schemes' markers of a folder's summary.json (checked), or None without a
+    summary (a folder written by hand: ``uvms view`` needs its log and mission only)."""
+    path = Path(folder) / "summary.json"
+    if not path.is_file():
+        return None
+    try:
+        summary = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ConfigError(path, "", f"unreadable summary ({exc}); `uvms run` writes it") from None
+    if not isinstance(summary, dict):
+        raise ConfigError(path, "cooperation", "expected the summary uvms run writes")
+    _Summary(path).cooperation(summary)
+    return [c["markers"] for c in summary.get("cooperation", []) if c.get("markers")]
+
+
+# a robot's log members by the summary's names: key -> the shape of a row (``dofs``: one value per
+# degree of freedom, ``actuators``: per actuator, ``q``: the configuration, 7 + the joints);
+# the first three every run logs, the others when they are there
+ROBOT_MEMBERS = {"q": "q", "u": "actuators", "rpy": (3,), "u_cmd": "actuators", "q_measured": "q",
+                 "v": "dofs", "v_measured": "dofs", "zeta_d": "dofs", "tau": "dofs", "tau_c": "dofs",
+                 "xi_err": "dofs", "ee_pos": (3,), "ee_pos_d": (3,), "ee_quat": (4,), "ee_quat_d": (4,),
+                 "grasp_wrench": (6,)}
+REQUIRED = ("q", "u", "rpy")
+# the mission's members a reader takes apart: key -> the shape of a row (``None``: any width)
+MISSION_MEMBERS = {"current": (3,), "object.pos": (3,), "object.pos_d": (3,), "object.quat": (4,),
+                   "object.quat_d": (4,), "object.nu": (6,), "internal_force": None,
+                   "constraint_error": None, "constraint_angle": None}
+
+
+def check_results(folder: Path, log: dict, summary: dict) -> None:
+    """The log against its summary: each robot's members of the widths its summary names (its
+    joints, degrees of freedom and actuators), the desired end-effector pose beside the actual
+    one, the cooperation figure's signals 3-vectors."""
+    path = Path(folder) / "log.npz"
+    n = len(log["t"])
+    for name, info in summary["robots"].items():
+        width = {"q": 7 + len(info["joint_limits_deg"]), "dofs": len(info["dof_names"]),
+                 "actuators": len(info["actuator_names"])}
+        members = dict(ROBOT_MEMBERS)
+        fig = info.get("controller_figure") or {}
+        members |= {fig[k]: "dofs" for k in ("signal", "adaptive") if fig.get(k)}
+        for member, shape in members.items():
+            key = f"{name}.{member}"
+            if member in REQUIRED or key in log:
+                log_member(log, path, key, (width[shape],) if isinstance(shape, str) else shape, n)
+        for actual in ("ee_pos", "ee_quat"):
+            if f"{name}.{actual}_d" in log:
+                log_member(log, path, f"{name}.{actual}", (3 if actual == "ee_pos" else 4,), n)
+    for c in summary.get("cooperation", []):
+        for pair in (c.get("figure") or {}).get("pairs", []):
+            for key in pair:
+                if key in log:
+                    log_member(log, path, key, (3,), n)
+    for key, shape in MISSION_MEMBERS.items():
+        if key in log:
+            a = log_member(log, path, key, log[key].shape[1:] if shape is None else shape, n)
+            if a.ndim != 2:
+                raise ConfigError(path, key, f"expected shape ({n}, M), found {a.shape}")
+
+
+def read_results(folder: Path) -> tuple[dict[str, np.ndarray], dict]:
+    """log.npz and summary.json of a results folder, each checked and checked against the other
+    (:func:`read_log`, :func:`read_summary`, :func:`check_results`): what every reader starts
+    with."""
+    folder = Path(folder)
+    summary = read_summary(folder)
+    log = read_log(folder)
+    check_results(folder, log, summary)
+    return log, summary
 
 
 def _entry_dir(mission: Path, key: str, entry, what: str) -> Path:

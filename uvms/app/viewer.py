@@ -45,7 +45,15 @@ from meshcat.servers.tree import SceneTree, find_node, walk
 
 from ..exceptions import ConfigError, OutputExistsError, UrdfError
 from ..model.conventions import matrix_to_quat, quat_to_pin
-from .results import CORRUPT, mission_object, mission_robots
+from .results import (
+    CORRUPT,
+    check_log,
+    log_headers,
+    log_member,
+    mission_object,
+    mission_robots,
+    summary_markers,
+)
 
 if TYPE_CHECKING:
     from ..model.payload import Payload
@@ -639,13 +647,7 @@ def _html_page(window: _RecordingWindow, title: str, legend: str, t0: float, t1:
 
 # -- results folder ---------------------------------------------------------------------------------
 def _log_array(log, log_path: Path, key: str, shape_tail: tuple, n: int | None) -> np.ndarray:
-    if key not in log.files:
-        raise ConfigError(log_path, key, "missing array in the simulation log")
-    a = np.asarray(log[key], dtype=float)
-    if a.shape[1:] != shape_tail or (n is not None and a.shape[0] != n):
-        want = ("N" if n is None else str(n),) + tuple(str(s) for s in shape_tail)
-        raise ConfigError(log_path, key, f"expected shape ({', '.join(want)}), found {a.shape}")
-    return a
+    return log_member(log, log_path, key, shape_tail, n).astype(float)
 
 
 def _fill_nan(a: np.ndarray) -> np.ndarray | None:
@@ -674,14 +676,7 @@ def frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
 def _markers(results_dir: Path, keys) -> dict:
     """The cooperation schemes' markers from summary.json, or :func:`default_markers`; only
     those whose log keys the log has."""
-    path = results_dir / "summary.json"
-    specs = []
-    if path.is_file():
-        try:
-            specs = [c["markers"] for c in json.loads(path.read_text()).get("cooperation", [])
-                     if isinstance(c, dict) and c.get("markers")]
-        except (ValueError, KeyError, TypeError, AttributeError):  # not the mapping uvms run writes
-            raise ConfigError(path, "cooperation", "expected the summary uvms run writes") from None
+    specs = summary_markers(results_dir) or []
     m: dict = {"points": [], "lines": []}
     for spec in specs or [default_markers(keys)]:
         m["points"] += [p for p in spec.get("points", []) if all(k in keys for k in p)]
@@ -699,6 +694,8 @@ def _read_results(results_dir: Path):
     carried = mission_object(results_dir)
     try:
         return *_read_log_file(results_dir, log_path, robots, carried), carried
+    except ConfigError:  # a check of the log's own: named already
+        raise
     except CORRUPT as exc:
         raise ConfigError(log_path, "", f"unreadable log ({type(exc).__name__}: {exc}); run the mission "
                           "again") from None
@@ -709,6 +706,7 @@ def _read_log_file(results_dir: Path, log_path: Path, robots: dict,
     if not log_path.is_file():
         raise ConfigError(results_dir, "", "no log.npz in this folder (is it a uvms results folder?)")
     grasps = list(carried[1]) if carried is not None else []
+    check_log(log_path, log_headers(log_path))  # the members' shapes, as every reader checks them
     with np.load(log_path) as log:
         t = _log_array(log, log_path, "t", (), None)
         n = len(t)
