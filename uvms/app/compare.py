@@ -21,7 +21,7 @@ import numpy as np
 
 from ..exceptions import ConfigError, OutputExistsError, UvmsError
 from ..model.actuators import joint_mask
-from .results import TRANSIENT, atomic_write, read_results
+from .results import TRANSIENT, check_writable, make_folder, read_results, write_output
 
 
 def _load(folder: Path) -> tuple[str, dict, dict]:
@@ -129,12 +129,18 @@ def figure(runs: list[tuple[str, dict, dict]], path: Path) -> None:
         ax.set_xlabel("time [s]")
     fig.suptitle(" vs ".join(label for label, _, _ in runs))
     fig.tight_layout()
-    atomic_write(path, lambda p: fig.savefig(p, dpi=100, format="png"))
-    plt.close(fig)
+    try:
+        write_output(path, lambda p: fig.savefig(p, dpi=100, format="png"))
+    finally:
+        plt.close(fig)
 
 
 def compare(folders: list[Path], out: Path) -> str:
     """Write ``comparison.md`` and ``comparison.png`` into ``out``; returns the table."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise OutputExistsError(f"{out}: exists and is not a folder (the comparison goes into a folder)")
+    check_writable(out, folder=True, what="the comparison folder")
     runs = [_load(f) for f in folders]
     labels = [r[0] for r in runs]
     if len(set(labels)) != len(labels):  # two folders of the same name: their parents tell them apart
@@ -143,14 +149,9 @@ def compare(folders: list[Path], out: Path) -> str:
         names = "; ".join(f"{f}: {', '.join(r[2]['robots'])}" for f, r in zip(folders, runs, strict=True))
         raise UvmsError(f"compare: the results folders have no robot in common ({names}); the comparison "
                         "is per robot")
-    if out.exists() and not out.is_dir():
-        raise OutputExistsError(f"{out}: exists and is not a folder (the comparison goes into a folder)")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputExistsError(f"{out}: cannot write the comparison folder ({exc.strerror})") from None
     text = table(runs)
-    atomic_write(out / "comparison.md", lambda p: p.write_text(
+    make_folder(out)
+    write_output(out / "comparison.md", lambda p: p.write_text(
         "# uvms compare " + " ".join(str(f) for f in folders) + "\n\n" + text))
     figure(runs, out / "comparison.png")
     return text

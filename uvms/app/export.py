@@ -34,7 +34,15 @@ import pinocchio as pin
 
 from ..exceptions import OutputExistsError, UvmsError
 from ..model.conventions import matrix_to_quat, quat_from_pin
-from .results import atomic_write, log_member, mission_robots, read_results
+from .results import (
+    check_writable,
+    log_member,
+    make_folder,
+    mission_robots,
+    output_error,
+    read_results,
+    write_output,
+)
 
 XYZ = ("x", "y", "z")
 QUAT = ("eta", "eps1", "eps2", "eps3")
@@ -122,14 +130,14 @@ def _write_csv(path: Path, t: np.ndarray, columns: list[tuple[str, np.ndarray, l
             f.write(",".join(f'"{n}"' for n in names) + "\n")
             np.savetxt(f, data, delimiter=",", fmt="%.10g")
 
-    atomic_write(path, write)
+    write_output(path, write)
 
 
 def export_csv(folder: Path, out: Path) -> list[Path]:
     """``<robot>.csv`` per robot and ``mission.csv`` into ``out``; returns the files."""
     log, summary = read_results(folder)
     t = log["t"]
-    out.mkdir(parents=True, exist_ok=True)
+    make_folder(out)
     files = []
     robots = summary["robots"]
     for name, info in robots.items():
@@ -252,8 +260,11 @@ def export_mcap(folder: Path, path: Path, force: bool = False) -> Path:
         raise OutputExistsError(f"{path}: exists; use --force to replace it")
     ctx = foxglove.Context()
     tmp = path.with_name(f".{path.name}.part")
-    tmp.unlink(missing_ok=True)
-    writer = foxglove.open_mcap(str(tmp), allow_overwrite=True, context=ctx)
+    try:
+        tmp.unlink(missing_ok=True)
+        writer = foxglove.open_mcap(str(tmp), allow_overwrite=True, context=ctx)
+    except OSError as exc:
+        raise output_error(path, exc) from None
     try:
         tf = FrameTransformsChannel("/tf", context=ctx)
         scene = SceneUpdateChannel("/scene", context=ctx)
@@ -309,7 +320,11 @@ def export_mcap(folder: Path, path: Path, force: bool = False) -> Path:
                 ch.log(build(i), log_time=ns)
     finally:
         writer.close()
-    tmp.replace(path)
+    try:
+        tmp.replace(path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise output_error(path, exc) from None
     return path
 
 
@@ -365,9 +380,11 @@ def _cmd(args: argparse.Namespace) -> int:
             raise OutputExistsError(f"{out}: exists and is not a folder (the CSV files go into a folder)")
         if out.exists() and any(out.iterdir()) and not args.force:
             raise OutputExistsError(f"{out}: exists; use --force to replace its files")
+        check_writable(out, folder=True)
         files = export_csv(folder, out)
     else:
         out = Path(args.out) if args.out else folder / "mission.mcap"
+        check_writable(out)
         files = [export_mcap(folder, out, force=args.force)]
     for f in files:
         print(f)

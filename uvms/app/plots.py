@@ -25,7 +25,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..model.actuators import joint_mask
-from .results import TRANSIENT, atomic_write, read_results  # noqa: E402
+from .results import TRANSIENT, read_results, write_output  # noqa: E402
 
 FIGURES = ("fig1_operation_point_virtual_line.png", "fig2_end_effector_orientation.png",
            "fig3_base_attitude.png", "fig4_joint_angles.png", "fig5_controller_signals.png",
@@ -39,8 +39,10 @@ LINE_WIDTHS = (2.6, 1.6, 0.8)
 
 def _save(fig, path: Path) -> None:
     fig.tight_layout()
-    atomic_write(path, lambda p: fig.savefig(p, dpi=110, format="png"))
-    plt.close(fig)
+    try:
+        write_output(path, lambda p: fig.savefig(p, dpi=110, format="png"))
+    finally:
+        plt.close(fig)
 
 
 def fig_cooperation(log, summary, path: Path) -> bool:

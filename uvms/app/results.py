@@ -7,6 +7,7 @@ write never leaves a truncated file where a good one stood.
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
 import re
@@ -32,14 +33,73 @@ if TYPE_CHECKING:
 TRANSIENT = 10.0  # [s] the default of simulation.transient (the paper's "after the initial transient")
 
 
+# -- outputs ---------------------------------------------------------------------------------------
+# An output path the user gave that cannot be written (a folder under a file, without write
+# permission, on a read-only file system) is bad input: one line naming it, exit 2. A fault of
+# the machine (a full disk) names it too, with exit 1 (an OSError: uvms.app.cli).
+PATH_ERRNOS = frozenset({errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOTDIR, errno.EISDIR, errno.ENOENT,
+                         errno.EEXIST, errno.ENAMETOOLONG, errno.ELOOP})
+
+
+def check_writable(path: Path, folder: bool = False, what: str = "") -> None:
+    """Refuse, before any work, an output that cannot be written: a file where a folder goes
+    (``folder``) or a folder where a file goes, a path under a file, or in a folder this process
+    may not write; ``what`` names it in the line (``the results folder``). Writes nothing."""
+    path = Path(path)
+    cannot = f"{path}: cannot write {what}" if what else f"{path}: cannot be written"
+    if folder and path.exists() and not path.is_dir():
+        raise OutputExistsError(f"{path}: exists and is not a folder")
+    if not folder and path.is_dir():
+        raise OutputExistsError(f"{path}: is a folder; expected the name of a file to write")
+    where = (path if folder else path.parent).absolute()
+    while not where.exists() and where != where.parent:
+        where = where.parent
+    if not where.is_dir():
+        raise OutputExistsError(f"{cannot} ({where} is a file, not a folder)")
+    if not os.access(where, os.W_OK | os.X_OK):
+        raise OutputExistsError(f"{cannot} (no permission to write in {where})")
+
+
+def output_error(path: Path, exc: OSError) -> Exception:
+    """The error of an output ``path`` whose write failed with ``exc``, naming ``path`` (not a
+    temporary file beside it): bad input (exit 2) or a fault of the machine (exit 1)."""
+    reason = exc.strerror or str(exc) or type(exc).__name__
+    code = exc.errno
+    if code is None:  # a library's own OSError (foxglove's: "Permission denied (os error 13)")
+        m = re.search(r"\(os error (\d+)\)", str(exc))
+        code = int(m.group(1)) if m else None
+        reason = re.sub(r"\s*\(os error \d+\)", "", reason)
+    if code in PATH_ERRNOS:
+        return OutputExistsError(f"{path}: cannot be written ({reason})")
+    return OSError(code, reason, str(path))
+
+
+def write_output(path: Path, write) -> Path:
+    """:func:`atomic_write` of a command's output (a figure, mission.html, a CSV file, the
+    comparison), its failure naming ``path`` (:func:`output_error`)."""
+    try:
+        atomic_write(path, write)
+    except OSError as exc:
+        raise output_error(path, exc) from None
+    return Path(path)
+
+
+def make_folder(path: Path) -> Path:
+    """``mkdir -p`` of an output folder, its failure naming it (:func:`output_error`)."""
+    try:
+        Path(path).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise output_error(path, exc) from None
+    return Path(path)
+
+
 def check_output(out: Path, force: bool) -> None:
     """Refuse a results folder that cannot be written: not a folder, in use by another run,
     holding files without ``force``, or with ``force`` holding files but no run (no log.npz or
     summary.json: a folder of the user's). Writes nothing: the command checks it before the
     mission's load, which may compile for half a minute."""
     out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise OutputExistsError(f"{out}: exists and is not a folder")
+    check_writable(out, folder=True, what="the results folder")
     lock = out / LOCK
     if lock.is_file():
         pid = _lock_owner(lock)

@@ -34,7 +34,14 @@ from .health import health_lines
 from .info import gain_warnings
 from .mission import load_mission
 from .reports import scheme_report
-from .results import check_output, prepare_output, release_output, write_checkpoint, write_results
+from .results import (
+    check_output,
+    check_writable,
+    prepare_output,
+    release_output,
+    write_checkpoint,
+    write_results,
+)
 
 CHECKPOINT_EVERY = 60.0  # [s] of wall time between checkpoints of a long run's log
 
@@ -401,6 +408,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     folder = Path(args.dir)
     if not (folder / "summary.json").is_file():
         raise ConfigError(folder, "", "no summary.json in this folder (is it a uvms results folder?)")
+    check_writable(folder, folder=True)  # the figures go into it
     for p in make_figures(folder):
         print(p)
     return 0

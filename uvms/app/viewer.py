@@ -48,11 +48,14 @@ from ..model.conventions import matrix_to_quat, quat_to_pin
 from .results import (
     CORRUPT,
     check_log,
+    check_writable,
     log_headers,
     log_member,
+    make_folder,
     mission_object,
     mission_robots,
     summary_markers,
+    write_output,
 )
 
 if TYPE_CHECKING:
@@ -758,8 +761,9 @@ def write_html(results_dir: str | Path, out: str | Path | None = None, fps: floa
         raise ConfigError(results_dir / "log.npz", "", "missing: the results folder has no simulation "
                           "log (`uvms run` writes it)")
     out = Path(out) if out is not None else results_dir / "mission.html"
-    if out.exists() and not force:
+    if out.exists() and not out.is_dir() and not force:
         raise OutputExistsError(f"{out} exists; use --force to replace it")
+    check_writable(out)  # before the work: a page of megabytes, then a write that fails
     robots, t, markers, values, qs, ee, carried = _read_results(results_dir)
     payload, grasps = carried if carried is not None else (None, {})
 
@@ -821,14 +825,8 @@ def write_html(results_dir: str | Path, out: str | Path | None = None, fps: floa
     page = _html_page(window, f"uvms mission: {results_dir.resolve().name}",
                       _legend(list(robots), floor_depth, scene.floor_step, markers, list(grasps)),
                       t[0], t[idx[-1]], autoplay)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.tmp")
-    try:
-        tmp.write_text(page, encoding="utf-8")
-        os.replace(tmp, out)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return out
+    make_folder(out.parent)
+    return write_output(out, lambda p: p.write_text(page, encoding="utf-8"))
 
 
 # -- live view --------------------------------------------------------------------------------------

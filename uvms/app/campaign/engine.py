@@ -29,7 +29,7 @@ from pathlib import Path
 import yaml
 
 from ...exceptions import OutputExistsError, UvmsError
-from ..results import atomic_write
+from ..results import atomic_write, check_writable
 from .spec import Campaign
 from .table import append_row, make_row, read_journal, write_tables
 from .worker import execute
@@ -65,8 +65,7 @@ def check_folder(out: Path, camp: Campaign, resume: bool, force: bool) -> list[d
     --force`` must not delete a working directory); ``resume`` goes on with the campaign that
     made the folder, known by its name (``campaign.json``), and refuses another's."""
     out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise OutputExistsError(f"{out}: exists and is not a folder")
+    check_writable(out, folder=True, what="the campaign folder")
     if resume and force:
         raise UvmsError("campaign: give --resume or --force, not both")
     journal = out / JOURNAL
