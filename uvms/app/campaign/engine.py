@@ -85,6 +85,9 @@ def check_folder(out: Path, camp: Campaign, resume: bool, force: bool) -> list[d
     except (OSError, UnicodeDecodeError, ValueError, AttributeError):
         raise OutputExistsError(f"{spec}: name: unreadable, so the campaign this folder belongs to is "
                                 "unknown; --force starts it again") from None
+    if not isinstance(name, str):
+        raise OutputExistsError(f"{spec}: name: missing, so the campaign this folder belongs to is unknown; "
+                                "--force starts it again")
     if name != camp.name:
         raise OutputExistsError(f"{spec}: name: the folder belongs to campaign '{name}', not to "
                                 f"'{camp.name}' of {camp.file}; --resume goes on with the campaign that made "

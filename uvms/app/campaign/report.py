@@ -22,9 +22,28 @@ def _spec(folder: Path) -> dict:
     if not path.is_file() or not (folder / "runs.parquet").is_file():
         raise UvmsError(f"{folder}: no campaign.json and runs.parquet here (is it a campaign folder?)")
     try:
-        return json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
+        spec = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise UvmsError(f"{path}: unreadable ({exc})") from None
+
+    def expect(ok: bool, key: str, what: str) -> None:
+        if not ok:
+            raise UvmsError(f"{path}: {key}: expected {what} (the campaign.json `uvms campaign` writes)")
+
+    expect(isinstance(spec, dict), "name", "a mapping with the campaign's name, mission and criteria")
+    expect(isinstance(spec.get("name"), str), "name", "the campaign's name")
+    expect(isinstance(spec.get("mission"), str), "mission", "the mission file")
+    runs = spec.get("runs")
+    expect(isinstance(runs, int) and not isinstance(runs, bool), "runs", "the number of runs")
+    varied = spec.get("varied", [])
+    expect(isinstance(varied, list) and all(isinstance(k, str) for k in varied), "varied", "a list of keys")
+    crit = spec.get("criteria", {})
+    expect(isinstance(crit, dict), "criteria", "a mapping figure -> [min, max]")
+    for fig, bounds in crit.items():
+        expect(isinstance(bounds, list) and len(bounds) == 2 and all(b is None or _number(b) is not None
+                                                                    for b in bounds),
+               f"criteria.{fig}", "[min, max], numbers or null")
+    return spec
 
 
 def _number(x) -> float | None:
@@ -172,7 +191,11 @@ def write_report(folder: Path) -> list[Path]:
     """report.md and one figure per main figure; returns the files written."""
     folder = Path(folder)
     spec = _spec(folder)
-    rows = read_table(folder)
+    try:
+        rows = read_table(folder)
+    except (OSError, ValueError) as exc:  # pyarrow's ArrowInvalid is a ValueError
+        raise UvmsError(f"{folder / 'runs.parquet'}: unreadable ({exc}); `uvms campaign --resume` writes "
+                        "it again from runs.jsonl") from None
     md = folder / "report.md"
     atomic_write(md, lambda p: p.write_text(markdown(spec, rows)))
     files = [md]
