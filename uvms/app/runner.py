@@ -34,7 +34,14 @@ from .health import health_lines
 from .info import gain_warnings
 from .mission import load_mission, steps_note
 from .reports import scheme_report
-from .results import check_output, prepare_output, release_output, write_checkpoint, write_results
+from .results import (
+    check_output,
+    check_writable,
+    prepare_output,
+    release_output,
+    write_checkpoint,
+    write_results,
+)
 
 CHECKPOINT_EVERY = 60.0  # [s] of wall time between checkpoints of a long run's log
 
@@ -404,6 +411,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     folder = Path(args.dir)
     if not (folder / "summary.json").is_file():
         raise ConfigError(folder, "", "no summary.json in this folder (is it a uvms results folder?)")
+    check_writable(folder, folder=True)  # the figures go into it
     for p in make_figures(folder):
         print(p)
     return 0
@@ -419,7 +427,12 @@ def register_cli(sub) -> None:
                      help="set a dotted mission key, e.g. robots.phoenix.controller.beta=60 (repeatable)")
     run.add_argument("--no-plots", action="store_true", help="do not draw the figures")
     run.add_argument("--strict", action="store_true", help="exit with status 1 if the health verdict warns")
-    run.add_argument("--force", action="store_true", help="overwrite an existing results folder")
+    run.add_argument("--force", action="store_true",
+                     help="replace the earlier run in an existing results folder: once this run's log is "
+                     "written whole, the files uvms wrote there are removed (log.npz, summary.json, "
+                     "mission.yaml, the figures fig<N>_*.png, mission.html, mission.mcap, comparison.md and "
+                     ".png, csv/*.csv); files of yours stay; a folder without a run (no log.npz or "
+                     "summary.json) is refused")
     run.add_argument("--html", action="store_true", help="also write a 3-D recording mission.html")
     run.add_argument("--live", action="store_true", help="stream the run to a local meshcat viewer")
     run.add_argument("--checkpoint-every", type=float, default=CHECKPOINT_EVERY, metavar="SECONDS",

@@ -45,7 +45,18 @@ from meshcat.servers.tree import SceneTree, find_node, walk
 
 from ..exceptions import ConfigError, OutputExistsError, UrdfError
 from ..model.conventions import matrix_to_quat, quat_to_pin
-from .results import CORRUPT, mission_object, mission_robots
+from .results import (
+    CORRUPT,
+    check_log,
+    check_writable,
+    log_headers,
+    log_member,
+    make_folder,
+    mission_object,
+    mission_robots,
+    summary_markers,
+    write_output,
+)
 
 if TYPE_CHECKING:
     from ..model.payload import Payload
@@ -639,13 +650,7 @@ def _html_page(window: _RecordingWindow, title: str, legend: str, t0: float, t1:
 
 # -- results folder ---------------------------------------------------------------------------------
 def _log_array(log, log_path: Path, key: str, shape_tail: tuple, n: int | None) -> np.ndarray:
-    if key not in log.files:
-        raise ConfigError(log_path, key, "missing array in the simulation log")
-    a = np.asarray(log[key], dtype=float)
-    if a.shape[1:] != shape_tail or (n is not None and a.shape[0] != n):
-        want = ("N" if n is None else str(n),) + tuple(str(s) for s in shape_tail)
-        raise ConfigError(log_path, key, f"expected shape ({', '.join(want)}), found {a.shape}")
-    return a
+    return log_member(log, log_path, key, shape_tail, n).astype(float)
 
 
 def _fill_nan(a: np.ndarray) -> np.ndarray | None:
@@ -674,14 +679,7 @@ def frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
 def _markers(results_dir: Path, keys) -> dict:
     """The cooperation schemes' markers from summary.json, or :func:`default_markers`; only
     those whose log keys the log has."""
-    path = results_dir / "summary.json"
-    specs = []
-    if path.is_file():
-        try:
-            specs = [c["markers"] for c in json.loads(path.read_text()).get("cooperation", [])
-                     if isinstance(c, dict) and c.get("markers")]
-        except (ValueError, KeyError, TypeError, AttributeError):  # not the mapping uvms run writes
-            raise ConfigError(path, "cooperation", "expected the summary uvms run writes") from None
+    specs = summary_markers(results_dir) or []
     m: dict = {"points": [], "lines": []}
     for spec in specs or [default_markers(keys)]:
         m["points"] += [p for p in spec.get("points", []) if all(k in keys for k in p)]
@@ -699,6 +697,8 @@ def _read_results(results_dir: Path):
     carried = mission_object(results_dir)
     try:
         return *_read_log_file(results_dir, log_path, robots, carried), carried
+    except ConfigError:  # a check of the log's own: named already
+        raise
     except CORRUPT as exc:
         raise ConfigError(log_path, "", f"unreadable log ({type(exc).__name__}: {exc}); run the mission "
                           "again") from None
@@ -709,6 +709,7 @@ def _read_log_file(results_dir: Path, log_path: Path, robots: dict,
     if not log_path.is_file():
         raise ConfigError(results_dir, "", "no log.npz in this folder (is it a uvms results folder?)")
     grasps = list(carried[1]) if carried is not None else []
+    check_log(log_path, log_headers(log_path))  # the members' shapes, as every reader checks them
     with np.load(log_path) as log:
         t = _log_array(log, log_path, "t", (), None)
         n = len(t)
@@ -760,8 +761,9 @@ def write_html(results_dir: str | Path, out: str | Path | None = None, fps: floa
         raise ConfigError(results_dir / "log.npz", "", "missing: the results folder has no simulation "
                           "log (`uvms run` writes it)")
     out = Path(out) if out is not None else results_dir / "mission.html"
-    if out.exists() and not force:
+    if out.exists() and not out.is_dir() and not force:
         raise OutputExistsError(f"{out} exists; use --force to replace it")
+    check_writable(out)  # before the work: a page of megabytes, then a write that fails
     robots, t, markers, values, qs, ee, carried = _read_results(results_dir)
     payload, grasps = carried if carried is not None else (None, {})
 
@@ -823,14 +825,8 @@ def write_html(results_dir: str | Path, out: str | Path | None = None, fps: floa
     page = _html_page(window, f"uvms mission: {results_dir.resolve().name}",
                       _legend(list(robots), floor_depth, scene.floor_step, markers, list(grasps)),
                       t[0], t[idx[-1]], autoplay)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.tmp")
-    try:
-        tmp.write_text(page, encoding="utf-8")
-        os.replace(tmp, out)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return out
+    make_folder(out.parent)
+    return write_output(out, lambda p: p.write_text(page, encoding="utf-8"))
 
 
 # -- live view --------------------------------------------------------------------------------------
