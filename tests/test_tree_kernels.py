@@ -126,9 +126,10 @@ def test_body_kinematics_are_pinocchios(robot, rng):
 def test_spatial_kernels_are_the_oracles_formulas(rng):
     """The kernels that unroll spatial algebra in scalars against their readable forms, on random
     placements (R, p), motions, wrenches and symmetric inertias, to round-off: X nu
-    (``_motion_to_child``), X^T f (``force_to_parent``, in place too), out += X^T I X
-    (``add_inertia_to_parent``, exactly symmetric), I a + v x* I v (``bias_wrench``), and the
-    helpers a x b, A x, R B, R M R^T against numpy."""
+    (``_motion_to_child``), X^T f (``force_to_parent``), out += X^T I X (``add_inertia_to_parent``,
+    exactly symmetric), I a + v x* I v (``bias_wrench``), and the helpers a x b, A x, R B, R M R^T
+    against numpy. The kernels index stacks of every body's arrays: here stacks of two, the operand
+    at index 1 (NaN at 0, but the parent's block that ``add_inertia_to_parent`` adds to)."""
     for _ in range(20):
         R, p = pin.exp3(rng.normal(size=3)), rng.normal(scale=2.0, size=3)
         nu, f, a = rng.normal(size=(3, 6))
@@ -142,24 +143,23 @@ def test_spatial_kernels_are_the_oracles_formulas(rng):
         X = np.stack((nu, np.full(6, np.nan)))
         _motion_to_child(X, 0, 1, *R.ravel(), *p)
         close(X[1], oracles.motion_to_child(R, p, nu), "X nu")
-        g = np.full(6, np.nan)
-        force_to_parent(R, p, f, g)
-        close(g, oracles.force_to_parent(R, p, f), "X^T f")
-        g = f.copy()
-        force_to_parent(R, p, g, g)
-        close(g, oracles.force_to_parent(R, p, f), "X^T f in place")
+        Rs, ps = np.stack((np.full((3, 3), np.nan), R)), np.stack((np.full(3, np.nan), p))
+        close(np.array(force_to_parent(Rs, ps, 1, *f)), oracles.force_to_parent(R, p, f), "X^T f")
         out0 = rng.normal(size=(6, 6))
         out0 = out0 + out0.T
-        out = out0.copy()
-        add_inertia_to_parent(R, p, inertia, out)
-        close(out, out0 + oracles.inertia_to_parent(R, p, inertia), "X^T I X")
-        np.testing.assert_array_equal(out, out.T)
-        close(np.array(bias_wrench(inertia, *a, *nu)), oracles.bias_wrench(inertia, a, nu), "I a + v x* I v")
+        Ic = np.stack((out0, inertia))
+        add_inertia_to_parent(Rs, ps, Ic, 1, 0)
+        close(Ic[0], out0 + oracles.inertia_to_parent(R, p, inertia), "X^T I X")
+        np.testing.assert_array_equal(Ic[0], Ic[0].T)
+        np.testing.assert_array_equal(Ic[1], inertia)
+        inertias = np.stack((np.full((6, 6), np.nan), inertia))
+        close(np.array(bias_wrench(inertias, 1, *a, *nu)), oracles.bias_wrench(inertia, a, nu),
+              "I a + v x* I v")
         close(np.array(cross3(*a[:3], *nu[:3])), np.cross(a[:3], nu[:3]), "a x b")
-        close(np.array(matvec6(inertia, *nu)), inertia @ nu, "A x")
+        close(np.array(matvec6(inertias, 1, *nu)), inertia @ nu, "A x")
         B = rng.normal(size=(3, 3))
-        close(np.array(mat3_mul(R, *B.ravel())), (R @ B).ravel(), "R B")
-        close(np.array(sandwich3(R, *B.ravel())), (R @ B @ R.T).ravel(), "R M R^T")
+        close(np.array(mat3_mul(Rs, 1, *B.ravel())), (R @ B).ravel(), "R B")
+        close(np.array(sandwich3(Rs, 1, *B.ravel())), (R @ B @ R.T).ravel(), "R M R^T")
 
 
 def test_composite_inertia_recursion_is_the_sum_of_congruences(robot, rng):

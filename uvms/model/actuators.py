@@ -110,20 +110,23 @@ def thrust_matrix(act, kin):  # pragma: no cover - compiled
     for the unit wrench w_k, by the backward pass of the Newton-Euler recursion from the
     thruster's body (no Jacobian is formed). Oracle: ``oracles.thrust_matrix`` (the world-frame
     point Jacobian at each thruster, transposed onto its axis)."""
-    tree, B, f = kin.tree, act.B, act.f
+    # every field read once, every array indexed in place: a field read or a view in the loop
+    # costs a reference-count pair each time
+    tree, B, f, th_body, th_wrench, col0 = kin.tree, act.B, act.f, act.th_body, act.th_wrench, act.col0
     parent, idx_v, S, R_parent, p_parent = tree.parent, tree.idx_v, tree.S, kin.R_parent, kin.p_parent
     nv = B.shape[0]
-    for t in range(act.th_body.shape[0]):
-        c = act.col0 + t
+    for t in range(th_body.shape[0]):
+        c = col0 + t
         for k in range(nv):
             B[k, c] = 0.0
         for a in range(6):
-            f[a] = act.th_wrench[t, a]
-        j = act.th_body[t]
+            f[a] = th_wrench[t, a]
+        j = th_body[t]
         while j > 0:
             B[idx_v[j], c] = (S[j, 0] * f[0] + S[j, 1] * f[1] + S[j, 2] * f[2]
                               + S[j, 3] * f[3] + S[j, 4] * f[4] + S[j, 5] * f[5])
-            force_to_parent(R_parent[j], p_parent[j], f, f)
+            f[0], f[1], f[2], f[3], f[4], f[5] = force_to_parent(R_parent, p_parent, j, f[0], f[1], f[2],
+                                                                 f[3], f[4], f[5])
             j = parent[j]
         for a in range(6):
             B[a, c] = f[a]

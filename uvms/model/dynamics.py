@@ -114,23 +114,27 @@ def dynamics(plant):  # pragma: no cover - compiled
     """M and h of eq. (2) at the placements and velocities of ``plant.kin``: M by one
     composite-rigid-body recursion over every body's I_i + M_A,i, plus the armature; every body's
     hydrodynamic and rigid-body bias wrench, summed into h by one backward pass."""
-    nv = plant.M.shape[0]
-    h, M, arm = plant.h, plant.M, plant.armature
+    # The recursions are inlined (numba IR): every reference held across a call that numba checks
+    # for an error stays counted, a pair per field read and per argument. M comes after the
+    # wrenches (they are independent) so that no reference held before the branch ends in it
+    # (numba's pruning cannot pair a count that ends on one path only).
+    h, M, arm, kin, work = plant.h, plant.M, plant.armature, plant.kin, plant.work
+    nv = M.shape[0]
     for i in range(nv):
         h[i] = 0.0
         for k in range(nv):
             M[i, k] = 0.0
         M[i, i] = arm[i]
-    kin, F, parts = plant.kin, plant.work.f_body, plant.parts[0]
-    body_inertia = plant.I_body if parts & ADDED_MASS else plant.inertia
-    composite_inertia_matrix(kin.tree, kin, body_inertia, M, plant.work.I_composite, plant.work.scratch)
-    hydro_terms(kin, plant.hydro, plant.work, plant.vc, plant.ac, parts)
+    tree, F, parts = kin.tree, work.f_body, plant.parts[0]
+    hydro_terms(kin, plant.hydro, work, plant.vc, plant.ac, parts)
     if parts & RIGID_BODY:
         rigid_body_wrenches(kin, plant.inertia, plant.gravity, F)
-    generalized_forces(kin.tree, kin, F, h)
+    body_inertia = plant.I_body if parts & ADDED_MASS else plant.inertia
+    composite_inertia_matrix(tree, kin, body_inertia, M, work.I_composite, work.scratch)
+    generalized_forces(tree, kin, F, h)
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline="always")
 def rigid_body_wrenches(kin, inertia, gravity, F):  # pragma: no cover - compiled
     """F[i] += I_i (a_i - [R_i^T g_n; 0]) + nu_i x* I_i nu_i for every body i: the rigid bodies'
     Newton-Euler wrenches at zero joint accelerations (Featherstone's RNEA; per body what
@@ -142,12 +146,12 @@ def rigid_body_wrenches(kin, inertia, gravity, F):  # pragma: no cover - compile
     (tests/test_tree_kernels.py)."""
     R_world, a_bias, v_body = kin.R_world, kin.a_bias, kin.v_body
     gx, gy, gz = gravity[0], gravity[1], gravity[2]
-    for i in range(R_world.shape[0]):
-        R = R_world[i]
+    for i in range(R_world.shape[0]):  # indexed in place: a view per body costs a reference-count pair
         f0, f1, f2, f3, f4, f5 = bias_wrench(
-            inertia[i], a_bias[i, 0] - (R[0, 0] * gx + R[1, 0] * gy + R[2, 0] * gz),
-            a_bias[i, 1] - (R[0, 1] * gx + R[1, 1] * gy + R[2, 1] * gz),
-            a_bias[i, 2] - (R[0, 2] * gx + R[1, 2] * gy + R[2, 2] * gz),
+            inertia, i,
+            a_bias[i, 0] - (R_world[i, 0, 0] * gx + R_world[i, 1, 0] * gy + R_world[i, 2, 0] * gz),
+            a_bias[i, 1] - (R_world[i, 0, 1] * gx + R_world[i, 1, 1] * gy + R_world[i, 2, 1] * gz),
+            a_bias[i, 2] - (R_world[i, 0, 2] * gx + R_world[i, 1, 2] * gy + R_world[i, 2, 2] * gz),
             a_bias[i, 3], a_bias[i, 4], a_bias[i, 5],
             v_body[i, 0], v_body[i, 1], v_body[i, 2], v_body[i, 3], v_body[i, 4], v_body[i, 5])
         F[i, 0] += f0

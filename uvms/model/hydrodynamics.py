@@ -239,7 +239,7 @@ class HydroWork:
                    np.zeros((nl, 6)), np.zeros(12))
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline="always")
 def hydro_terms(kin, hy, w, vc, ac, parts):  # pragma: no cover - compiled
     """Write every body's hydrodynamic wrench f_cor,i + f_dmp,i - f_buo,i into ``w.f_body`` (see
     :mod:`uvms.model.dynamics`, whose backward pass makes them generalized forces, and whose
@@ -257,19 +257,21 @@ def hydro_terms(kin, hy, w, vc, ac, parts):  # pragma: no cover - compiled
     loop takes them all), on the placements of ``kin``; ``w`` is a :class:`HydroWork`; (vc, ac)
     the current's velocity and acceleration in NED.
     """
-    tree = kin.tree
-    parent, R_world, a_bias, v_body = tree.parent, kin.R_world, kin.a_bias, kin.v_body
+    R_world, a_bias, v_body = kin.R_world, kin.a_bias, kin.v_body
     MA, has_MA, h_body, X, up, cb = hy.MA, hy.has_MA, hy.body, hy.X, hy.up, hy.cb
     v_rel, f_body, v_hydro, f_hydro = w.v_rel, w.f_body, w.v_hydro, w.f_hydro
     added, damped, buoyant = parts & ADDED_MASS, parts & DAMPING, parts & BUOYANCY
-    nb = parent.shape[0]
+    nb = v_body.shape[0]
     nl = h_body.shape[0]
     for i in range(nb):
-        R = R_world[i]
+        # R_i in scalars (R_world indexed in place): a view per body costs a reference-count pair
+        r00, r01, r02 = R_world[i, 0, 0], R_world[i, 0, 1], R_world[i, 0, 2]
+        r10, r11, r12 = R_world[i, 1, 0], R_world[i, 1, 1], R_world[i, 1, 2]
+        r20, r21, r22 = R_world[i, 2, 0], R_world[i, 2, 1], R_world[i, 2, 2]
         # current in the body frame and its rate: [R^T vdot_c - omega x R^T v_c; 0]
-        cx = R[0, 0] * vc[0] + R[1, 0] * vc[1] + R[2, 0] * vc[2]
-        cy = R[0, 1] * vc[0] + R[1, 1] * vc[1] + R[2, 1] * vc[2]
-        cz = R[0, 2] * vc[0] + R[1, 2] * vc[1] + R[2, 2] * vc[2]
+        cx = r00 * vc[0] + r10 * vc[1] + r20 * vc[2]
+        cy = r01 * vc[0] + r11 * vc[1] + r21 * vc[2]
+        cz = r02 * vc[0] + r12 * vc[1] + r22 * vc[2]
         vx, vy, vz = v_body[i, 0] - cx, v_body[i, 1] - cy, v_body[i, 2] - cz
         rx, ry, rz = v_body[i, 3], v_body[i, 4], v_body[i, 5]
         v_rel[i, 0], v_rel[i, 1], v_rel[i, 2] = vx, vy, vz
@@ -279,28 +281,27 @@ def hydro_terms(kin, hy, w, vc, ac, parts):  # pragma: no cover - compiled
                 f_body[i, a] = 0.0
             continue
         ox, oy, oz = cross3(rx, ry, rz, cx, cy, cz)
-        g0 = a_bias[i, 0] - (R[0, 0] * ac[0] + R[1, 0] * ac[1] + R[2, 0] * ac[2] - ox)
-        g1 = a_bias[i, 1] - (R[0, 1] * ac[0] + R[1, 1] * ac[1] + R[2, 1] * ac[2] - oy)
-        g2 = a_bias[i, 2] - (R[0, 2] * ac[0] + R[1, 2] * ac[1] + R[2, 2] * ac[2] - oz)
+        g0 = a_bias[i, 0] - (r00 * ac[0] + r10 * ac[1] + r20 * ac[2] - ox)
+        g1 = a_bias[i, 1] - (r01 * ac[0] + r11 * ac[1] + r21 * ac[2] - oy)
+        g2 = a_bias[i, 2] - (r02 * ac[0] + r12 * ac[1] + r22 * ac[2] - oz)
         # added mass: M_A (Jdot zeta - current acceleration) + the Kirchhoff bias of M_A nu_r
         (f_body[i, 0], f_body[i, 1], f_body[i, 2], f_body[i, 3], f_body[i, 4],
          f_body[i, 5]) = bias_wrench(
-            MA[i], g0, g1, g2, a_bias[i, 3], a_bias[i, 4], a_bias[i, 5], vx, vy, vz, rx, ry, rz)
-    if damped:
-        _damping_wrenches(hy, v_rel, v_hydro, f_hydro)
-    for l in range(nl):
+            MA, i, g0, g1, g2, a_bias[i, 3], a_bias[i, 4], a_bias[i, 5], vx, vy, vz, rx, ry, rz)
+    # over no link unless damped: a branch around the call would end the references to hy, v_rel
+    # and v_hydro on one path only, which numba's pruning cannot pair off
+    _damping_wrenches(hy, v_rel, v_hydro, f_hydro, nl if damped else 0)
+    for l in range(nl):  # X and R_world indexed in place, as above
         j = h_body[l]
         if damped:
-            Xl = X[l]
             f0, f1, f2 = f_hydro[l, 0], f_hydro[l, 1], f_hydro[l, 2]
             f3, f4, f5 = f_hydro[l, 3], f_hydro[l, 4], f_hydro[l, 5]
             for a in range(6):
-                f_body[j, a] += (Xl[0, a] * f0 + Xl[1, a] * f1 + Xl[2, a] * f2 + Xl[3, a] * f3
-                                 + Xl[4, a] * f4 + Xl[5, a] * f5)
+                f_body[j, a] += (X[l, 0, a] * f0 + X[l, 1, a] * f1 + X[l, 2, a] * f2 + X[l, 3, a] * f3
+                                 + X[l, 4, a] * f4 + X[l, 5, a] * f5)
         if buoyant:
             # buoyancy rho g V upward at the centre of buoyancy: minus its force on the body
-            R = R_world[j]
-            fx, fy, fz = R[2, 0] * up[l], R[2, 1] * up[l], R[2, 2] * up[l]
+            fx, fy, fz = R_world[j, 2, 0] * up[l], R_world[j, 2, 1] * up[l], R_world[j, 2, 2] * up[l]
             mx, my, mz = cross3(cb[l, 0], cb[l, 1], cb[l, 2], fx, fy, fz)
             f_body[j, 0] -= fx
             f_body[j, 1] -= fy
@@ -310,33 +311,36 @@ def hydro_terms(kin, hy, w, vc, ac, parts):  # pragma: no cover - compiled
             f_body[j, 5] -= mz
 
 
-@njit(cache=True, fastmath=False)
-def _damping_wrenches(hy, v_rel, v_hydro, f_hydro):  # pragma: no cover - compiled
-    """Every link's damping wrench f_hydro (resistance, LHS sense) in its hydrodynamic frame, from
-    the relative body velocities v_rel: (D_L + |u_h| D_U) nu_h + d_q nu_h |nu_h| + cross-flow
-    strips, nu_h = X v_rel the link's velocity (``v_hydro``). Oracle: the damping term of
-    ``oracles.dynamics_terms`` (its strips: ``oracles.strip_wrench``)."""
+@njit(cache=True, fastmath=False, inline="always")
+def _damping_wrenches(hy, v_rel, v_hydro, f_hydro, n):  # pragma: no cover - compiled
+    """The damping wrench f_hydro (resistance, LHS sense) of each of the first n links in its
+    hydrodynamic frame, from the relative body velocities v_rel: (D_L + |u_h| D_U) nu_h + d_q nu_h
+    |nu_h| + cross-flow strips, nu_h = X v_rel the link's velocity (``v_hydro``). Oracle: the
+    damping term of ``oracles.dynamics_terms`` (its strips: ``oracles.strip_wrench``)."""
     h_body, X, DL, DU, dq = hy.body, hy.X, hy.DL, hy.DU, hy.dq
     s_link, s_x, s_cy, s_cz = hy.s_link, hy.s_x, hy.s_cy, hy.s_cz
-    for l in range(h_body.shape[0]):
+    for l in range(n):
         j = h_body[l]
-        Xl, Dl, Du = X[l], DL[l], DU[l]
-        u0, u1, u2, u3, u4, u5 = matvec6(Xl, v_rel[j, 0], v_rel[j, 1], v_rel[j, 2], v_rel[j, 3],
+        # X, DL, DU indexed in place: a view per link costs a reference-count pair
+        u0, u1, u2, u3, u4, u5 = matvec6(X, l, v_rel[j, 0], v_rel[j, 1], v_rel[j, 2], v_rel[j, 3],
                                          v_rel[j, 4], v_rel[j, 5])
         v_hydro[l, 0], v_hydro[l, 1], v_hydro[l, 2] = u0, u1, u2
         v_hydro[l, 3], v_hydro[l, 4], v_hydro[l, 5] = u3, u4, u5
         s_u = abs(u0)
         for a in range(6):
             f_hydro[l, a] = (dq[l, a] * v_hydro[l, a] * abs(v_hydro[l, a])
-                             + (Dl[a, 0] + s_u * Du[a, 0]) * u0 + (Dl[a, 1] + s_u * Du[a, 1]) * u1
-                             + (Dl[a, 2] + s_u * Du[a, 2]) * u2 + (Dl[a, 3] + s_u * Du[a, 3]) * u3
-                             + (Dl[a, 4] + s_u * Du[a, 4]) * u4 + (Dl[a, 5] + s_u * Du[a, 5]) * u5)
+                             + (DL[l, a, 0] + s_u * DU[l, a, 0]) * u0
+                             + (DL[l, a, 1] + s_u * DU[l, a, 1]) * u1
+                             + (DL[l, a, 2] + s_u * DU[l, a, 2]) * u2
+                             + (DL[l, a, 3] + s_u * DU[l, a, 3]) * u3
+                             + (DL[l, a, 4] + s_u * DU[l, a, 4]) * u4
+                             + (DL[l, a, 5] + s_u * DU[l, a, 5]) * u5)
     # cross-flow strips; a link's strips are consecutive, so their sums are kept in scalars and
     # written once per link (a read-modify-write of f_hydro per strip would chain them through
     # memory)
     ns = s_link.shape[0]
     s = 0
-    while s < ns:
+    while s < ns and s_link[s] < n:
         l = s_link[s]
         v1, v2, v4, v5 = v_hydro[l, 1], v_hydro[l, 2], v_hydro[l, 4], v_hydro[l, 5]
         sy, sz, sm, sn = 0.0, 0.0, 0.0, 0.0

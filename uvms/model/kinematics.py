@@ -95,19 +95,21 @@ def update(kin):  # pragma: no cover - compiled
     oMf = oMi[b] * placement; oracle: ``oracles.ee_kinematics``), its quaternion and the base's
     roll, pitch, yaw (``oracles.R_to_quat``, ``oracles.base_rpy``)."""
     body_kinematics(kin, kin.q, kin.v)
-    b = kin.ee_body
-    R, p = kin.R_world[b], kin.p_world[b]
+    # every field read once, R_world and p_world indexed in place: a field read or a view in
+    # the loops costs a reference-count pair each time
+    b, R_world, p_world = kin.ee_body, kin.R_world, kin.p_world
+    R_in, p_in, ee_R, ee_pos = kin.ee_R_in_body, kin.ee_p_in_body, kin.ee_R, kin.ee_pos
     for i in range(3):
-        s = p[i]
+        s = p_world[b, i]
         for k in range(3):
-            s += R[i, k] * kin.ee_p_in_body[k]
+            s += R_world[b, i, k] * p_in[k]
             t = 0.0
             for m in range(3):
-                t += R[i, m] * kin.ee_R_in_body[m, k]
-            kin.ee_R[i, k] = t
-        kin.ee_pos[i] = s
+                t += R_world[b, i, m] * R_in[m, k]
+            ee_R[i, k] = t
+        ee_pos[i] = s
     qn = kin.quat_scratch
-    rotation_to_quat(kin.ee_R, qn)
+    rotation_to_quat(ee_R, qn)
     # q and -q are the same attitude: keep the sign continuous so eps_e is a smooth task value
     qe = kin.ee_quat
     if qn[0] * qe[0] + qn[1] * qe[1] + qn[2] * qe[2] + qn[3] * qe[3] < 0.0:
@@ -115,7 +117,7 @@ def update(kin):  # pragma: no cover - compiled
             qn[i] = -qn[i]
     for i in range(4):
         qe[i] = qn[i]
-    rotation_to_rpy(kin.R_world[0], kin.rpy)
+    rotation_to_rpy(R_world[0], kin.rpy)
 
 
 @njit(cache=True, fastmath=False)
@@ -134,26 +136,30 @@ def ee_jacobian(kin):  # pragma: no cover - compiled
         if not support[b, k]:
             for a in range(6):
                 J[a, k] = 0.0
-    R = R_world[0]
-    dx, dy, dz = (kin.ee_pos[0] - p_world[0, 0], kin.ee_pos[1] - p_world[0, 1],
-                  kin.ee_pos[2] - p_world[0, 2])
+    # the end-effector position in scalars, every array indexed in place: a field read or a view
+    # in the loop costs a reference-count pair each time
+    ex, ey, ez = kin.ee_pos[0], kin.ee_pos[1], kin.ee_pos[2]
+    dx, dy, dz = ex - p_world[0, 0], ey - p_world[0, 1], ez - p_world[0, 2]
     for a in range(3):
-        wx, wy, wz = R[0, a], R[1, a], R[2, a]
+        wx, wy, wz = R_world[0, 0, a], R_world[0, 1, a], R_world[0, 2, a]
         J[0, a], J[1, a], J[2, a] = wx, wy, wz
         J[3, a], J[4, a], J[5, a] = 0.0, 0.0, 0.0
         J[0, a + 3], J[1, a + 3], J[2, a + 3] = cross3(wx, wy, wz, dx, dy, dz)
         J[3, a + 3], J[4, a + 3], J[5, a + 3] = wx, wy, wz
     j = b
     while j > 0:  # the joints from the end-effector body to the base
-        R, s, k = R_world[j], S[j], idx_v[j]
-        dx, dy, dz = (kin.ee_pos[0] - p_world[j, 0], kin.ee_pos[1] - p_world[j, 1],
-                      kin.ee_pos[2] - p_world[j, 2])
-        lx = R[0, 0] * s[0] + R[0, 1] * s[1] + R[0, 2] * s[2]
-        ly = R[1, 0] * s[0] + R[1, 1] * s[1] + R[1, 2] * s[2]
-        lz = R[2, 0] * s[0] + R[2, 1] * s[1] + R[2, 2] * s[2]
-        wx = R[0, 0] * s[3] + R[0, 1] * s[4] + R[0, 2] * s[5]
-        wy = R[1, 0] * s[3] + R[1, 1] * s[4] + R[1, 2] * s[5]
-        wz = R[2, 0] * s[3] + R[2, 1] * s[4] + R[2, 2] * s[5]
+        k = idx_v[j]
+        s0, s1, s2, s3, s4, s5 = S[j, 0], S[j, 1], S[j, 2], S[j, 3], S[j, 4], S[j, 5]
+        r00, r01, r02 = R_world[j, 0, 0], R_world[j, 0, 1], R_world[j, 0, 2]
+        r10, r11, r12 = R_world[j, 1, 0], R_world[j, 1, 1], R_world[j, 1, 2]
+        r20, r21, r22 = R_world[j, 2, 0], R_world[j, 2, 1], R_world[j, 2, 2]
+        dx, dy, dz = ex - p_world[j, 0], ey - p_world[j, 1], ez - p_world[j, 2]
+        lx = r00 * s0 + r01 * s1 + r02 * s2
+        ly = r10 * s0 + r11 * s1 + r12 * s2
+        lz = r20 * s0 + r21 * s1 + r22 * s2
+        wx = r00 * s3 + r01 * s4 + r02 * s5
+        wy = r10 * s3 + r11 * s4 + r12 * s5
+        wz = r20 * s3 + r21 * s4 + r22 * s5
         cx, cy, cz = cross3(wx, wy, wz, dx, dy, dz)
         J[0, k], J[1, k], J[2, k] = lx + cx, ly + cy, lz + cz
         J[3, k], J[4, k], J[5, k] = wx, wy, wz
@@ -212,10 +218,9 @@ def body_kinematics(kin, q, v):  # pragma: no cover - compiled
     for a in range(6):
         v_body[0, a] = v[a]
         a_bias[0, a] = 0.0
-    for i in range(1, nb):
+    for i in range(1, nb):  # every array indexed in place: a view per body costs a reference-count pair
         th = q[idx_q[i]]
         thd = v[idx_v[i]]
-        R = R_placement[i]
         if kind[i] == 1:  # R_parent = R_placement Rj, Rj the rotation by th about the axis S[i, 3:]
             ux, uy, uz = S[i, 3], S[i, 4], S[i, 5]
             c, s = np.cos(th), np.sin(th)
@@ -223,16 +228,16 @@ def body_kinematics(kin, q, v):  # pragma: no cover - compiled
             j00, j01, j02 = c + ux * ux * t, ux * uy * t - uz * s, ux * uz * t + uy * s
             j10, j11, j12 = uy * ux * t + uz * s, c + uy * uy * t, uy * uz * t - ux * s
             j20, j21, j22 = uz * ux * t - uy * s, uz * uy * t + ux * s, c + uz * uz * t
-            l00, l01, l02, l10, l11, l12, l20, l21, l22 = mat3_mul(R, j00, j01, j02, j10, j11, j12,
-                                                                   j20, j21, j22)
+            l00, l01, l02, l10, l11, l12, l20, l21, l22 = mat3_mul(R_placement, i, j00, j01, j02, j10, j11,
+                                                                   j12, j20, j21, j22)
             px, py, pz = p_placement[i, 0], p_placement[i, 1], p_placement[i, 2]
         else:  # translation th along S[i, :3]
-            l00, l01, l02 = R[0, 0], R[0, 1], R[0, 2]
-            l10, l11, l12 = R[1, 0], R[1, 1], R[1, 2]
-            l20, l21, l22 = R[2, 0], R[2, 1], R[2, 2]
-            px = p_placement[i, 0] + th * (R[0, 0] * S[i, 0] + R[0, 1] * S[i, 1] + R[0, 2] * S[i, 2])
-            py = p_placement[i, 1] + th * (R[1, 0] * S[i, 0] + R[1, 1] * S[i, 1] + R[1, 2] * S[i, 2])
-            pz = p_placement[i, 2] + th * (R[2, 0] * S[i, 0] + R[2, 1] * S[i, 1] + R[2, 2] * S[i, 2])
+            l00, l01, l02 = R_placement[i, 0, 0], R_placement[i, 0, 1], R_placement[i, 0, 2]
+            l10, l11, l12 = R_placement[i, 1, 0], R_placement[i, 1, 1], R_placement[i, 1, 2]
+            l20, l21, l22 = R_placement[i, 2, 0], R_placement[i, 2, 1], R_placement[i, 2, 2]
+            px = p_placement[i, 0] + th * (l00 * S[i, 0] + l01 * S[i, 1] + l02 * S[i, 2])
+            py = p_placement[i, 1] + th * (l10 * S[i, 0] + l11 * S[i, 1] + l12 * S[i, 2])
+            pz = p_placement[i, 2] + th * (l20 * S[i, 0] + l21 * S[i, 1] + l22 * S[i, 2])
         R_parent[i, 0, 0], R_parent[i, 0, 1], R_parent[i, 0, 2] = l00, l01, l02
         R_parent[i, 1, 0], R_parent[i, 1, 1], R_parent[i, 1, 2] = l10, l11, l12
         R_parent[i, 2, 0], R_parent[i, 2, 1], R_parent[i, 2, 2] = l20, l21, l22

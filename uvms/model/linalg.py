@@ -22,62 +22,76 @@ def cross3(a0, a1, a2, b0, b1, b2):  # pragma: no cover - compiled
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@njit(cache=True, fastmath=False)
-def matvec6(A, x0, x1, x2, x3, x4, x5):  # pragma: no cover - compiled
-    """A x for a 6 x 6 A and x given as scalars (each sum left to right, as a loop would add;
-    numpy: ``A @ x``)."""
-    return (A[0, 0] * x0 + A[0, 1] * x1 + A[0, 2] * x2 + A[0, 3] * x3 + A[0, 4] * x4 + A[0, 5] * x5,
-            A[1, 0] * x0 + A[1, 1] * x1 + A[1, 2] * x2 + A[1, 3] * x3 + A[1, 4] * x4 + A[1, 5] * x5,
-            A[2, 0] * x0 + A[2, 1] * x1 + A[2, 2] * x2 + A[2, 3] * x3 + A[2, 4] * x4 + A[2, 5] * x5,
-            A[3, 0] * x0 + A[3, 1] * x1 + A[3, 2] * x2 + A[3, 3] * x3 + A[3, 4] * x4 + A[3, 5] * x5,
-            A[4, 0] * x0 + A[4, 1] * x1 + A[4, 2] * x2 + A[4, 3] * x3 + A[4, 4] * x4 + A[4, 5] * x5,
-            A[5, 0] * x0 + A[5, 1] * x1 + A[5, 2] * x2 + A[5, 3] * x3 + A[5, 4] * x4 + A[5, 5] * x5)
+@njit(cache=True, fastmath=False, inline="always")
+def matvec6(A, i, x0, x1, x2, x3, x4, x5):  # pragma: no cover - compiled
+    """A[i] x for a stack A of 6 x 6 matrices and x given as scalars (each sum left to right, as a
+    loop would add; numpy: ``A[i] @ x``).
+
+    Why A and i rather than the matrix: a view A[i] costs the caller a reference-count pair, and
+    so does any call that numba checks for an error (every reference the caller holds across it
+    stays counted), hence also inlined; as are the other small helpers here that callers run per
+    body.
+    """
+    return (A[i, 0, 0] * x0 + A[i, 0, 1] * x1 + A[i, 0, 2] * x2
+            + A[i, 0, 3] * x3 + A[i, 0, 4] * x4 + A[i, 0, 5] * x5,
+            A[i, 1, 0] * x0 + A[i, 1, 1] * x1 + A[i, 1, 2] * x2
+            + A[i, 1, 3] * x3 + A[i, 1, 4] * x4 + A[i, 1, 5] * x5,
+            A[i, 2, 0] * x0 + A[i, 2, 1] * x1 + A[i, 2, 2] * x2
+            + A[i, 2, 3] * x3 + A[i, 2, 4] * x4 + A[i, 2, 5] * x5,
+            A[i, 3, 0] * x0 + A[i, 3, 1] * x1 + A[i, 3, 2] * x2
+            + A[i, 3, 3] * x3 + A[i, 3, 4] * x4 + A[i, 3, 5] * x5,
+            A[i, 4, 0] * x0 + A[i, 4, 1] * x1 + A[i, 4, 2] * x2
+            + A[i, 4, 3] * x3 + A[i, 4, 4] * x4 + A[i, 4, 5] * x5,
+            A[i, 5, 0] * x0 + A[i, 5, 1] * x1 + A[i, 5, 2] * x2
+            + A[i, 5, 3] * x3 + A[i, 5, 4] * x4 + A[i, 5, 5] * x5)
 
 
 @njit(cache=True, fastmath=False, inline="always")
-def bias_wrench(I, a0, a1, a2, a3, a4, a5, v0, v1, v2, v3, v4, v5):  # pragma: no cover - compiled
-    """I a + v x* (I v): a body's Newton-Euler wrench [force; moment] for a symmetric 6 x 6
-    inertia I (rigid or added) at the spatial acceleration a and velocity v = [lin; ang], all
-    in one frame (Featherstone eq. 2.36-2.37; for added mass, Kirchhoff's equations with the
-    velocity relative to the water). v x* f = [omega x f_lin; v_lin x f_lin + omega x f_ang].
-    Oracle: ``oracles.bias_wrench`` (``I @ a + oracles.kirchhoff(I, v)``)."""
-    t0, t1, t2, t3, t4, t5 = matvec6(I, a0, a1, a2, a3, a4, a5)
-    h0, h1, h2, h3, h4, h5 = matvec6(I, v0, v1, v2, v3, v4, v5)
+def bias_wrench(I, i, a0, a1, a2, a3, a4, a5, v0, v1, v2, v3, v4, v5):  # pragma: no cover - compiled
+    """I[i] a + v x* (I[i] v): a body's Newton-Euler wrench [force; moment] for a symmetric 6 x 6
+    inertia I[i] (rigid or added; I a stack, indexed in place as in :func:`matvec6`) at the
+    spatial acceleration a and velocity v = [lin; ang], all in one frame (Featherstone eq.
+    2.36-2.37; for added mass, Kirchhoff's equations with the velocity relative to the water).
+    v x* f = [omega x f_lin; v_lin x f_lin + omega x f_ang]. Oracle: ``oracles.bias_wrench``
+    (``I[i] @ a + oracles.kirchhoff(I[i], v)``)."""
+    t0, t1, t2, t3, t4, t5 = matvec6(I, i, a0, a1, a2, a3, a4, a5)
+    h0, h1, h2, h3, h4, h5 = matvec6(I, i, v0, v1, v2, v3, v4, v5)
     c0, c1, c2 = cross3(v3, v4, v5, h0, h1, h2)
     d0, d1, d2 = cross3(v0, v1, v2, h0, h1, h2)
     e0, e1, e2 = cross3(v3, v4, v5, h3, h4, h5)
     return t0 + c0, t1 + c1, t2 + c2, t3 + (d0 + e0), t4 + (d1 + e1), t5 + (d2 + e2)
 
 
-@njit(cache=True, fastmath=False)
-def mat3_mul(R, b00, b01, b02, b10, b11, b12, b20, b21, b22):  # pragma: no cover - compiled
-    """R B for a 3 x 3 array R and B given as 9 scalars (row-major), returned as 9 scalars
-    (numpy: ``R @ B``)."""
-    return (R[0, 0] * b00 + R[0, 1] * b10 + R[0, 2] * b20,
-            R[0, 0] * b01 + R[0, 1] * b11 + R[0, 2] * b21,
-            R[0, 0] * b02 + R[0, 1] * b12 + R[0, 2] * b22,
-            R[1, 0] * b00 + R[1, 1] * b10 + R[1, 2] * b20,
-            R[1, 0] * b01 + R[1, 1] * b11 + R[1, 2] * b21,
-            R[1, 0] * b02 + R[1, 1] * b12 + R[1, 2] * b22,
-            R[2, 0] * b00 + R[2, 1] * b10 + R[2, 2] * b20,
-            R[2, 0] * b01 + R[2, 1] * b11 + R[2, 2] * b21,
-            R[2, 0] * b02 + R[2, 1] * b12 + R[2, 2] * b22)
+@njit(cache=True, fastmath=False, inline="always")
+def mat3_mul(R, i, b00, b01, b02, b10, b11, b12, b20, b21, b22):  # pragma: no cover - compiled
+    """R[i] B for a stack R of 3 x 3 arrays and B given as 9 scalars (row-major), returned as 9
+    scalars (numpy: ``R[i] @ B``); indexed in place and inlined, as :func:`matvec6`."""
+    return (R[i, 0, 0] * b00 + R[i, 0, 1] * b10 + R[i, 0, 2] * b20,
+            R[i, 0, 0] * b01 + R[i, 0, 1] * b11 + R[i, 0, 2] * b21,
+            R[i, 0, 0] * b02 + R[i, 0, 1] * b12 + R[i, 0, 2] * b22,
+            R[i, 1, 0] * b00 + R[i, 1, 1] * b10 + R[i, 1, 2] * b20,
+            R[i, 1, 0] * b01 + R[i, 1, 1] * b11 + R[i, 1, 2] * b21,
+            R[i, 1, 0] * b02 + R[i, 1, 1] * b12 + R[i, 1, 2] * b22,
+            R[i, 2, 0] * b00 + R[i, 2, 1] * b10 + R[i, 2, 2] * b20,
+            R[i, 2, 0] * b01 + R[i, 2, 1] * b11 + R[i, 2, 2] * b21,
+            R[i, 2, 0] * b02 + R[i, 2, 1] * b12 + R[i, 2, 2] * b22)
 
 
-@njit(cache=True, fastmath=False)
-def sandwich3(R, m00, m01, m02, m10, m11, m12, m20, m21, m22):  # pragma: no cover - compiled
-    """R M R^T of a 3 x 3 block given as 9 scalars (row-major), returned as 9 scalars (numpy:
-    ``R @ M @ R.T``)."""
-    t00 = m00 * R[0, 0] + m01 * R[0, 1] + m02 * R[0, 2]
-    t01 = m00 * R[1, 0] + m01 * R[1, 1] + m02 * R[1, 2]
-    t02 = m00 * R[2, 0] + m01 * R[2, 1] + m02 * R[2, 2]
-    t10 = m10 * R[0, 0] + m11 * R[0, 1] + m12 * R[0, 2]
-    t11 = m10 * R[1, 0] + m11 * R[1, 1] + m12 * R[1, 2]
-    t12 = m10 * R[2, 0] + m11 * R[2, 1] + m12 * R[2, 2]
-    t20 = m20 * R[0, 0] + m21 * R[0, 1] + m22 * R[0, 2]
-    t21 = m20 * R[1, 0] + m21 * R[1, 1] + m22 * R[1, 2]
-    t22 = m20 * R[2, 0] + m21 * R[2, 1] + m22 * R[2, 2]
-    return mat3_mul(R, t00, t01, t02, t10, t11, t12, t20, t21, t22)
+@njit(cache=True, fastmath=False, inline="always")
+def sandwich3(R, i, m00, m01, m02, m10, m11, m12, m20, m21, m22):  # pragma: no cover - compiled
+    """R[i] M R[i]^T of a 3 x 3 block given as 9 scalars (row-major), returned as 9 scalars (numpy:
+    ``R[i] @ M @ R[i].T``); R a stack of 3 x 3 arrays, indexed in place and inlined, as
+    :func:`matvec6`."""
+    t00 = m00 * R[i, 0, 0] + m01 * R[i, 0, 1] + m02 * R[i, 0, 2]
+    t01 = m00 * R[i, 1, 0] + m01 * R[i, 1, 1] + m02 * R[i, 1, 2]
+    t02 = m00 * R[i, 2, 0] + m01 * R[i, 2, 1] + m02 * R[i, 2, 2]
+    t10 = m10 * R[i, 0, 0] + m11 * R[i, 0, 1] + m12 * R[i, 0, 2]
+    t11 = m10 * R[i, 1, 0] + m11 * R[i, 1, 1] + m12 * R[i, 1, 2]
+    t12 = m10 * R[i, 2, 0] + m11 * R[i, 2, 1] + m12 * R[i, 2, 2]
+    t20 = m20 * R[i, 0, 0] + m21 * R[i, 0, 1] + m22 * R[i, 0, 2]
+    t21 = m20 * R[i, 1, 0] + m21 * R[i, 1, 1] + m22 * R[i, 1, 2]
+    t22 = m20 * R[i, 2, 0] + m21 * R[i, 2, 1] + m22 * R[i, 2, 2]
+    return mat3_mul(R, i, t00, t01, t02, t10, t11, t12, t20, t21, t22)
 
 
 @njit(cache=True, fastmath=False)

@@ -77,43 +77,49 @@ def kinematic_tree(model: pin.Model) -> Tree:
     return Tree(parent, kind, S, R_placement, p_placement, idx_q, idx_v, support)
 
 
-@njit(cache=True, fastmath=False)
-def force_to_parent(R, p, f, g):  # pragma: no cover - compiled
-    """g = X^T f: the wrench f = [force; moment] on a body, in its frame at its origin, expressed
-    in its parent's frame at the parent's origin; (R, p) is the body's placement in the parent
-    (X, the motion transform parent -> body, is [[R^T, -R^T S(p)], [0, R^T]]), so
-    g = [R f_lin; R f_ang + p x (R f_lin)]. g may be f. Oracle: ``oracles.force_to_parent``
-    (``motion_transform(R, p).T @ f``)."""
-    f0, f1, f2, f3, f4, f5 = f[0], f[1], f[2], f[3], f[4], f[5]
-    g0 = R[0, 0] * f0 + R[0, 1] * f1 + R[0, 2] * f2
-    g1 = R[1, 0] * f0 + R[1, 1] * f1 + R[1, 2] * f2
-    g2 = R[2, 0] * f0 + R[2, 1] * f1 + R[2, 2] * f2
-    c0, c1, c2 = cross3(p[0], p[1], p[2], g0, g1, g2)
-    g[3] = R[0, 0] * f3 + R[0, 1] * f4 + R[0, 2] * f5 + c0
-    g[4] = R[1, 0] * f3 + R[1, 1] * f4 + R[1, 2] * f5 + c1
-    g[5] = R[2, 0] * f3 + R[2, 1] * f4 + R[2, 2] * f5 + c2
-    g[0], g[1], g[2] = g0, g1, g2
+@njit(cache=True, fastmath=False, inline="always")
+def force_to_parent(R, p, i, f0, f1, f2, f3, f4, f5):  # pragma: no cover - compiled
+    """X_i^T f: the wrench f = [force; moment] on body i, in its frame at its origin, expressed
+    in its parent's frame at the parent's origin, as six scalars; (R[i], p[i]) is the body's
+    placement in the parent (X_i, the motion transform parent -> body, is [[R^T, -R^T S(p)],
+    [0, R^T]]), so X_i^T f = [R f_lin; R f_ang + p x (R f_lin)]. Oracle:
+    ``oracles.force_to_parent`` (``motion_transform(R[i], p[i]).T @ f``).
+
+    R, p (every body's) indexed in place and the function inlined, f and the result in scalars:
+    a view R[i], p[i] or f = F[i], and a call that numba checks for an error, each cost the
+    caller a reference-count pair per body (:func:`uvms.model.linalg.matvec6`).
+    """
+    g0 = R[i, 0, 0] * f0 + R[i, 0, 1] * f1 + R[i, 0, 2] * f2
+    g1 = R[i, 1, 0] * f0 + R[i, 1, 1] * f1 + R[i, 1, 2] * f2
+    g2 = R[i, 2, 0] * f0 + R[i, 2, 1] * f1 + R[i, 2, 2] * f2
+    c0, c1, c2 = cross3(p[i, 0], p[i, 1], p[i, 2], g0, g1, g2)
+    return (g0, g1, g2, R[i, 0, 0] * f3 + R[i, 0, 1] * f4 + R[i, 0, 2] * f5 + c0,
+            R[i, 1, 0] * f3 + R[i, 1, 1] * f4 + R[i, 1, 2] * f5 + c1,
+            R[i, 2, 0] * f3 + R[i, 2, 1] * f4 + R[i, 2, 2] * f5 + c2)
 
 
-@njit(cache=True, fastmath=False)
-def add_inertia_to_parent(R, p, I, out):  # pragma: no cover - compiled
-    """out += X^T I X: a body's symmetric 6 x 6 (added) inertia I, in its frame at its origin,
-    expressed in its parent's frame at the parent's origin ((R, p) and X as in
-    :func:`force_to_parent`). Oracle: ``oracles.inertia_to_parent`` (``X.T @ I @ X`` with
-    ``X = motion_transform(R, p)``).
+@njit(cache=True, fastmath=False, inline="always")
+def add_inertia_to_parent(R, p, Ic, i, pa):  # pragma: no cover - compiled
+    """Ic[pa] += X_i^T Ic[i] X_i: body i's symmetric 6 x 6 (added) inertia Ic[i], in its frame at
+    its origin, expressed in the frame of body pa (its parent) at that body's origin ((R[i],
+    p[i]) and X_i as in :func:`force_to_parent`, indexed in place and inlined as it is). Oracle:
+    ``oracles.inertia_to_parent`` (``X.T @ I @ X`` with ``X = motion_transform(R[i], p[i])``).
 
     With the rotated blocks [[A, B], [B^T, C]] = diag(R, R) I diag(R^T, R^T) and P = S(p):
     X^T I X = [[A, E^T], [E, P B + C - E P]], E = P A + B^T. All in scalars (no scratch array,
     which the compiler would have to assume aliased); upper triangles are formed and mirrored, so
-    ``out`` stays exactly symmetric.
+    ``Ic[pa]`` stays exactly symmetric.
     """
-    a00, a01, a02, _, a11, a12, _, _, a22 = sandwich3(R, I[0, 0], I[0, 1], I[0, 2], I[1, 0], I[1, 1],
-                                                       I[1, 2], I[2, 0], I[2, 1], I[2, 2])
-    b00, b01, b02, b10, b11, b12, b20, b21, b22 = sandwich3(R, I[0, 3], I[0, 4], I[0, 5], I[1, 3], I[1, 4],
-                                                            I[1, 5], I[2, 3], I[2, 4], I[2, 5])
-    c00, c01, c02, _, c11, c12, _, _, c22 = sandwich3(R, I[3, 3], I[3, 4], I[3, 5], I[4, 3], I[4, 4],
-                                                       I[4, 5], I[5, 3], I[5, 4], I[5, 5])
-    px, py, pz = p[0], p[1], p[2]
+    a00, a01, a02, _, a11, a12, _, _, a22 = sandwich3(R, i, Ic[i, 0, 0], Ic[i, 0, 1], Ic[i, 0, 2],
+                                                       Ic[i, 1, 0], Ic[i, 1, 1], Ic[i, 1, 2],
+                                                       Ic[i, 2, 0], Ic[i, 2, 1], Ic[i, 2, 2])
+    b00, b01, b02, b10, b11, b12, b20, b21, b22 = sandwich3(R, i, Ic[i, 0, 3], Ic[i, 0, 4], Ic[i, 0, 5],
+                                                            Ic[i, 1, 3], Ic[i, 1, 4], Ic[i, 1, 5],
+                                                            Ic[i, 2, 3], Ic[i, 2, 4], Ic[i, 2, 5])
+    c00, c01, c02, _, c11, c12, _, _, c22 = sandwich3(R, i, Ic[i, 3, 3], Ic[i, 3, 4], Ic[i, 3, 5],
+                                                       Ic[i, 4, 3], Ic[i, 4, 4], Ic[i, 4, 5],
+                                                       Ic[i, 5, 3], Ic[i, 5, 4], Ic[i, 5, 5])
+    px, py, pz = p[i, 0], p[i, 1], p[i, 2]
     # E = P A + B^T (column k of P A is p x A[:, k]; A symmetric)
     u0, u1, u2 = cross3(px, py, pz, a00, a01, a02)
     v0, v1, v2 = cross3(px, py, pz, a01, a11, a12)
@@ -128,33 +134,33 @@ def add_inertia_to_parent(R, p, I, out):  # pragma: no cover - compiled
     ep00, ep01, ep02 = cross3(e00, e01, e02, px, py, pz)
     _, ep11, ep12 = cross3(e10, e11, e12, px, py, pz)
     _, _, ep22 = cross3(e20, e21, e22, px, py, pz)
-    out[0, 0] += a00
-    out[0, 1] += a01
-    out[0, 2] += a02
-    out[1, 1] += a11
-    out[1, 2] += a12
-    out[2, 2] += a22
-    out[0, 3] += e00
-    out[0, 4] += e10
-    out[0, 5] += e20
-    out[1, 3] += e01
-    out[1, 4] += e11
-    out[1, 5] += e21
-    out[2, 3] += e02
-    out[2, 4] += e12
-    out[2, 5] += e22
-    out[3, 3] += pb00 + c00 - ep00
-    out[3, 4] += pb01 + c01 - ep01
-    out[3, 5] += pb02 + c02 - ep02
-    out[4, 4] += pb11 + c11 - ep11
-    out[4, 5] += pb12 + c12 - ep12
-    out[5, 5] += pb22 + c22 - ep22
+    Ic[pa, 0, 0] += a00
+    Ic[pa, 0, 1] += a01
+    Ic[pa, 0, 2] += a02
+    Ic[pa, 1, 1] += a11
+    Ic[pa, 1, 2] += a12
+    Ic[pa, 2, 2] += a22
+    Ic[pa, 0, 3] += e00
+    Ic[pa, 0, 4] += e10
+    Ic[pa, 0, 5] += e20
+    Ic[pa, 1, 3] += e01
+    Ic[pa, 1, 4] += e11
+    Ic[pa, 1, 5] += e21
+    Ic[pa, 2, 3] += e02
+    Ic[pa, 2, 4] += e12
+    Ic[pa, 2, 5] += e22
+    Ic[pa, 3, 3] += pb00 + c00 - ep00
+    Ic[pa, 3, 4] += pb01 + c01 - ep01
+    Ic[pa, 3, 5] += pb02 + c02 - ep02
+    Ic[pa, 4, 4] += pb11 + c11 - ep11
+    Ic[pa, 4, 5] += pb12 + c12 - ep12
+    Ic[pa, 5, 5] += pb22 + c22 - ep22
     for a in range(6):
         for c in range(a + 1, 6):
-            out[c, a] = out[a, c]
+            Ic[pa, c, a] = Ic[pa, a, c]
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline="always")
 def generalized_forces(tree, kin, F, h):  # pragma: no cover - compiled
     """h += sum_i J_i^T F[i] for body wrenches F[i] (body frames, at the origins), by the backward
     pass of the recursive Newton-Euler algorithm: each body's wrench is projected on its joint
@@ -163,18 +169,23 @@ def generalized_forces(tree, kin, F, h):  # pragma: no cover - compiled
     Jacobians (tests/test_tree_kernels.py)."""
     parent, idx_v, S, R_parent, p_parent = tree.parent, tree.idx_v, tree.S, kin.R_parent, kin.p_parent
     for i in range(parent.shape[0] - 1, 0, -1):
-        f = F[i]
-        h[idx_v[i]] += (S[i, 0] * f[0] + S[i, 1] * f[1] + S[i, 2] * f[2]
-                        + S[i, 3] * f[3] + S[i, 4] * f[4] + S[i, 5] * f[5])
-        force_to_parent(R_parent[i], p_parent[i], f, f)
+        # F[i] in scalars, every array indexed in place: a view per body costs a reference-count pair
+        f0, f1, f2, f3, f4, f5 = F[i, 0], F[i, 1], F[i, 2], F[i, 3], F[i, 4], F[i, 5]
+        h[idx_v[i]] += (S[i, 0] * f0 + S[i, 1] * f1 + S[i, 2] * f2
+                        + S[i, 3] * f3 + S[i, 4] * f4 + S[i, 5] * f5)
+        g0, g1, g2, g3, g4, g5 = force_to_parent(R_parent, p_parent, i, f0, f1, f2, f3, f4, f5)
         pa = parent[i]
-        for a in range(6):
-            F[pa, a] += f[a]
+        F[pa, 0] += g0
+        F[pa, 1] += g1
+        F[pa, 2] += g2
+        F[pa, 3] += g3
+        F[pa, 4] += g4
+        F[pa, 5] += g5
     for a in range(6):
         h[a] += F[0, a]
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline="always")
 def composite_inertia_matrix(tree, kin, I, M, I_composite, f):  # pragma: no cover - compiled
     """M += sum_i J_i^T I_i J_i for symmetric 6 x 6 body inertias I_i (body frames, at the
     origins), by the composite-rigid-body algorithm (Featherstone, ch. 6; Pinocchio's ``crba``),
@@ -196,26 +207,30 @@ def composite_inertia_matrix(tree, kin, I, M, I_composite, f):  # pragma: no cov
             for b in range(6):
                 I_composite[i, a, b] = I[i, a, b]
     for i in range(nb - 1, 0, -1):
-        C, s, k = I_composite[i], S[i], idx_v[i]
+        # every array indexed in place (Ic_i, S_i, the placements): a view per body costs a
+        # reference-count pair
+        k = idx_v[i]
         for a in range(6):
-            f[a] = (C[a, 0] * s[0] + C[a, 1] * s[1] + C[a, 2] * s[2]
-                    + C[a, 3] * s[3] + C[a, 4] * s[4] + C[a, 5] * s[5])
-        M[k, k] += s[0] * f[0] + s[1] * f[1] + s[2] * f[2] + s[3] * f[3] + s[4] * f[4] + s[5] * f[5]
+            f[a] = (I_composite[i, a, 0] * S[i, 0] + I_composite[i, a, 1] * S[i, 1]
+                    + I_composite[i, a, 2] * S[i, 2] + I_composite[i, a, 3] * S[i, 3]
+                    + I_composite[i, a, 4] * S[i, 4] + I_composite[i, a, 5] * S[i, 5])
+        M[k, k] += (S[i, 0] * f[0] + S[i, 1] * f[1] + S[i, 2] * f[2] + S[i, 3] * f[3] + S[i, 4] * f[4]
+                    + S[i, 5] * f[5])
         j = i
         while True:
-            force_to_parent(R_parent[j], p_parent[j], f, f)
+            f[0], f[1], f[2], f[3], f[4], f[5] = force_to_parent(R_parent, p_parent, j, f[0], f[1], f[2],
+                                                                 f[3], f[4], f[5])
             j = parent[j]
             if j == 0:
                 for a in range(6):
                     M[a, k] += f[a]
                     M[k, a] += f[a]
                 break
-            sj = S[j]
-            val = (sj[0] * f[0] + sj[1] * f[1] + sj[2] * f[2]
-                   + sj[3] * f[3] + sj[4] * f[4] + sj[5] * f[5])
+            val = (S[j, 0] * f[0] + S[j, 1] * f[1] + S[j, 2] * f[2]
+                   + S[j, 3] * f[3] + S[j, 4] * f[4] + S[j, 5] * f[5])
             M[idx_v[j], k] += val
             M[k, idx_v[j]] += val
-        add_inertia_to_parent(R_parent[i], p_parent[i], C, I_composite[parent[i]])
+        add_inertia_to_parent(R_parent, p_parent, I_composite, i, parent[i])
     for a in range(6):
         for b in range(6):
             M[a, b] += I_composite[0, a, b]
