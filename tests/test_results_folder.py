@@ -415,3 +415,22 @@ def test_resume_drops_journal_lines_that_are_not_rows(campaign_run, tmp_path):
     assert rc.returncode == 0 and "Traceback" not in rc.stderr, rc.stderr
     assert "(2 from before, --resume)" in rc.stdout
     assert len(journal.read_text().splitlines()) == 2
+
+
+def test_resume_with_a_damaged_campaign_json_asks_the_journal(campaign_run, tmp_path):
+    """campaign.json unreadable: --resume goes on if the journal holds runs of this campaign
+    (and writes campaign.json again), and refuses another campaign's file with one line."""
+    import yaml
+
+    folder = copy(campaign_run, tmp_path / "c")
+    (folder / "campaign.json").write_text("{broken")
+    other = tmp_path / "other.yaml"
+    other.write_text(yaml.safe_dump({"mission": str(MISSION),
+                                     "grid": {"robots.eelume.controller.beta": [90]}}))
+    one_line(run_cli("campaign", other, "--out", folder, "--resume", "--workers", "1"),
+             "campaign.json: name: missing or unreadable, and no run of the folder's runs.jsonl is one of "
+             "'other'")
+    assert (folder / "campaign.json").read_text() == "{broken"
+    rc = run_cli("campaign", campaign_run.parent / "c.yaml", "--out", folder, "--resume", "--workers", "1")
+    assert rc.returncode == 0 and "(2 from before, --resume)" in rc.stdout, rc.stderr
+    assert json.loads((folder / "campaign.json").read_text())["name"] == "c"

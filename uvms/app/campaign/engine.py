@@ -80,19 +80,23 @@ def check_folder(out: Path, camp: Campaign, resume: bool, force: bool) -> list[d
                                     "--force to start again")
         return []
     spec = out / "campaign.json"
+    rows = read_journal(journal)
     try:
         name = json.loads(spec.read_text()).get("name")
     except (OSError, UnicodeDecodeError, ValueError, AttributeError):
-        raise OutputExistsError(f"{spec}: name: unreadable, so the campaign this folder belongs to is "
-                                "unknown; --force starts it again") from None
-    if not isinstance(name, str):
-        raise OutputExistsError(f"{spec}: name: missing, so the campaign this folder belongs to is unknown; "
+        name = None
+    if not isinstance(name, str):  # campaign.json damaged: the journal's run ids tell
+        ids = {r.id for r in camp.runs}
+        if any(r["run"] in ids for r in rows):
+            return rows
+        raise OutputExistsError(f"{spec}: name: missing or unreadable, and no run of the folder's runs.jsonl "
+                                f"is one of '{camp.name}': the campaign this folder belongs to is unknown; "
                                 "--force starts it again")
     if name != camp.name:
         raise OutputExistsError(f"{spec}: name: the folder belongs to campaign '{name}', not to "
                                 f"'{camp.name}' of {camp.file}; --resume goes on with the campaign that made "
                                 "it: choose another --out (or --force to replace it)")
-    return read_journal(journal)
+    return rows
 
 
 def prepare_folder(out: Path, resume: bool, force: bool, rows: list[dict]) -> None:
