@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 MISSION = ROOT / "config/missions/eelume_alone.yaml"
@@ -129,31 +130,29 @@ def test_view_into_a_path_it_cannot_write_is_one_line(runs, tmp_path, where):
 R = "eelume"
 
 
-def _log(fn):
-    def damage(folder: Path) -> None:
-        with np.load(folder / "log.npz") as f:
-            log = {k: f[k] for k in f.files}
-        fn(log)
-        np.savez(folder / "log.npz", **log)
-    return damage
+def _damaging(name: str, read, write):
+    """A decorator: ``fn`` (which changes a file's content in place) -> a damage of the file
+    ``name`` of a results folder, read with ``read(path)`` and written back with ``write(path,
+    content)``."""
+    def wrap(fn):
+        def damage(folder: Path) -> None:
+            content = read(folder / name)
+            fn(content)
+            write(folder / name, content)
+        return damage
+    return wrap
 
 
-def _summary(fn):
-    def damage(folder: Path) -> None:
-        s = json.loads((folder / "summary.json").read_text())
-        fn(s)
-        (folder / "summary.json").write_text(json.dumps(s))
-    return damage
+def _read_npz(path: Path) -> dict:
+    with np.load(path) as f:
+        return {k: f[k] for k in f.files}
 
 
-def _mission(fn):
-    def damage(folder: Path) -> None:
-        import yaml
-
-        m = yaml.safe_load((folder / "mission.yaml").read_text())
-        fn(m)
-        (folder / "mission.yaml").write_text(yaml.safe_dump(m))
-    return damage
+_log = _damaging("log.npz", _read_npz, lambda path, log: np.savez(path, **log))
+_summary = _damaging("summary.json", lambda path: json.loads(path.read_text()),
+                     lambda path, s: path.write_text(json.dumps(s)))
+_mission = _damaging("mission.yaml", lambda path: yaml.safe_load(path.read_text()),
+                     lambda path, m: path.write_text(yaml.safe_dump(m)))
 
 
 def _set(*path_value):

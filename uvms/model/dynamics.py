@@ -47,7 +47,7 @@ from ..compiled import njit, python_field, struct
 from .actuators import Actuators
 from .hydrodynamics import ADDED_MASS, ALL_PARTS, RIGID_BODY, Hydro, HydroWork, hydro_terms
 from .kinematics import Kinematics, body_kinematics
-from .linalg import bias_wrench, solve_spd_into
+from .linalg import add_row6, bias_wrench, solve_spd_into
 from .tree import composite_inertia_matrix, generalized_forces
 
 
@@ -154,12 +154,7 @@ def rigid_body_wrenches(kin, inertia, gravity, F):  # pragma: no cover - compile
             a_bias[i, 2] - (R_world[i, 0, 2] * gx + R_world[i, 1, 2] * gy + R_world[i, 2, 2] * gz),
             a_bias[i, 3], a_bias[i, 4], a_bias[i, 5],
             v_body[i, 0], v_body[i, 1], v_body[i, 2], v_body[i, 3], v_body[i, 4], v_body[i, 5])
-        F[i, 0] += f0
-        F[i, 1] += f1
-        F[i, 2] += f2
-        F[i, 3] += f3
-        F[i, 4] += f4
-        F[i, 5] += f5
+        add_row6(F, i, f0, f1, f2, f3, f4, f5)
 
 
 @njit(cache=True, fastmath=False, inline="always")

@@ -47,6 +47,18 @@ def matvec6(A, i, x0, x1, x2, x3, x4, x5):  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False, inline="always")
+def add_row6(F, i, a0, a1, a2, a3, a4, a5):  # pragma: no cover - compiled
+    """F[i, :6] += [a0, ..., a5], indexed in place (a view of the row costs a reference-count
+    pair); oracle: ``F[i] += a``."""
+    F[i, 0] += a0
+    F[i, 1] += a1
+    F[i, 2] += a2
+    F[i, 3] += a3
+    F[i, 4] += a4
+    F[i, 5] += a5
+
+
+@njit(cache=True, fastmath=False, inline="always")
 def bias_wrench(I, i, a0, a1, a2, a3, a4, a5, v0, v1, v2, v3, v4, v5):  # pragma: no cover - compiled
     """I[i] a + v x* (I[i] v): a body's Newton-Euler wrench [force; moment] for a symmetric 6 x 6
     inertia I[i] (rigid or added; I a stack, indexed in place as in :func:`matvec6`) at the

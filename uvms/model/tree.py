@@ -19,7 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..compiled import njit, struct
-from .linalg import cross3, sandwich3
+from .linalg import add_row6, cross3, sandwich3
 
 
 @struct
@@ -174,13 +174,7 @@ def generalized_forces(tree, kin, F, h):  # pragma: no cover - compiled
         h[idx_v[i]] += (S[i, 0] * f0 + S[i, 1] * f1 + S[i, 2] * f2
                         + S[i, 3] * f3 + S[i, 4] * f4 + S[i, 5] * f5)
         g0, g1, g2, g3, g4, g5 = force_to_parent(R_parent, p_parent, i, f0, f1, f2, f3, f4, f5)
-        pa = parent[i]
-        F[pa, 0] += g0
-        F[pa, 1] += g1
-        F[pa, 2] += g2
-        F[pa, 3] += g3
-        F[pa, 4] += g4
-        F[pa, 5] += g5
+        add_row6(F, parent[i], g0, g1, g2, g3, g4, g5)
     for a in range(6):
         h[a] += F[0, a]
 
