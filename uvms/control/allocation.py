@@ -107,6 +107,7 @@ def allocate_into(al, B, tau_c, limits):  # pragma: no cover - compiled
     columns (the only ones that move) proves s_min(B_s) >= eps, u_t = B_1^-1 tau_base by one
     6 x 6 solve and u_j = tau_joints - B_2 u_t: no Gram matrix, no Cholesky factor of size nv.
     Scratch: Bs (nv x na), L and A (nv x nv), vec (2 nv).
+    Oracle: ``oracles.allocate`` (tests/test_control_allocation.py).
     """
     eps, lam_max, n_square, Bs, L, A, vec = al.eps, al.lam_max, al.square, al.Bs, al.L, al.A, al.vec
     ref, sbound, u_cmd, u, tau = al.B_ref, al.sbound, al.u_cmd, al.u, al.tau

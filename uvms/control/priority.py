@@ -190,6 +190,7 @@ def task_priority(st):  # pragma: no cover - compiled
     levels 0..i), and their bounds in sbound (state kept between steps; -1 forces an exact
     evaluation). Scratch (rows = J.shape[0]): vec (3 nv + rows); Qp, Js, Q (rows x nv); L, A
     (rows x rows).
+    Oracle: ``oracles.task_priority`` (tests/test_control_priority.py).
     """
     J, c, bounds, w, zeta = st.J, st.c, st.bounds, st.w, st.zeta_d
     eps, lam_max, rank_tol = st.eps, st.lam_max, st.rank_tol

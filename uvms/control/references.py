@@ -317,7 +317,8 @@ def _minimum_jerk_vector(r, dt):  # pragma: no cover - compiled
 @njit(cache=True, fastmath=False)
 def trapezoid(t, T, Tr, Tj):  # pragma: no cover - compiled
     """(x, x_dot, x_ddot) of the unit step profile at t since its start (type trapezoidal);
-    ``Tj`` > 0: S-curve ramps with jerk phases of Tj, else smoothstep ramps."""
+    ``Tj`` > 0: S-curve ramps with jerk phases of Tj, else smoothstep ramps.
+    Oracle: ``oracles.trapezoidal_step`` (tests/test_reference_models.py)."""
     if t <= 0.0:
         return 0.0, 0.0, 0.0
     if t >= T:
@@ -401,7 +402,7 @@ def _trapezoidal_vector(r, dt):  # pragma: no cover - compiled
 def vector_reference_step(r, dt):  # pragma: no cover - compiled
     """One step of the model towards ``r.setpoint`` (nothing if unfiltered): an Euler step of
     the third-order model, or the minimum-jerk polynomial or the trapezoidal profile at the next
-    instant."""
+    instant. Oracle: ``oracles.VectorModel`` (tests/test_control_references.py)."""
     if not r.filtered:
         return
     if r.mode == MINIMUM_JERK:
@@ -425,6 +426,7 @@ def quaternion_reference_step(r, dt):  # pragma: no cover - compiled
 
     e = log(q^* (x) q_set) (the shorter way), jerk = w^3 e - (2z+1) w alpha - (2z+1) w^2 omega,
     q <- q (x) exp(omega dt), omega <- omega + alpha dt, alpha <- alpha + jerk dt.
+    Oracle: ``oracles.QuaternionModel`` (tests/test_control_references.py).
     """
     if not r.filtered:
         return

@@ -94,7 +94,8 @@ class JointLimitWeight:
 
 @njit(cache=True, fastmath=False)
 def joint_limit_weights(w, theta, out):  # pragma: no cover - compiled
-    """The diagonal of W(theta) into ``out`` (6 + n); updates ``w.prev`` (rule sarkar)."""
+    """The diagonal of W(theta) into ``out`` (6 + n); updates ``w.prev`` (rule sarkar).
+    Oracle: ``oracles.JointLimitWeights`` (tests/test_control_priority.py)."""
     nb = w.base_weight.shape[0]
     for i in range(nb):
         out[i] = 1.0 if w.rule == 0 else w.base_weight[i]

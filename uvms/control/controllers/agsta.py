@@ -117,7 +117,8 @@ class AgstaState:
 
 @njit(cache=True, fastmath=False)
 def agsta_step(a, sigma, dt, u):  # pragma: no cover - compiled
-    """u of eq. (26)-(28) for the sliding surface sigma; advances z and k1 (eq. 34)."""
+    """u of eq. (26)-(28) for the sliding surface sigma; advances z and k1 (eq. 34).
+    Oracle: ``oracles.Agsta`` (tests/test_control_controllers.py)."""
     beta, lam, eps, k1_rate, alpha_m, k1, z = a.beta, a.lam, a.eps, a.k1_rate, a.alpha_m, a.k1, a.z
     for i in range(sigma.shape[0]):
         s = sigma[i]

@@ -79,7 +79,8 @@ class ControlSignals:
 @njit(cache=True, fastmath=False)
 def tracking_errors(sig):  # pragma: no cover - compiled
     """xi_tilde of eq. (30) into ``sig.xi_err``: [R^T (p - p_d); sgn(eta_tilde) eps_tilde;
-    theta - theta_d], q_tilde = q_d^* (x) q."""
+    theta - theta_d], q_tilde = q_d^* (x) q.
+    Oracle: ``oracles.configuration_error`` (tests/test_control_controllers.py)."""
     q, q_d, e = sig.q, sig.q_d, sig.xi_err
     w, x, y, z = base_quat(q)
     wd, xd, yd, zd = base_quat(q_d)

@@ -53,6 +53,7 @@ class PidState:
 
 @njit(cache=True, fastmath=False)
 def _control(p, sig, dt):  # pragma: no cover - compiled
+    """Oracle: ``oracles.Pid`` (tests/test_control_controllers.py)."""
     e, v, zd, tau_c, tau = sig.xi_err, sig.v, sig.zeta_d, sig.tau_c, sig.tau
     for i in range(e.shape[0]):
         # the last step's command (still in tau_c) against what the actuators delivered

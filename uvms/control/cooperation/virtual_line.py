@@ -68,7 +68,8 @@ class VirtualLineState:
 
 @njit(cache=True, fastmath=False)
 def _references(s):  # pragma: no cover - compiled
-    """Eq. (3)-(9): both robots' end-effector references from rho_d and the actual P, L."""
+    """Eq. (3)-(9): both robots' end-effector references from rho_d and the actual P, L.
+    Oracle: ``oracles.virtual_line_references`` (tests/test_control_cooperation.py)."""
     x, xd = s.rho.out, s.rho.xd
     for i in range(3):
         P = 0.5 * (s.p_a[i] + s.p_b[i])

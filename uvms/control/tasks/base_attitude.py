@@ -46,7 +46,8 @@ def _error(t, kin, e):  # pragma: no cover - compiled
 
 @njit(cache=True, fastmath=False)
 def _fill(t, kin, J, c):  # pragma: no cover - compiled
-    """Rows S T_nb(Theta) of J (eq. 21, 24) and c = Theta_d_dot + K x_tilde."""
+    """Rows S T_nb(Theta) of J (eq. 21, 24) and c = Theta_d_dot + K x_tilde.
+    Oracle: ``oracles.base_attitude_task`` (tests/test_control_tasks.py)."""
     phi, theta = kin.rpy[0], kin.rpy[1]
     sphi, cphi = np.sin(phi), np.cos(phi)
     cth, tth = np.cos(theta), np.tan(theta)

@@ -45,7 +45,8 @@ def _error(t, kin, e):  # pragma: no cover - compiled
 
 @njit(cache=True, fastmath=False)
 def _fill(t, kin, J, c):  # pragma: no cover - compiled
-    """p_dot = R_nb v (eq. 1): J = the selected rows of [R_nb, 0, 0]; c = p_d_dot + K (p_d - p)."""
+    """p_dot = R_nb v (eq. 1): J = the selected rows of [R_nb, 0, 0]; c = p_d_dot + K (p_d - p).
+    Oracle: ``oracles.base_position_task`` (tests/test_control_tasks.py)."""
     R = kin.R_world[0]
     for r in range(t.axes.shape[0]):
         a = t.axes[r]

@@ -101,7 +101,8 @@ def _prepare(t, kin):  # pragma: no cover - compiled
 @njit(cache=True, fastmath=False)
 def _fill(t, kin, J, c):  # pragma: no cover - compiled
     """J_a = [J_lin (world axes); T_eps(q_e) J_ang (end-effector axes)] (eq. 16-18) and
-    c = [v_d + K_p (p_d - p); T_eps(q_d) w_d + K_o eps_err] (eq. 13-14), into J and c."""
+    c = [v_d + K_p (p_d - p); T_eps(q_d) w_d + K_o eps_err] (eq. 13-14), into J and c.
+    Oracle: ``oracles.ee_task`` (tests/test_control_tasks.py)."""
     _prepare(t, kin)
     q_e, q_d, w_d, gain, J_world, R_e = t.q_e, t.q_d, t.attitude.omega, t.gain, kin.ee_J, kin.ee_R
     nv = J_world.shape[1]

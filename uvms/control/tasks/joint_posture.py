@@ -42,7 +42,8 @@ def _error(t, kin, e):  # pragma: no cover - compiled
 
 @njit(cache=True, fastmath=False)
 def _fill(t, kin, J, c):  # pragma: no cover - compiled
-    """J = the joints' rows of [0, I_n]; c = theta_d_dot + K (theta_d - theta)."""
+    """J = the joints' rows of [0, I_n]; c = theta_d_dot + K (theta_d - theta).
+    Oracle: ``oracles.joint_posture_task`` (tests/test_control_tasks.py)."""
     for r in range(t.joints.shape[0]):
         for k in range(J.shape[1]):
             J[r, k] = 0.0
