@@ -48,10 +48,12 @@ def test_force_replaces_the_earlier_run_and_keeps_the_users_files(tmp_path):
     assert {"mission.html", "mission.mcap", "csv/eelume.csv", "fig6_actuators.png"} <= tree(out)
     (out / "notes.txt").write_text("mine")
     (out / "csv" / "mine.txt").write_text("mine too")
+    (out / "csv" / "my_table.csv").write_text("a CSV of the user's, beside the export's")
     (out / "fig12_an_older_version.png").write_bytes(b"png")  # a figure of another uvms version
     rc = run_cli("run", MISSION, "--out", out, "--duration", "0.3", "--no-plots", "--force")
     assert rc.returncode == 0, rc.stderr
-    assert tree(out) == {"log.npz", "mission.yaml", "summary.json", "notes.txt", "csv", "csv/mine.txt"}
+    assert tree(out) == {"log.npz", "mission.yaml", "summary.json", "notes.txt", "csv", "csv/mine.txt",
+                         "csv/my_table.csv"}
     assert (out / "notes.txt").read_text() == "mine"
     assert json.loads((out / "summary.json").read_text())["simulated_time"] == pytest.approx(0.3)
 

@@ -376,9 +376,7 @@ def _cmd(args: argparse.Namespace) -> int:
     folder = Path(args.dir)
     if args.format == "csv":
         out = Path(args.out) if args.out else folder / "csv"
-        if out.exists() and not out.is_dir():
-            raise OutputExistsError(f"{out}: exists and is not a folder (the CSV files go into a folder)")
-        if out.exists() and any(out.iterdir()) and not args.force:
+        if out.is_dir() and any(out.iterdir()) and not args.force:
             raise OutputExistsError(f"{out}: exists; use --force to replace its files")
         check_writable(out, folder=True)
         files = export_csv(folder, out)

@@ -546,10 +546,9 @@ def grasp_notes(path: Path, carried: ObjectSetup) -> list[str]:
     return out
 
 
-def steps_note(mission: Mission) -> str | None:
-    """A duration that is not a whole number of steps: a line naming both and where the run ends
-    (at the nearest whole number of steps, as :class:`~uvms.sim.simulation.Simulation` runs it)."""
-    n = int(round(mission.duration / mission.dt))
+def steps_note(mission: Mission, n: int) -> str | None:
+    """A duration that is not a whole number ``n`` of steps (the run's,
+    :attr:`uvms.sim.simulation.Simulation.n_steps`): a line naming both and where the run ends."""
     if abs(n * mission.dt - mission.duration) <= 1e-9 * mission.duration:
         return None
     return (f"{mission.file}: simulation.duration = {mission.duration:g} s is not a whole number of steps "

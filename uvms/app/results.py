@@ -198,7 +198,8 @@ def _leftover(name: str) -> bool:
 def earlier_outputs(out: Path, keep: Path | None = None) -> list[Path]:
     """The files of an earlier run that ``uvms run --force`` removes from ``out``: summary.json
     first (what marks a folder as results), then what was derived from the run (figures,
-    mission.html, mission.mcap, comparison.*, the *.csv files of csv/), mission.yaml and the
+    mission.html, mission.mcap, comparison.*, csv/'s mission.csv and <robot>.csv of the robots
+    its summary names), mission.yaml and the
     temporary files of interrupted writes (not ``keep``: the new log's); log.npz is not listed
     (the new log replaces it)."""
     out = Path(out)
@@ -208,10 +209,20 @@ def earlier_outputs(out: Path, keep: Path | None = None) -> list[Path]:
     found = [p for p in out.iterdir() if p.is_file() and p.name != "log.npz" and p.absolute() != keep
              and (_ours(p.name) or _leftover(p.name))]
     csv = out / CSV_FOLDER
-    if csv.is_dir():
-        found += sorted(csv.glob("*.csv"))
+    if csv.is_dir():  # what `uvms export --format csv` wrote for the earlier run's robots, no other
+        names = {"mission.csv"} | {f"{r}.csv" for r in _robots_of(out / "summary.json")}
+        found += sorted(p for p in csv.iterdir() if p.is_file() and p.name in names)
     first = {"summary.json": 0, "mission.yaml": 2}
     return sorted(found, key=lambda p: (first.get(p.name, 1) if p.parent == out else 1, p.name))
+
+
+def _robots_of(summary: Path) -> list[str]:
+    """The robots an earlier run's summary.json names (none if it cannot be read)."""
+    try:
+        robots = json.loads(summary.read_text()).get("robots", {})
+    except (OSError, ValueError, AttributeError):
+        return []
+    return [str(r) for r in robots] if isinstance(robots, dict) else []
 
 
 def remove_earlier_outputs(out: Path, keep: Path | None = None) -> None:

@@ -285,7 +285,7 @@ def _run_into(out: Path, mission, sim: Simulation, outputs: tuple[bool, bool, bo
             lg = s.log.data
             view.update(t, {n: lg[f"{n}.q"][i] for n in s.robots}, {k: lg[k][i] for k in keys if k in lg})
     if not quiet:
-        for line in [*mission.warnings, steps_note(mission)]:
+        for line in [*mission.warnings, steps_note(mission, sim.n_steps)]:
             if line:
                 print(f"uvms: warning: {line}", file=sys.stderr)
         late = [t for t in sim.event_times() if t > mission.duration + 1e-9]

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 
-CONTROLLER_REPORTS: dict[str, ControllerReport] = {}
-SCHEME_REPORTS: dict[str, SchemeReport] = {}
+from ...config import registrar
+
+CONTROLLER_REPORTS: dict[str, type[ControllerReport]] = {}
+SCHEME_REPORTS: dict[str, type[SchemeReport]] = {}
 
 
 class ControllerReport:
@@ -55,29 +55,18 @@ class SchemeReport:
         return None
 
 
-def _registrar(table: dict, kind: type) -> Callable[[str], Callable[[type], type]]:
-    def register(type_name: str) -> Callable[[type], type]:
-        def deco(cls: type) -> type:
-            if not issubclass(cls, kind):
-                raise TypeError(f"{cls.__name__}: a report of '{type_name}' derives from {kind.__name__}")
-            table[type_name] = cls()
-            return cls
-        return deco
-    return register
-
-
-register_controller_report = _registrar(CONTROLLER_REPORTS, ControllerReport)
-register_scheme_report = _registrar(SCHEME_REPORTS, SchemeReport)
+register_controller_report = registrar(CONTROLLER_REPORTS, "controller report")
+register_scheme_report = registrar(SCHEME_REPORTS, "scheme report")
 
 
 def controller_report(controller) -> ControllerReport:
     """The report of ``controller``'s type (the defaults when it has none)."""
-    return CONTROLLER_REPORTS.get(controller.type_name) or ControllerReport()
+    return CONTROLLER_REPORTS.get(controller.type_name, ControllerReport)()
 
 
 def scheme_report(scheme) -> SchemeReport:
     """The report of ``scheme``'s type (the defaults when it has none)."""
-    return SCHEME_REPORTS.get(scheme.type_name) or SchemeReport()
+    return SCHEME_REPORTS.get(scheme.type_name, SchemeReport)()
 
 
 def error_stats(x: np.ndarray) -> dict:
