@@ -610,16 +610,21 @@ def _marker_line(line) -> bool:
     return isinstance(line.get("at"), str) and isinstance(line.get("at_d"), str)
 
 
+def _load_summary(path: Path):
+    """The parsed summary.json at ``path``, or a one-line error when it cannot be read."""
+    try:
+        return json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ConfigError(path, "", f"unreadable summary ({exc}); `uvms run` writes it") from None
+
+
 def read_summary(folder: Path) -> dict:
     """summary.json of a results folder, with a one-line error when it is missing, unreadable, or
     not the summary `uvms run` writes (a key the readers use missing or of the wrong type)."""
     path = Path(folder) / "summary.json"
     if not path.is_file():
         raise ConfigError(folder, "", "no summary.json in this folder (is it a uvms results folder?)")
-    try:
-        summary = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ConfigError(path, "", f"unreadable summary ({exc}); `uvms run` writes it") from None
+    summary = _load_summary(path)
     if not isinstance(summary, dict) or not isinstance(summary.get("robots"), dict):
         raise ConfigError(path, "robots", "expected the summary `uvms run` writes")
     check = _Summary(path)
@@ -637,10 +642,7 @@ def summary_markers(folder: Path) -> list[dict] | None:
     path = Path(folder) / "summary.json"
     if not path.is_file():
         return None
-    try:
-        summary = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ConfigError(path, "", f"unreadable summary ({exc}); `uvms run` writes it") from None
+    summary = _load_summary(path)
     if not isinstance(summary, dict):
         raise ConfigError(path, "cooperation", "expected the summary uvms run writes")
     _Summary(path).cooperation(summary)
